@@ -1,0 +1,7 @@
+# Google Benchmark microbenchmarks of the hot kernels (see scripts/bench.sh).
+file(GLOB PHRI_MICROBENCH CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cc)
+foreach(src ${PHRI_MICROBENCH})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE phri_engine benchmark::benchmark_main)
+endforeach()

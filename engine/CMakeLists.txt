@@ -1,0 +1,7 @@
+# The engine: numerics, model, trainer, simulator, datasets. Knows nothing of HTTP or SQL.
+file(GLOB PHRI_ENGINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
+add_library(phri_engine STATIC ${PHRI_ENGINE_SOURCES})
+target_include_directories(phri_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(phri_engine
+  PUBLIC Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json
+  PRIVATE PkgConfig::FFTW3F Boost::boost Threads::Threads)

@@ -1,0 +1,50 @@
+// Datasets of pHRI trajectories and their folder format (SPEC §7): manifest.json plus one CSV
+// per trajectory with header o0..o{n-1},a0..a{m-1}. Values are kept raw (unnormalized) in
+// double; normalization holds the training-split z-score statistics.
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "phri/status.h"
+#include "phri/tensor.h"
+
+namespace phri {
+
+struct Trajectory {
+  std::string file;                           // CSV file name inside the folder
+  std::string split;                          // "train" | "val" | "test"
+  std::map<std::string, std::string> labels;  // motion, arm, speed (others allowed)
+  MatrixD obs;                                // [T, obs_dim], raw units
+  MatrixD act;                                // [T, act_dim], raw units
+};
+
+struct Normalization {
+  VectorD obs_mean, obs_std, act_mean, act_std;
+};
+
+struct Dataset {
+  std::string name;
+  double dt = 1.0 / 30.0;
+  int obs_dim = 0;
+  int act_dim = 0;
+  std::vector<Trajectory> trajectories;
+  Normalization normalization;
+};
+
+// Z-score statistics over all steps of all training trajectories (population std; a std below
+// 1e-12 is taken as 1). Fails when there is no training trajectory.
+Result<Normalization> compute_normalization(const Dataset& dataset);
+
+// Reads and validates a dataset folder. Every error names the file and, where it applies, the
+// row (1-based, header = row 1) and column. Normalization is computed when the manifest has none.
+Result<Dataset> read_dataset(const std::string& dir);
+
+// Writes the folder (manifest.json + CSVs), each file to a temporary name then renamed.
+Status write_dataset(const Dataset& dataset, const std::string& dir);
+
+// Indices of the trajectories of one split, in dataset order.
+std::vector<int> split_indices(const Dataset& dataset, const std::string& split);
+
+}  // namespace phri

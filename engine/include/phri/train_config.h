@@ -1,0 +1,57 @@
+// Training configuration (SPEC §4): presets, overrides from "key=value" strings or JSON, and
+// the ablation flags (SPEC §2) written like "+D+A+C".
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "phri/status.h"
+
+namespace phri {
+
+struct TrainConfig {
+  int epochs = 100;
+  int batch = 44;
+  double lr = 1e-4;
+  int n_rc = 1000;
+  int hidden = 100;
+  int history_dim = 16;
+  double beta1 = 0.1;                    // the paper's β1 (state KL)
+  double beta2 = 0.1;                    // β2 (policy KL)
+  double beta3 = 1.0;                    // β3 (auxiliary policy likelihood)
+  std::string optimizer = "td-amsgrad";  // "td-amsgrad" | "adam"
+  double opt_beta1 = 0.9;
+  double opt_beta2 = 0.999;
+  double opt_eps = 1e-8;
+  double opt_k_dof = 1.0;
+  double opt_decay = 0.999;  // λ of the decaying AmsGrad maximum
+  int state_dim = 3;         // dim s; fixed by the task, not a config key
+};
+
+// "paper", "quick" or "smoke"; any other name is an InvalidArgument naming the field "preset".
+Result<TrainConfig> preset_config(const std::string& name);
+// The seed count a preset's sweep uses by default (paper 20, quick 2, smoke 1).
+int preset_num_seeds(const std::string& name);
+
+// Applies "key=value" (phri train --set). Unknown keys and bad values are InvalidArgument with
+// the key as field.
+Status apply_override(TrainConfig& config, const std::string& assignment);
+// Applies a JSON object of config keys (the API's "config"); fields are named "config.<key>".
+Status apply_json(TrainConfig& config, const nlohmann::json& overrides);
+// All config keys of SPEC §4 with their values.
+nlohmann::json to_json(const TrainConfig& config);
+
+struct Flags {
+  bool dynamics = true;    // D: ã_t feeds dyn (else the ones vector)
+  bool auxiliary = true;   // A: the β3 policy likelihood term
+  bool complex_rc = true;  // C: complex reservoirs (else real)
+};
+
+// Parses "+D+A+C", "-D-A-C", ... (exactly the three letters in order D, A, C).
+Result<Flags> parse_flags(const std::string& text);
+std::string to_string(const Flags& flags);
+// The eight conditions in the paper's table order, -D-A-C first, +D+A+C last.
+std::vector<std::string> all_conditions();
+
+}  // namespace phri

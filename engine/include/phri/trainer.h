@@ -1,0 +1,73 @@
+// Trains one job (dataset, config, flags, seed) as SPEC §4: epochs of seeded shuffling, batches
+// walked through time with one optimizer step per time step, validation after every epoch, test
+// metrics and latent trajectories after the last. Fully determined by its inputs, whatever the
+// thread count, and resumable from the state saved at every epoch.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "phri/dataset.h"
+#include "phri/status.h"
+#include "phri/tensor.h"
+#include "phri/train_config.h"
+
+namespace phri {
+
+// Pooled MSEs in normalized units over steps t = 0 … T-2 (SPEC §5).
+struct SplitMetrics {
+  double obs_mse = 0;
+  double action_mse = 0;  // ã_t (π mean for +D, ones for -D) against a_t
+  double policy_mse = 0;  // π mean against a_t, whatever D is
+};
+
+struct EpochRecord {
+  int epoch = 0;    // 1-based
+  double loss = 0;  // mean training L_t over the epoch's steps
+  SplitMetrics val;
+  double seconds = 0;  // wall time of the epoch
+};
+
+// μ_q (the state s_t) along one trajectory, steps t = 0 … T-2, evaluated with the final model.
+struct LatentTrajectory {
+  int trajectory = 0;  // index in the dataset
+  std::string split;
+  std::map<std::string, std::string> labels;
+  MatrixF states;  // [T-1, state_dim]
+};
+
+struct TrainOutcome {
+  std::vector<EpochRecord> epochs;  // all epochs, including those restored on resume
+  SplitMetrics test;
+  std::vector<LatentTrajectory> latents;  // every trajectory of the dataset
+};
+
+struct TrainHooks {
+  // Called between optimizer steps: epoch (1-based), step within the epoch, steps per epoch,
+  // and the current step's loss.
+  std::function<void(int epoch, long step, long steps_per_epoch, double loss)> on_progress;
+  // Called after each epoch's validation, once the resume state of that epoch is on disk.
+  std::function<void(const EpochRecord&)> on_epoch;
+  // Checked between steps; when set, train returns Status::Cancelled.
+  const std::atomic<bool>* cancel = nullptr;
+  // Folder for the resume state (written atomically after every epoch); empty: none.
+  std::string state_dir;
+  // Continue from the resume state in state_dir when there is one.
+  bool resume = false;
+  // Where to write the safetensors checkpoint (SPEC §6) after the last epoch; empty: none.
+  std::string checkpoint_path;
+  // Worker threads this job may use (TBB arena); results do not depend on it.
+  int threads = 1;
+};
+
+// Runs the whole job. Errors: InvalidArgument for a config that does not fit the dataset,
+// Cancelled, FailedPrecondition naming epoch and step when the loss becomes non-finite,
+// IoError for state or checkpoint files.
+Result<TrainOutcome> train(const Dataset& dataset, const TrainConfig& config, const Flags& flags,
+                           uint64_t seed, const TrainHooks& hooks);
+
+}  // namespace phri

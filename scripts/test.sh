@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Builds and runs every test: unit and API suites (release and ASan+UBSan builds), then the
+# browser tests against a real server. Exits non-zero on the first failing stage.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh
+
+echo "== format check" >&2
+scripts/format.sh --check
+
+echo "== release build and tests" >&2
+scripts/build.sh release
+ctest --test-dir build --output-on-failure -j "$(nproc)" --timeout 900
+
+echo "== ASan+UBSan build and tests" >&2
+scripts/build.sh asan
+ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+  PHRI_SANITIZED=1 ctest --test-dir build-asan --output-on-failure -j "$(nproc)" --timeout 1800 \
+  -LE slow
+
+if [ -x tests/browser/run.sh ]; then
+  echo "== browser tests" >&2
+  tests/browser/run.sh
+fi
+echo "all tests passed" >&2

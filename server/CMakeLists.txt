@@ -1,0 +1,13 @@
+# The phri binary: command line, HTTP API, SQLite store and job executor over the engine.
+file(GLOB PHRI_SERVER_SOURCES CONFIGURE_DEPENDS
+  ${CMAKE_CURRENT_SOURCE_DIR}/*.cc ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc)
+list(FILTER PHRI_SERVER_SOURCES EXCLUDE REGEX ".*/main\\.cc$")
+add_library(phri_server STATIC ${PHRI_SERVER_SOURCES})
+target_include_directories(phri_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(phri_server PUBLIC
+  PHRI_SOURCE_DIR="${PROJECT_SOURCE_DIR}" PHRI_VERSION="${PROJECT_VERSION}")
+target_link_libraries(phri_server
+  PUBLIC phri_engine CLI11::CLI11 PkgConfig::SQLITE3 PkgConfig::LIBARCHIVE Threads::Threads)
+add_executable(phri main.cc)
+target_link_libraries(phri PRIVATE phri_server)
+set_target_properties(phri PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

@@ -1,0 +1,7 @@
+// The phri subcommands. Each register_* adds one subcommand to the app; when it runs, its
+// callback stores the process exit code in *exit_code (0 ok, 2 bad input, 1 other failure).
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace phri::cli {}  // namespace phri::cli
