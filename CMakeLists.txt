@@ -9,6 +9,11 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
 option(PHRI_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(PHRI_NATIVE "Tune for the build machine (-march=native)" ON)
 set(PHRI_MARCH "" CACHE STRING "Explicit -march value (overrides PHRI_NATIVE), e.g. x86-64-v3")

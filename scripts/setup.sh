@@ -5,7 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 DEBIAN_PACKAGES=(
-  build-essential cmake ninja-build pkg-config git clang clang-format libclang-rt-14-dev
+  build-essential cmake ninja-build ccache pkg-config git clang clang-format libclang-rt-14-dev
   libeigen3-dev libtbb-dev libsqlite3-dev sqlite3 libcpp-httplib-dev nlohmann-json3-dev
   libcli11-dev libfftw3-dev libboost-math-dev libarchive-dev libgtest-dev libgmock-dev
   libbenchmark-dev nodejs npm chromium curl ca-certificates
