@@ -39,6 +39,12 @@ class Status {
   const std::string& field() const { return field_; }
   // A short lower-case name of the code ("invalid_argument", ...), for logs and APIs.
   const char* code_name() const;
+  // The same status, naming the input field it is about (e.g. "config.lr"), for APIs.
+  Status with_field(std::string field) const {
+    Status s = *this;
+    s.field_ = std::move(field);
+    return s;
+  }
 
  private:
   Status(Code code, std::string msg) : code_(code), message_(std::move(msg)) {}
