@@ -1,0 +1,63 @@
+// Fully connected layer y = x·Wᵀ + b over batch-major rows (PyTorch nn.Linear: weight [out, in],
+// bias [out]). forward and backward side by side; gradients accumulate (+=) until zero_grad().
+// Not thread-safe: forward caches a view of its input for backward.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "phri/parameter.h"
+#include "phri/rng.h"
+#include "phri/tensor.h"
+
+namespace phri {
+
+template <typename T>
+class Linear {
+ public:
+  Linear() = default;
+  // A layer with PyTorch's default initialization: weight, then bias, each
+  // U(−1/√in, 1/√in) drawn row-major from rng.
+  Linear(Index in, Index out, Rng& rng);
+
+  Index in_dim() const { return weight_.cols(); }
+  Index out_dim() const { return weight_.rows(); }
+
+  // Returns y = x·Wᵀ + b, [B, out], an internal buffer valid until the next forward.
+  // x is [B, in]: a matrix or a column block of a wider row-major matrix (binds without a
+  // copy). The layer keeps a view of x for backward: x must stay alive and unchanged until
+  // then (pass storage, never an expression). Allocates only when B changes.
+  const Matrix<T>& forward(const Eigen::Ref<const Matrix<T>>& x);
+
+  // Given dy = ∂L/∂y [B, out] of the last forward: dW += dyᵀ·x, db += Σ_rows dy.
+  void backward(const Eigen::Ref<const Matrix<T>>& dy);
+  // As backward(dy), and writes dx = dy·W into dx, which must be [B, in] (may be a block).
+  void backward(const Eigen::Ref<const Matrix<T>>& dy, Eigen::Ref<Matrix<T>> dx);
+  // As backward(dy), and adds dy·W to dx ([B, in]), for inputs that feed several consumers.
+  void backward_add(const Eigen::Ref<const Matrix<T>>& dy, Eigen::Ref<Matrix<T>> dx);
+
+  void zero_grad();
+  // Appends "<prefix>.weight" [out, in] and "<prefix>.bias" [out].
+  void collect_parameters(const std::string& prefix, std::vector<ParameterRef<T>>& out);
+
+  Matrix<T>& weight() { return weight_; }
+  Vector<T>& bias() { return bias_; }
+  const Matrix<T>& weight() const { return weight_; }
+  const Vector<T>& bias() const { return bias_; }
+  const Matrix<T>& weight_grad() const { return weight_grad_; }
+  const Vector<T>& bias_grad() const { return bias_grad_; }
+
+ private:
+  using ConstView = Eigen::Map<const Matrix<T>, 0, Eigen::OuterStride<>>;
+  ConstView input() const {
+    return ConstView(x_data_, x_rows_, x_cols_, Eigen::OuterStride<>(x_stride_));
+  }
+
+  Matrix<T> weight_, weight_grad_;  // [out, in]
+  Vector<T> bias_, bias_grad_;      // [out]
+  Matrix<T> y_;                     // [B, out]
+  const T* x_data_ = nullptr;       // view of the last forward's input
+  Index x_rows_ = 0, x_cols_ = 0, x_stride_ = 0;
+};
+
+}  // namespace phri
