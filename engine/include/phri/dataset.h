@@ -41,8 +41,14 @@ Result<Normalization> compute_normalization(const Dataset& dataset);
 // row (1-based, header = row 1) and column. Normalization is computed when the manifest has none.
 Result<Dataset> read_dataset(const std::string& dir);
 
-// Writes the folder (manifest.json + CSVs), each file to a temporary name then renamed.
+// Writes the folder (manifest.json + CSVs), each file to a temporary name, flushed, then renamed.
+// The manifest gets dataset.normalization, or the computed one when that is empty. Fails with
+// InvalidArgument (nothing written) on a bad file name, split, shape or non-finite value.
 Status write_dataset(const Dataset& dataset, const std::string& dir);
+
+// The trajectory's CSV text: header o0..o{n-1},a0..a{m-1}, one row per step, each value in the
+// shortest form that reads back to the same double.
+std::string trajectory_csv(const Trajectory& trajectory);
 
 // Indices of the trajectories of one split, in dataset order.
 std::vector<int> split_indices(const Dataset& dataset, const std::string& split);
