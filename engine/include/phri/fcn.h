@@ -54,13 +54,13 @@ class Fcn {
   Linear<T>& linear6() { return l6_; }
 
  private:
-  // Backward through layers 6 … 1; leaves ∂L/∂(output of layer 0) in g_hidden_.
+  // Backward through layers 6 … 1; leaves ∂L/∂(output of layer 0) in g_b_.
   void backward_to_first(const Eigen::Ref<const Matrix<T>>& dy);
 
   Linear<T> l0_, l3_, l6_;
   LayerNorm<T> n1_, n4_;
   Relu<T> r2_, r5_;
-  Matrix<T> g_hidden_;  // [B, H] gradient scratch, reused layer by layer
+  Matrix<T> g_a_, g_b_;  // [B, H] gradient scratch, reused layer by layer
 };
 
 }  // namespace phri

@@ -1,7 +1,7 @@
 // Diagonal Student-t distribution head of the decoder (SPEC §2). A head output is a batch-major
 // matrix [B, 3d] = [loc | raw scale | raw dof] with scale σ = softplus(raw) + 1e-3 and degrees
 // of freedom ν = softplus(raw dof) + 1. Gradient functions ADD into a matrix of the head's
-// layout, scaled by `weight`. The special functions run in double whatever T is.
+// layout, scaled by `weight`. All arithmetic runs in double whatever T is.
 // Stateless and thread-safe.
 #pragma once
 
@@ -12,7 +12,8 @@ namespace phri {
 // ν = softplus(raw) + 1.
 double dof_from_raw(double raw);
 
-// ln Γ(x) for x > 0, relative error ~1e-15; thread-safe (unlike std::lgamma, sets no signgam).
+// ln Γ(x) for x > 0, error ~1e-15 relative (absolute near its roots 1 and 2); thread-safe,
+// unlike std::lgamma, which writes the global signgam.
 double log_gamma(double x);
 // ψ(x) = d/dx ln Γ(x) for x > 0, absolute error ~1e-15.
 double digamma(double x);

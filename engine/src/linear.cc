@@ -1,0 +1,78 @@
+// GCC 12 reports a false -Wmaybe-uninitialized inside its AVX-512 intrinsics when Eigen's
+// small-product kernel is inlined here; the pragma must precede every include to reach them.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+
+#include "phri/linear.h"
+
+#include <cmath>
+
+namespace phri {
+
+template <typename T>
+Linear<T>::Linear(Index in, Index out, Rng& rng)
+    : weight_(out, in),
+      weight_grad_(Matrix<T>::Zero(out, in)),
+      bias_(out),
+      bias_grad_(Vector<T>::Zero(out)) {
+  // PyTorch nn.Linear.reset_parameters: kaiming_uniform(a=√5) gives bound 1/√fan_in.
+  const double bound = 1.0 / std::sqrt(static_cast<double>(in));
+  for (Index i = 0; i < weight_.size(); ++i) weight_.data()[i] = T(rng.uniform(-bound, bound));
+  for (Index i = 0; i < bias_.size(); ++i) bias_[i] = T(rng.uniform(-bound, bound));
+}
+
+template <typename T>
+const Matrix<T>& Linear<T>::forward(const Eigen::Ref<const Matrix<T>>& x) {
+  eigen_assert(x.cols() == in_dim());
+  x_data_ = x.data();
+  x_rows_ = x.rows();
+  x_cols_ = x.cols();
+  x_stride_ = x.outerStride();
+  y_.resize(x.rows(), out_dim());
+  y_.rowwise() = bias_.transpose();
+  y_.noalias() += x * weight_.transpose();
+  return y_;
+}
+
+template <typename T>
+void Linear<T>::backward(const Eigen::Ref<const Matrix<T>>& dy) {
+  eigen_assert(dy.rows() == x_rows_ && dy.cols() == out_dim());
+  weight_grad_.noalias() += dy.transpose() * input();
+  bias_grad_.noalias() += dy.colwise().sum().transpose();
+}
+
+template <typename T>
+void Linear<T>::backward(const Eigen::Ref<const Matrix<T>>& dy, Eigen::Ref<Matrix<T>> dx) {
+  backward(dy);
+  dx.noalias() = dy * weight_;
+}
+
+template <typename T>
+void Linear<T>::backward_add(const Eigen::Ref<const Matrix<T>>& dy, Eigen::Ref<Matrix<T>> dx) {
+  backward(dy);
+  dx.noalias() += dy * weight_;
+}
+
+template <typename T>
+void Linear<T>::zero_grad() {
+  weight_grad_.setZero();
+  bias_grad_.setZero();
+}
+
+template <typename T>
+void Linear<T>::collect_parameters(const std::string& prefix, std::vector<ParameterRef<T>>& out) {
+  out.push_back({prefix + ".weight",
+                 weight_.data(),
+                 weight_grad_.data(),
+                 weight_.size(),
+                 {static_cast<int64_t>(out_dim()), static_cast<int64_t>(in_dim())}});
+  out.push_back({prefix + ".bias",
+                 bias_.data(),
+                 bias_grad_.data(),
+                 bias_.size(),
+                 {static_cast<int64_t>(out_dim())}});
+}
+
+template class Linear<float>;
+template class Linear<double>;
+
+}  // namespace phri
