@@ -1,0 +1,76 @@
+// #/datasets: the datasets, and the form that generates one with the rope simulator (SPEC §7).
+import * as api from "../api.js";
+import { h, when } from "../dom.js";
+import { field, onSubmit, submitRow } from "../forms.js";
+import { datasetHref, go } from "../nav.js";
+
+export function render(view, _params, _query, scope) {
+  const body = h("tbody");
+  const empty = h("p", { class: "muted", hidden: true }, "No dataset yet: generate one below.");
+  view.append(
+    h("h1", {}, "Datasets"),
+    h("table", { class: "data", id: "datasets-table" },
+      h("thead", {}, h("tr", {}, ["Dataset", "Trajectories", "Splits", "obs dim", "act dim", "dt (s)", "Created"]
+        .map((c) => h("th", { scope: "col" }, c)))),
+      body),
+    empty,
+    generateForm(),
+  );
+  scope.every(5000, async () => {
+    const items = await api.getAll("/datasets");
+    empty.hidden = items.length > 0;
+    body.replaceChildren(...items.map((d) => h("tr", { dataset: { id: String(d.id) } },
+      h("td", {}, h("a", { href: datasetHref(d.id) }, d.name || `dataset ${d.id}`), " ",
+        h("small", { class: "muted" }, `id ${d.id}`)),
+      h("td", { class: "num" }, String(d.trajectories ?? "—")),
+      h("td", {}, splitsText(d.splits)),
+      h("td", { class: "num" }, String(d.obs_dim ?? "—")),
+      h("td", { class: "num" }, String(d.act_dim ?? "—")),
+      h("td", { class: "num" }, d.dt ? Number(d.dt).toFixed(4) : "—"),
+      h("td", {}, when(d.created_at)))));
+  });
+}
+
+// {"train": 88, "val": 24, "test": 24} → "88 train · 24 val · 24 test".
+export function splitsText(splits) {
+  if (!splits || typeof splits !== "object") return "—";
+  return Object.entries(splits).map(([k, v]) => `${typeof v === "object" ? v.length ?? JSON.stringify(v) : v} ${k}`)
+    .join(" · ");
+}
+
+function numberInput(name, value, attrs = {}) {
+  return h("input", { name, type: "number", value: String(value), step: "1", ...attrs });
+}
+
+function generateForm() {
+  const form = h("form", { class: "card form-grid", id: "dataset-form", novalidate: true,
+                           "aria-labelledby": "dataset-form-title" },
+    h("h2", { id: "dataset-form-title" }, "Generate with the rope simulator"),
+    h("p", { class: "muted" }, "The paper's rope rotation / swinging task: 8 conditions (motion × arm × speed), ",
+      "30 Hz. Everything follows from the seed."),
+    field({ label: "Name", field: "name", input: h("input", { name: "name", type: "text", value: "rope", autocomplete: "off" }) }),
+    field({ label: "Simulator seed", field: "simulator.seed", input: numberInput("seed", 1) }),
+    h("fieldset", { class: "field per-condition", dataset: { field: "simulator.per_condition" } },
+      h("legend", {}, "Trajectories per condition"),
+      h("div", { class: "choice-row" },
+        ["train", "val", "test"].map((split, i) => h("label", { class: "choice" }, `${split} `,
+          numberInput(`per_${split}`, [11, 3, 3][i], { class: "short", "aria-describedby": "per-condition-error" })))),
+      h("span", { class: "field-error", id: "per-condition-error", "aria-live": "polite" })),
+    field({ label: "Steps per trajectory", field: "simulator.steps", hint: "900 in the paper (30 s at 30 Hz)",
+            input: numberInput("steps", 900) }),
+    submitRow("Generate dataset"),
+  );
+  onSubmit(form, async () => {
+    const data = new FormData(form);
+    const n = (k) => {
+      const raw = String(data.get(k) ?? "").trim();
+      return raw === "" ? null : Number(raw);
+    };
+    const created = await api.post("/datasets", {
+      name: String(data.get("name") || "").trim(),
+      simulator: { seed: n("seed"), per_condition: [n("per_train"), n("per_val"), n("per_test")], steps: n("steps") },
+    });
+    go(datasetHref(created.id));
+  });
+  return form;
+}

@@ -1,0 +1,171 @@
+// #/jobs/ID: one job — state and progress, config, per-epoch curves, test metrics, the test
+// latents in 3-D and the downloads (checkpoint, metrics.csv, latent.tsv).
+import * as api from "../api.js";
+import { duration, facts, h, num, progressBar, replace, setProgress, stateBadge, when } from "../dom.js";
+import { sweepHref } from "../nav.js";
+import { baseLayout, COLOUR_BY, conditionLabel, draw, latentLayout, latentTraces } from "../plots.js";
+
+const DONE = new Set(["succeeded", "failed", "cancelled"]);
+
+export function render(view, [id], _query, scope) {
+  const title = h("h1", {}, `Job ${id}`);
+  const bar = progressBar(0, "job progress");
+  const actions = h("div", { class: "actions" });
+  const info = h("div", { class: "job-info" });
+  const config = h("div");
+  const test = h("div");
+  const valPlot = scope.plot(h("div", { class: "plot", id: "job-val", role: "img",
+                                        "aria-label": "validation MSEs per epoch" }));
+  const lossPlot = scope.plot(h("div", { class: "plot", id: "job-loss", role: "img",
+                                         "aria-label": "training loss per epoch" }));
+  const latentPlot = scope.plot(h("div", { class: "plot plot3d", id: "job-latent", role: "img",
+                                           "aria-label": "test latent trajectories in 3-D" }));
+  const latentNote = h("p", { class: "muted", "aria-live": "polite" });
+  const by = h("fieldset", { class: "choices inline-set" }, h("legend", {}, "Colour by"),
+    COLOUR_BY.map((c) => h("label", { class: "choice" },
+      h("input", { type: "radio", name: "job-latent-by", value: c.value, checked: c.value === "all" }),
+      " ", c.label)));
+  const downloads = h("ul", { class: "downloads" });
+  view.append(
+    h("div", { class: "title-row" }, title, actions),
+    info,
+    h("section", { "aria-labelledby": "job-curves-title" },
+      h("h2", { id: "job-curves-title" }, "Per-epoch curves"),
+      h("div", { class: "two-col" },
+        h("figure", {}, h("figcaption", {}, "Validation MSEs (log scale)"), valPlot),
+        h("figure", {}, h("figcaption", {}, "Training loss (mean per step)"), lossPlot))),
+    h("div", { class: "two-col" },
+      h("section", { "aria-labelledby": "job-test-title" }, h("h2", { id: "job-test-title" }, "Test metrics"), test),
+      h("section", { "aria-labelledby": "job-config-title" }, h("h2", { id: "job-config-title" }, "Config"), config)),
+    h("section", { "aria-labelledby": "job-latent-title" },
+      h("h2", { id: "job-latent-title" }, "Test latent trajectories"), by, latentPlot, latentNote),
+    h("section", { "aria-labelledby": "job-dl-title" },
+      h("h2", { id: "job-dl-title" }, "Downloads"), downloads),
+  );
+
+  let latent = null;
+  let lastEpoch = null;
+  let lastState = null;
+  const drawLatent = () => {
+    if (!latent) return;
+    const colour = by.querySelector("input:checked")?.value || "all";
+    draw(latentPlot, latentTraces(latent.trajectories || [], colour), latentLayout(""));
+  };
+  by.addEventListener("change", drawLatent);
+
+  scope.every(1500, async () => {
+    const job = await api.get(`/jobs/${api.seg(id)}`);
+    title.textContent = `Job ${job.id}: ${conditionLabel(job.condition)}, seed ${job.seed}`;
+    document.title = `Job ${job.id} · phri`;
+    view.dataset.state = job.state || "";
+    setProgress(bar, job.progress);
+    replace(info, jobFacts(job, bar));
+    replace(actions, jobActions(job, scope));
+    if (job.state !== lastState) replace(config, configTable(job.config));
+    if (job.epoch !== lastEpoch || job.state !== lastState) {
+      replace(downloads, downloadLinks(job));
+      const metrics = await api.get(`/jobs/${api.seg(id)}/metrics`);
+      drawCurves(valPlot, lossPlot, metrics);
+      replace(test, testTable(metrics.test || job.test));
+    }
+    if (job.state === "succeeded" && !latent) {
+      latent = await api.get(`/jobs/${api.seg(id)}/latent`, { split: "test" });
+      latentNote.textContent = `${(latent.trajectories || []).length} test trajectories, state dim ${latent.state_dim ?? 3}.`;
+      drawLatent();
+    } else if (job.state !== "succeeded") {
+      latentNote.textContent = "Latents are computed after the last epoch.";
+    }
+    lastEpoch = job.epoch;
+    lastState = job.state;
+    if (DONE.has(job.state)) view.dataset.finished = "true";
+    return !DONE.has(job.state) || (job.state === "succeeded" && !latent);
+  });
+}
+
+function jobFacts(job, bar) {
+  const secs = job.started_at && job.finished_at
+    ? (new Date(job.finished_at) - new Date(job.started_at)) / 1000 : null;
+  return facts([
+    ["State", stateBadge(job.state)],
+    ["Progress", bar],
+    ["Epoch", job.epochs ? `${job.epoch ?? 0} / ${job.epochs}` : String(job.epoch ?? "—")],
+    ["Sweep", job.sweep_id !== undefined && job.sweep_id !== null
+      ? h("a", { href: sweepHref(job.sweep_id) }, `sweep ${job.sweep_id}`) : "—"],
+    ["Condition", conditionLabel(job.condition)],
+    ["Seed", String(job.seed ?? "—")],
+    ["Started", when(job.started_at)],
+    ["Finished", when(job.finished_at)],
+    ["Run time", Number.isFinite(secs) ? duration(secs) : "—"],
+    ...(job.error ? [["Error", h("span", { class: "error-text" }, job.error)]] : []),
+  ]);
+}
+
+function jobActions(job, scope) {
+  const out = [];
+  const act = (label, path, cls) => {
+    const b = h("button", { type: "button", class: cls }, label);
+    b.addEventListener("click", async () => {
+      b.disabled = true;
+      try {
+        await api.post(`/jobs/${api.seg(job.id)}/${path}`, {});
+      } catch (err) {
+        scope.onError(err);
+      }
+    });
+    return b;
+  };
+  if (job.state === "queued" || job.state === "running") out.push(act("Cancel job", "cancel", "danger"));
+  if (job.state === "failed" || job.state === "cancelled") out.push(act("Retry job", "retry", ""));
+  return out;
+}
+
+function configTable(config) {
+  const entries = Object.entries(config || {});
+  if (!entries.length) return h("p", { class: "muted" }, "—");
+  return h("table", { class: "data kv", id: "job-config" },
+    h("tbody", {}, entries.map(([k, v]) => h("tr", {}, h("th", { scope: "row" }, k),
+      h("td", {}, typeof v === "object" ? JSON.stringify(v) : String(v))))));
+}
+
+function testTable(testMetrics) {
+  if (!testMetrics || typeof testMetrics !== "object") {
+    return h("p", { class: "muted" }, "Test metrics come after the last epoch.");
+  }
+  return h("table", { class: "data kv", id: "job-test" },
+    h("tbody", {}, Object.entries(testMetrics).map(([k, v]) => h("tr", {}, h("th", { scope: "row" }, k),
+      h("td", { class: "num" }, typeof v === "number" ? num(v) : JSON.stringify(v))))));
+}
+
+function drawCurves(valPlot, lossPlot, metrics) {
+  const epochs = metrics.epochs || [];
+  const x = epochs.map((e) => e.epoch);
+  const series = [["action_mse", "#d62728"], ["policy_mse", "#ff7f0e"], ["obs_mse", "#1f77b4"]];
+  draw(valPlot, series.map(([key, color]) => ({
+    x, y: epochs.map((e) => e.val?.[key] ?? null), name: key.replace("_", " "), type: "scatter",
+    mode: "lines+markers", line: { color, dash: key === "policy_mse" ? "dot" : "solid" },
+  })), baseLayout({ height: 320, xaxis: { title: { text: "epoch" } },
+                    yaxis: { title: { text: "validation MSE" }, type: "log", exponentformat: "power" } }));
+  draw(lossPlot, [{
+    x, y: epochs.map((e) => e.loss ?? null), name: "loss", type: "scatter", mode: "lines+markers",
+    line: { color: "#2ca02c" },
+    customdata: epochs.map((e) => e.seconds ?? null),
+    hovertemplate: "epoch %{x}<br>loss %{y:.4g}<br>%{customdata:.1f} s<extra></extra>",
+  }], baseLayout({ height: 320, xaxis: { title: { text: "epoch" } }, yaxis: { title: { text: "loss" } },
+                   showlegend: false }));
+}
+
+function downloadLinks(job) {
+  const base = `/jobs/${api.seg(job.id)}`;
+  const ready = job.state === "succeeded";
+  const item = (label, path, name, available, note) => h("li", {},
+    available ? h("a", { href: api.url(`${base}/${path}`), download: name, class: "download",
+                         dataset: { kind: path } }, label)
+              : h("span", { class: "muted" }, `${label} (${note})`),
+    " ", h("small", { class: "muted" }, name));
+  return [
+    item("Checkpoint (safetensors)", "checkpoint", `job-${job.id}.safetensors`, ready || job.epoch > 0, "after the first epoch"),
+    item("Metrics per epoch (CSV)", "metrics.csv", `job-${job.id}-metrics.csv`, true, ""),
+    item("Latent states (TensorBoard projector TSV)", "latent.tsv", `job-${job.id}-latent.tsv`, ready, "after the last epoch"),
+    item("Latent labels (projector metadata TSV)", "latent-meta.tsv", `job-${job.id}-latent-meta.tsv`, ready, "after the last epoch"),
+  ];
+}

@@ -1,0 +1,58 @@
+// The sweep's validation learning curves (paper Fig. exp_learn): (a) robot action and
+// (b) human observation, per condition mean ± std over seeds, log y.
+import { h } from "../dom.js";
+import { bandTraces, baseLayout, byConditionOrder, conditionLabel, conditionStyle, draw } from "../plots.js";
+
+const ACTION_METRICS = [
+  { value: "action_mse", label: "action MSE (what feeds dyn: π for +D, ones for −D)" },
+  { value: "policy_mse", label: "policy MSE (mean of π, whatever D is)" },
+];
+
+export function curvesPanel(scope, { id }) {
+  const select = h("select", { id: `${id}-metric` },
+                   ACTION_METRICS.map((m) => h("option", { value: m.value }, m.label)));
+  const action = scope.plot(h("div", { class: "plot", id: `${id}-action`, role: "img",
+                                       "aria-label": "validation action MSE per epoch and condition" }));
+  const obs = scope.plot(h("div", { class: "plot", id: `${id}-obs`, role: "img",
+                                    "aria-label": "validation observation MSE per epoch and condition" }));
+  const el = h("div", { class: "two-col" },
+    h("figure", {}, h("figcaption", {}, "(a) Robot action ",
+                      h("label", { class: "inline" }, "metric ", select)), action),
+    h("figure", {}, h("figcaption", {}, "(b) Human observation"), obs));
+  let last = null;
+  const redraw = () => {
+    if (!last) return;
+    const conditions = (last.conditions || []).slice()
+      .sort((a, b) => byConditionOrder(a.condition, b.condition));
+    draw(action, traces(conditions, select.value), layout(select.value.replace("_", " ")));
+    draw(obs, traces(conditions, "obs_mse"), layout("obs mse"));
+  };
+  select.addEventListener("change", redraw);
+  return {
+    el,
+    update(data) {
+      last = data;
+      redraw();
+    },
+  };
+}
+
+function traces(conditions, metric) {
+  const out = [];
+  for (const c of conditions) {
+    const m = c[metric];
+    if (!m || !c.epochs?.length) continue;
+    out.push(...bandTraces(c.epochs, m.mean || [], m.std || [],
+                           { name: conditionLabel(c.condition), ...conditionStyle(c.condition) }));
+  }
+  return out;
+}
+
+function layout(metric) {
+  return baseLayout({
+    height: 360,
+    xaxis: { title: { text: "epoch" }, dtick: 1, tickmode: "auto", nticks: 12 },
+    yaxis: { title: { text: `validation ${metric}` }, type: "log", exponentformat: "power" },
+    legend: { font: { size: 11 } },
+  });
+}
