@@ -25,7 +25,8 @@ fi
 
 # Front-end libraries and the browser-test driver, vendored from npm (no CDN at run time).
 if [ -f web/package.json ]; then
-  if [ ! -d web/node_modules ] || [ web/package.json -nt web/node_modules/.phri-stamp ]; then
+  if [ ! -d web/node_modules ] || [ web/package.json -nt web/node_modules/.phri-stamp ] ||
+     [ ! -f web/vendor/plotly.min.js ]; then
     echo "setup: npm install in web/" >&2
     (cd web && npm install --no-audit --no-fund --loglevel=error >/dev/null && touch node_modules/.phri-stamp)
   fi

@@ -61,6 +61,17 @@ export function baseLayout(extra = {}) {
   };
 }
 
+// A log-scale y axis without the cluttered small-digit labels between decades.
+export function logAxis(title) {
+  return { title: { text: title }, type: "log", exponentformat: "power", minorloglabels: "none" };
+}
+
+// An epoch x axis with whole-number ticks, about ten of them up to the last epoch.
+export function epochAxis(lastEpoch = 10) {
+  return { title: { text: "epoch" }, tickmode: "linear", tick0: 0,
+           dtick: Math.max(1, Math.ceil((Number(lastEpoch) || 1) / 10)) };
+}
+
 // Draws or updates (Plotly.react keeps zoom and camera when uirevision is unchanged).
 export function draw(div, data, layout) {
   return window.Plotly.react(div, data, { uirevision: "keep", ...layout }, CONFIG);

@@ -3,7 +3,7 @@
 import * as api from "../api.js";
 import { duration, facts, h, num, progressBar, replace, setProgress, stateBadge, when } from "../dom.js";
 import { sweepHref } from "../nav.js";
-import { baseLayout, COLOUR_BY, conditionLabel, draw, latentLayout, latentTraces } from "../plots.js";
+import { baseLayout, COLOUR_BY, conditionLabel, draw, epochAxis, latentLayout, latentTraces, logAxis } from "../plots.js";
 
 const DONE = new Set(["succeeded", "failed", "cancelled"]);
 
@@ -143,14 +143,13 @@ function drawCurves(valPlot, lossPlot, metrics) {
   draw(valPlot, series.map(([key, color]) => ({
     x, y: epochs.map((e) => e.val?.[key] ?? null), name: key.replace("_", " "), type: "scatter",
     mode: "lines+markers", line: { color, dash: key === "policy_mse" ? "dot" : "solid" },
-  })), baseLayout({ height: 320, xaxis: { title: { text: "epoch" } },
-                    yaxis: { title: { text: "validation MSE" }, type: "log", exponentformat: "power" } }));
+  })), baseLayout({ height: 320, xaxis: epochAxis(Math.max(1, ...x)), yaxis: logAxis("validation MSE") }));
   draw(lossPlot, [{
     x, y: epochs.map((e) => e.loss ?? null), name: "loss", type: "scatter", mode: "lines+markers",
     line: { color: "#2ca02c" },
     customdata: epochs.map((e) => e.seconds ?? null),
     hovertemplate: "epoch %{x}<br>loss %{y:.4g}<br>%{customdata:.1f} s<extra></extra>",
-  }], baseLayout({ height: 320, xaxis: { title: { text: "epoch" } }, yaxis: { title: { text: "loss" } },
+  }], baseLayout({ height: 320, xaxis: epochAxis(Math.max(1, ...x)), yaxis: { title: { text: "loss" } },
                    showlegend: false }));
 }
 

@@ -14,8 +14,14 @@ const PRESETS = [
 export function render(view, _params, _query, scope) {
   const list = h("tbody");
   const empty = h("p", { class: "muted", hidden: true }, "No sweep yet: submit one below.");
+  const form = sweepForm(scope);
+  const newButton = h("button", { type: "button" }, "New sweep");
+  newButton.addEventListener("click", () => {
+    form.scrollIntoView({ behavior: "smooth", block: "start" });
+    form.querySelector("input[name=name]").focus({ preventScroll: true });
+  });
   view.append(
-    h("h1", {}, "Sweeps"),
+    h("div", { class: "title-row" }, h("h1", {}, "Sweeps"), newButton),
     h("section", { "aria-labelledby": "sweeps-list-title" },
       h("h2", { id: "sweeps-list-title", class: "sr-only" }, "All sweeps"),
       h("table", { class: "data", id: "sweeps-table" },
@@ -23,13 +29,14 @@ export function render(view, _params, _query, scope) {
                                      "ETA", "Created"].map((c) => h("th", { scope: "col" }, c)))),
         list),
       empty),
-    sweepForm(scope),
+    form,
   );
   const rows = new Map();
   scope.every(2000, async () => {
     const page = await api.get("/sweeps", { limit: 100 });
     const items = page.items || [];
     empty.hidden = items.length > 0;
+    list.parentElement.hidden = items.length === 0;
     const seen = new Set();
     for (const sweep of items) {
       const key = String(sweep.id);

@@ -1,7 +1,7 @@
 // The sweep's validation learning curves (paper Fig. exp_learn): (a) robot action and
 // (b) human observation, per condition mean ± std over seeds, log y.
 import { h } from "../dom.js";
-import { bandTraces, baseLayout, byConditionOrder, conditionLabel, conditionStyle, draw } from "../plots.js";
+import { bandTraces, baseLayout, byConditionOrder, conditionLabel, conditionStyle, draw, epochAxis, logAxis } from "../plots.js";
 
 const ACTION_METRICS = [
   { value: "action_mse", label: "action MSE (what feeds dyn: π for +D, ones for −D)" },
@@ -24,8 +24,9 @@ export function curvesPanel(scope, { id }) {
     if (!last) return;
     const conditions = (last.conditions || []).slice()
       .sort((a, b) => byConditionOrder(a.condition, b.condition));
-    draw(action, traces(conditions, select.value), layout(select.value.replace("_", " ")));
-    draw(obs, traces(conditions, "obs_mse"), layout("obs mse"));
+    const lastEpoch = Math.max(1, ...conditions.flatMap((c) => c.epochs || []));
+    draw(action, traces(conditions, select.value), layout(select.value.replace("_", " "), lastEpoch));
+    draw(obs, traces(conditions, "obs_mse"), layout("obs mse", lastEpoch));
   };
   select.addEventListener("change", redraw);
   return {
@@ -48,11 +49,11 @@ function traces(conditions, metric) {
   return out;
 }
 
-function layout(metric) {
+function layout(metric, lastEpoch) {
   return baseLayout({
     height: 360,
-    xaxis: { title: { text: "epoch" }, dtick: 1, tickmode: "auto", nticks: 12 },
-    yaxis: { title: { text: `validation ${metric}` }, type: "log", exponentformat: "power" },
+    xaxis: epochAxis(lastEpoch),
+    yaxis: logAxis(`validation ${metric}`),
     legend: { font: { size: 11 } },
   });
 }
