@@ -108,3 +108,26 @@ export function facts(pairs) {
   for (const [label, value] of pairs) dl.append(h("dt", {}, label), h("dd", {}, value));
   return dl;
 }
+
+// A definition list whose values are updated in place: update(pairs) rewrites only the values
+// that changed (compared with isEqualNode), so a focused link inside keeps its focus.
+export function liveFacts() {
+  const dl = h("dl", { class: "facts" });
+  const cells = new Map();
+  return {
+    el: dl,
+    update(pairs) {
+      for (const [label, value] of pairs) {
+        let dd = cells.get(label);
+        if (!dd) {
+          dd = h("dd");
+          cells.set(label, dd);
+          dl.append(h("dt", {}, label), dd);
+        }
+        const node = value instanceof Node ? value : document.createTextNode(String(value));
+        const same = dd.childNodes.length === 1 && (dd.firstChild === node || dd.firstChild.isEqualNode(node));
+        if (!same) dd.replaceChildren(node);
+      }
+    },
+  };
+}

@@ -1,7 +1,7 @@
 // #/jobs/ID: one job — state and progress, config, per-epoch curves, test metrics, the test
 // latents in 3-D and the downloads (checkpoint, metrics.csv, latent.tsv).
 import * as api from "../api.js";
-import { duration, facts, h, num, progressBar, replace, setProgress, stateBadge, when } from "../dom.js";
+import { duration, h, liveFacts, num, progressBar, replace, setProgress, stateBadge, when } from "../dom.js";
 import { sweepHref } from "../nav.js";
 import { baseLayout, COLOUR_BY, conditionLabel, draw, epochAxis, latentLayout, latentTraces, logAxis } from "../plots.js";
 
@@ -11,7 +11,7 @@ export function render(view, [id], _query, scope) {
   const title = h("h1", {}, `Job ${id}`);
   const bar = progressBar(0, "job progress");
   const actions = h("div", { class: "actions" });
-  const info = h("div", { class: "job-info" });
+  const info = liveFacts();
   const config = h("div");
   const test = h("div");
   const valPlot = scope.plot(h("div", { class: "plot", id: "job-val", role: "img",
@@ -28,7 +28,7 @@ export function render(view, [id], _query, scope) {
   const downloads = h("ul", { class: "downloads" });
   view.append(
     h("div", { class: "title-row" }, title, actions),
-    info,
+    info.el,
     h("section", { "aria-labelledby": "job-curves-title" },
       h("h2", { id: "job-curves-title" }, "Per-epoch curves"),
       h("div", { class: "two-col" },
@@ -59,9 +59,11 @@ export function render(view, [id], _query, scope) {
     document.title = `Job ${job.id} · phri`;
     view.dataset.state = job.state || "";
     setProgress(bar, job.progress);
-    replace(info, jobFacts(job, bar));
-    replace(actions, jobActions(job, scope));
-    if (job.state !== lastState) replace(config, configTable(job.config));
+    info.update(jobFacts(job, bar));
+    if (job.state !== lastState) {
+      replace(actions, jobActions(job, scope));
+      replace(config, configTable(job.config));
+    }
     if (job.epoch !== lastEpoch || job.state !== lastState) {
       replace(downloads, downloadLinks(job));
       const metrics = await api.get(`/jobs/${api.seg(id)}/metrics`);
@@ -85,7 +87,7 @@ export function render(view, [id], _query, scope) {
 function jobFacts(job, bar) {
   const secs = job.started_at && job.finished_at
     ? (new Date(job.finished_at) - new Date(job.started_at)) / 1000 : null;
-  return facts([
+  return [
     ["State", stateBadge(job.state)],
     ["Progress", bar],
     ["Epoch", job.epochs ? `${job.epoch ?? 0} / ${job.epochs}` : String(job.epoch ?? "—")],
@@ -96,8 +98,8 @@ function jobFacts(job, bar) {
     ["Started", when(job.started_at)],
     ["Finished", when(job.finished_at)],
     ["Run time", Number.isFinite(secs) ? duration(secs) : "—"],
-    ...(job.error ? [["Error", h("span", { class: "error-text" }, job.error)]] : []),
-  ]);
+    ["Error", job.error ? h("span", { class: "error-text" }, job.error) : "—"],
+  ];
 }
 
 function jobActions(job, scope) {

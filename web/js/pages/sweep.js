@@ -2,7 +2,7 @@
 // reproduction, the validation learning curves (Fig. exp_learn), the test latent trajectories
 // of two conditions side by side (Fig. exp_state) and the separability numbers.
 import * as api from "../api.js";
-import { duration, facts, h, progressBar, replace, setProgress, stateBadge } from "../dom.js";
+import { duration, h, liveFacts, progressBar, replace, setProgress, stateBadge } from "../dom.js";
 import { datasetHref } from "../nav.js";
 import { byConditionOrder, PROPOSED } from "../plots.js";
 import { jobGrid, updateJobGrid } from "../views/job_grid.js";
@@ -15,7 +15,7 @@ const DONE = new Set(["succeeded", "failed", "cancelled"]);
 
 export function render(view, [id], query, scope) {
   const title = h("h1", {}, `Sweep ${id}`);
-  const header = h("div", { class: "sweep-head" });
+  const header = liveFacts();
   const bar = progressBar(0, "sweep progress");
   const cancel = h("button", { type: "button", class: "danger", hidden: true }, "Cancel sweep");
   const grid = h("div", { class: "grid-wrap" });
@@ -25,7 +25,7 @@ export function render(view, [id], query, scope) {
   const separability = h("div", { class: "separability" });
   view.append(
     h("div", { class: "title-row" }, title, cancel),
-    header,
+    header.el,
     h("section", { "aria-labelledby": "grid-title" },
       h("h2", { id: "grid-title" }, "Jobs"), grid),
     h("section", { "aria-labelledby": "table-title" },
@@ -75,7 +75,7 @@ export function render(view, [id], query, scope) {
           .catch(() => {});
       }
     }
-    replace(header, sweepFacts({ ...sweep, dataset_name: sweep.dataset_name || datasetName }, bar));
+    header.update(sweepFacts({ ...sweep, dataset_name: sweep.dataset_name || datasetName }, bar));
     const finished = jobs.length > 0 && jobs.every((j) => DONE.has(j.state));
     cancel.hidden = finished || DONE.has(sweep.state);
 
@@ -124,7 +124,7 @@ function sweepFacts(sweep, bar) {
   const c = sweep.counts || {};
   const counts = ["queued", "running", "succeeded", "failed", "cancelled"]
     .map((k) => h("span", { class: "count", dataset: { state: k } }, `${c[k] || 0} ${k}`));
-  return facts([
+  return [
     ["State", stateBadge(sweep.state)],
     ["Progress", bar],
     ["Jobs", h("span", { class: "counts" }, counts)],
@@ -135,7 +135,7 @@ function sweepFacts(sweep, bar) {
     ["Preset", sweep.preset || "—"],
     ["Seeds", (sweep.seeds || []).join(", ") || "—"],
     ["Config", configText(sweep.config)],
-  ]);
+  ];
 }
 
 function configText(config) {

@@ -2,13 +2,13 @@
 import * as api from "../api.js";
 import { duration, h, progressBar, replace, setProgress, stateBadge, when } from "../dom.js";
 import { checkedValues, choices, clientError, field, onSubmit, submitRow } from "../forms.js";
-import { go, sweepHref } from "../nav.js";
+import { datasetHref, go, sweepHref } from "../nav.js";
 import { CONDITIONS } from "../plots.js";
 
 const PRESETS = [
-  { value: "smoke", label: "smoke — n_rc 50, hidden 16, 1 epoch (tests)" },
-  { value: "quick", label: "quick — n_rc 200, hidden 64, 5 epochs (a demo in minutes)" },
-  { value: "paper", label: "paper — n_rc 1000, hidden 100, 100 epochs (Table exp_test)" },
+  { value: "smoke", label: "smoke (n_rc 50, 1 epoch)" },
+  { value: "quick", label: "quick (n_rc 200, 5 epochs)" },
+  { value: "paper", label: "paper (n_rc 1000, 100 epochs)" },
 ];
 
 export function render(view, _params, _query, scope) {
@@ -32,9 +32,13 @@ export function render(view, _params, _query, scope) {
     form,
   );
   const rows = new Map();
+  const datasetNames = new Map();
   scope.every(2000, async () => {
     const page = await api.get("/sweeps", { limit: 100 });
     const items = page.items || [];
+    if (items.some((s) => !datasetNames.has(String(s.dataset_id)))) {
+      for (const d of await api.getAll("/datasets")) datasetNames.set(String(d.id), d.name);
+    }
     empty.hidden = items.length > 0;
     list.parentElement.hidden = items.length === 0;
     const seen = new Set();
@@ -46,7 +50,7 @@ export function render(view, _params, _query, scope) {
         row = sweepRow(sweep);
         rows.set(key, row);
       }
-      updateRow(row, sweep);
+      updateRow(row, sweep, datasetNames.get(String(sweep.dataset_id)));
       list.append(row); // keeps the server's order
     }
     for (const [key, row] of rows) {
@@ -69,11 +73,17 @@ function sweepRow(sweep) {
   return row;
 }
 
-function updateRow(row, sweep) {
+function updateRow(row, sweep, datasetName) {
   const c = sweep.counts || {};
   const total = ["queued", "running", "succeeded", "failed", "cancelled"]
     .reduce((s, k) => s + (c[k] || 0), 0);
-  row.querySelector(".c-dataset").textContent = sweep.dataset_name || String(sweep.dataset_id ?? "—");
+  const cell = row.querySelector(".c-dataset");
+  const text = sweep.dataset_name || datasetName || String(sweep.dataset_id ?? "—");
+  if (cell.textContent !== text) {
+    // Replaced only on change, so a focused link keeps its focus across polls.
+    replace(cell, sweep.dataset_id === undefined || sweep.dataset_id === null ? text
+      : h("a", { href: datasetHref(sweep.dataset_id) }, text));
+  }
   row.querySelector(".c-preset").textContent = sweep.preset || "—";
   replace(row.querySelector(".c-state"), stateBadge(sweep.state));
   setProgress(row.bar, sweep.progress);
