@@ -223,6 +223,21 @@ Status apply_json(TrainConfig& config, const nlohmann::json& overrides) {
   return Status::Ok();
 }
 
+Status validate_config(const TrainConfig& config) {
+  TrainConfig scratch = config;
+  for (const KeySpec& spec : key_specs()) {
+    const nlohmann::json value = spec.get(config);
+    Status s = spec.set_number == nullptr ? set_optimizer(scratch, value.get<std::string>())
+                                          : spec.set_number(scratch, value.get<double>());
+    if (!s.ok()) return s.with_field(spec.name);
+  }
+  if (config.state_dim < 1 || config.state_dim > 4096) {
+    return Status::InvalidArgument("state_dim must be an integer in [1, 4096]")
+        .with_field("state_dim");
+  }
+  return Status::Ok();
+}
+
 nlohmann::json to_json(const TrainConfig& config) {
   nlohmann::json out = nlohmann::json::object();
   for (const KeySpec& spec : key_specs()) out[spec.name] = spec.get(config);

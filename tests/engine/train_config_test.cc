@@ -111,6 +111,19 @@ TEST(TrainConfig, BadOverridesNameTheKey) {
   }
 }
 
+TEST(TrainConfig, ValidateChecksConfigsBuiltInCode) {
+  TrainConfig c;
+  EXPECT_TRUE(validate_config(c).ok());
+  c.lr = -1;
+  EXPECT_EQ(validate_config(c).field(), "lr");
+  c = TrainConfig();
+  c.optimizer = "sgd";
+  EXPECT_EQ(validate_config(c).field(), "optimizer");
+  c = TrainConfig();
+  c.state_dim = 0;
+  EXPECT_EQ(validate_config(c).field(), "state_dim");
+}
+
 TEST(TrainConfig, JsonOverridesAreAllOrNothing) {
   TrainConfig c;
   ASSERT_TRUE(apply_json(c, {{"epochs", 10}, {"lr", 0.01}}).ok());

@@ -39,6 +39,9 @@ int preset_num_seeds(const std::string& name);
 Status apply_override(TrainConfig& config, const std::string& assignment);
 // Applies a JSON object of config keys (the API's "config"); fields are named "config.<key>".
 Status apply_json(TrainConfig& config, const nlohmann::json& overrides);
+// Checks every key's range as apply_override does, and state_dim >= 1 (for configs built in
+// code). InvalidArgument naming the first bad key.
+Status validate_config(const TrainConfig& config);
 // All config keys of SPEC §4 with their values.
 nlohmann::json to_json(const TrainConfig& config);
 

@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "phri/dataset.h"
 #include "phri/status.h"
 #include "phri/tensor.h"
@@ -64,10 +66,26 @@ struct TrainHooks {
   int threads = 1;
 };
 
+// The file name of the resume state inside TrainHooks::state_dir.
+inline constexpr const char* kResumeStateFile = "resume-state.safetensors";
+
 // Runs the whole job. Errors: InvalidArgument for a config that does not fit the dataset,
 // Cancelled, FailedPrecondition naming epoch and step when the loss becomes non-finite,
 // IoError for state or checkpoint files.
 Result<TrainOutcome> train(const Dataset& dataset, const TrainConfig& config, const Flags& flags,
                            uint64_t seed, const TrainHooks& hooks);
+
+// JSON shapes of the results (metrics.json of phri train, the API's metrics): a SplitMetrics is
+// {"obs_mse", "action_mse", "policy_mse"} (NaN, for an empty split, becomes null); an epoch
+// {"epoch", "loss", "val": {...}, "seconds"}.
+nlohmann::json to_json(const SplitMetrics& metrics);
+nlohmann::json to_json(const EpochRecord& record);
+Result<SplitMetrics> split_metrics_from_json(const nlohmann::json& j);
+Result<EpochRecord> epoch_record_from_json(const nlohmann::json& j);
+// {"config": config, "epochs": [...], "test": {...}}.
+nlohmann::json metrics_json(const nlohmann::json& config, const TrainOutcome& outcome);
+// The CSV of the latent trajectories: header trajectory,split,<label keys…>,step,s0,s1,…
+// (label keys: the union over trajectories, sorted; a missing label is empty).
+std::string latent_csv(const TrainOutcome& outcome);
 
 }  // namespace phri

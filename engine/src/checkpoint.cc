@@ -1,0 +1,335 @@
+#include "phri/checkpoint.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+namespace phri {
+namespace {
+
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__,
+              "safetensors bytes are copied as they lie in memory");
+
+constexpr uint64_t kMaxHeader = 100u << 20;  // the reference implementation's limit
+
+Result<DType> parse_dtype(const std::string& name) {
+  for (DType d : {DType::kF32, DType::kF64, DType::kI64, DType::kU64, DType::kU8}) {
+    if (name == dtype_name(d)) return d;
+  }
+  return Status::InvalidArgument("unsupported dtype \"" + name + "\"");
+}
+
+Status bad(const std::string& what) {
+  return Status::InvalidArgument("safetensors: " + what);
+}
+
+Status write_all(int fd, const char* data, size_t size) {
+  while (size > 0) {
+    const ssize_t n = ::write(fd, data, size);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return Status::IoError(std::string("write failed: ") + std::strerror(errno));
+    }
+    data += n;
+    size -= static_cast<size_t>(n);
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+const char* dtype_name(DType dtype) {
+  switch (dtype) {
+    case DType::kF32:
+      return "F32";
+    case DType::kF64:
+      return "F64";
+    case DType::kI64:
+      return "I64";
+    case DType::kU64:
+      return "U64";
+    case DType::kU8:
+      return "U8";
+  }
+  return "?";
+}
+
+int dtype_size(DType dtype) {
+  switch (dtype) {
+    case DType::kF32:
+      return 4;
+    case DType::kF64:
+    case DType::kI64:
+    case DType::kU64:
+      return 8;
+    case DType::kU8:
+      return 1;
+  }
+  return 1;
+}
+
+int64_t SafeTensor::numel() const {
+  int64_t n = 1;
+  for (int64_t d : shape) n *= d;
+  return n;
+}
+
+template <typename T>
+std::vector<T> SafeTensor::values() const {
+  std::vector<T> out(bytes.size() / sizeof(T));
+  if (!out.empty()) std::memcpy(out.data(), bytes.data(), out.size() * sizeof(T));
+  return out;
+}
+template std::vector<float> SafeTensor::values<float>() const;
+template std::vector<double> SafeTensor::values<double>() const;
+template std::vector<int64_t> SafeTensor::values<int64_t>() const;
+template std::vector<uint64_t> SafeTensor::values<uint64_t>() const;
+template std::vector<uint8_t> SafeTensor::values<uint8_t>() const;
+
+void SafetensorsFile::add(const std::string& name, DType dtype, std::vector<int64_t> shape,
+                          const void* data) {
+  SafeTensor t;
+  t.name = name;
+  t.dtype = dtype;
+  t.shape = std::move(shape);
+  const size_t size = static_cast<size_t>(t.numel()) * dtype_size(dtype);
+  if (size > 0) t.bytes.assign(static_cast<const char*>(data), size);
+  tensors.push_back(std::move(t));
+}
+
+void SafetensorsFile::add_f32(const std::string& name, std::vector<int64_t> shape,
+                              const float* data) {
+  add(name, DType::kF32, std::move(shape), data);
+}
+void SafetensorsFile::add_f64(const std::string& name, std::vector<int64_t> shape,
+                              const double* data) {
+  add(name, DType::kF64, std::move(shape), data);
+}
+void SafetensorsFile::add_i64(const std::string& name, std::vector<int64_t> shape,
+                              const int64_t* data) {
+  add(name, DType::kI64, std::move(shape), data);
+}
+void SafetensorsFile::add_u64(const std::string& name, std::vector<int64_t> shape,
+                              const uint64_t* data) {
+  add(name, DType::kU64, std::move(shape), data);
+}
+
+const SafeTensor* SafetensorsFile::find(const std::string& name) const {
+  for (const SafeTensor& t : tensors) {
+    if (t.name == name) return &t;
+  }
+  return nullptr;
+}
+
+std::string encode_safetensors(const SafetensorsFile& file) {
+  nlohmann::ordered_json header = nlohmann::ordered_json::object();
+  if (!file.metadata.empty()) {
+    nlohmann::ordered_json meta = nlohmann::ordered_json::object();
+    for (const auto& [k, v] : file.metadata) meta[k] = v;
+    header["__metadata__"] = meta;
+  }
+  uint64_t offset = 0;
+  for (const SafeTensor& t : file.tensors) {
+    const uint64_t end = offset + t.bytes.size();
+    header[t.name] = {
+        {"dtype", dtype_name(t.dtype)}, {"shape", t.shape}, {"data_offsets", {offset, end}}};
+    offset = end;
+  }
+  std::string text = header.dump();
+  text.append((8 - text.size() % 8) % 8, ' ');
+  std::string out;
+  out.reserve(8 + text.size() + offset);
+  const uint64_t n = text.size();
+  out.append(reinterpret_cast<const char*>(&n), 8);
+  out += text;
+  for (const SafeTensor& t : file.tensors) out += t.bytes;
+  return out;
+}
+
+Result<SafetensorsFile> decode_safetensors(std::string_view bytes) {
+  if (bytes.size() < 8) return bad("file shorter than its 8-byte header length");
+  uint64_t n = 0;
+  std::memcpy(&n, bytes.data(), 8);
+  if (n > kMaxHeader || n > bytes.size() - 8) return bad("header length out of range");
+  nlohmann::json header =
+      nlohmann::json::parse(bytes.substr(8, n), nullptr, /*allow_exceptions=*/false);
+  if (!header.is_object()) return bad("header is not a JSON object");
+  const std::string_view data = bytes.substr(8 + n);
+
+  SafetensorsFile file;
+  struct Span {
+    uint64_t begin, end;
+    std::string name;
+  };
+  std::vector<Span> spans;
+  for (auto it = header.begin(); it != header.end(); ++it) {
+    const nlohmann::json& v = it.value();
+    if (it.key() == "__metadata__") {
+      if (!v.is_object()) return bad("__metadata__ is not an object");
+      for (auto m = v.begin(); m != v.end(); ++m) {
+        if (!m.value().is_string()) return bad("metadata value " + m.key() + " is not a string");
+        file.metadata[m.key()] = m.value().get<std::string>();
+      }
+      continue;
+    }
+    const std::string where = "tensor " + it.key() + ": ";
+    if (!v.is_object() || !v.contains("dtype") || !v.contains("shape") ||
+        !v.contains("data_offsets")) {
+      return bad(where + "needs dtype, shape and data_offsets");
+    }
+    if (!v["dtype"].is_string()) return bad(where + "dtype is not a string");
+    Result<DType> dtype = parse_dtype(v["dtype"].get<std::string>());
+    if (!dtype.ok()) return bad(where + dtype.status().message());
+    SafeTensor t;
+    t.name = it.key();
+    t.dtype = *dtype;
+    if (!v["shape"].is_array()) return bad(where + "shape is not an array");
+    uint64_t count = 1;
+    for (const nlohmann::json& d : v["shape"]) {
+      if (!d.is_number_unsigned() || d.get<uint64_t>() > (1ull << 40)) {
+        return bad(where + "bad dimension in shape");
+      }
+      t.shape.push_back(d.get<int64_t>());
+      count *= d.get<uint64_t>();
+      if (count > (1ull << 40)) return bad(where + "shape too large");
+    }
+    const nlohmann::json& off = v["data_offsets"];
+    if (!off.is_array() || off.size() != 2 || !off[0].is_number_unsigned() ||
+        !off[1].is_number_unsigned()) {
+      return bad(where + "data_offsets must be two unsigned integers");
+    }
+    const uint64_t begin = off[0].get<uint64_t>(), end = off[1].get<uint64_t>();
+    if (begin > end || end > data.size()) return bad(where + "data_offsets out of range");
+    if (end - begin != count * dtype_size(t.dtype)) {
+      return bad(where + "byte length does not match dtype and shape");
+    }
+    t.bytes.assign(data.substr(begin, end - begin));
+    spans.push_back({begin, end, t.name});
+    file.tensors.push_back(std::move(t));
+  }
+  // The tensors must cover the data exactly, without holes or overlaps.
+  std::vector<size_t> order(spans.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return spans[a].begin != spans[b].begin ? spans[a].begin < spans[b].begin
+                                            : spans[a].end < spans[b].end;
+  });
+  uint64_t expected = 0;
+  for (size_t i : order) {
+    if (spans[i].begin != expected)
+      return bad("tensor " + spans[i].name + " leaves a hole or overlaps");
+    expected = spans[i].end;
+  }
+  if (expected != data.size()) return bad("data has bytes no tensor covers");
+  // Restore the file order (data order), which is the writer's order.
+  std::vector<SafeTensor> ordered;
+  ordered.reserve(order.size());
+  for (size_t i : order) ordered.push_back(std::move(file.tensors[i]));
+  file.tensors = std::move(ordered);
+  return file;
+}
+
+namespace {
+
+void add_sparse(SafetensorsFile& file, const std::string& name,
+                const std::vector<SparseEntry>& entries) {
+  const int64_t nnz = static_cast<int64_t>(entries.size());
+  std::vector<int64_t> index;
+  std::vector<float> re, im;
+  index.reserve(2 * entries.size());
+  re.reserve(entries.size());
+  im.reserve(entries.size());
+  for (const SparseEntry& e : entries) {
+    index.push_back(e.row);
+    index.push_back(e.col);
+    re.push_back(e.value.real());
+    im.push_back(e.value.imag());
+  }
+  file.add_i64(name + ".index", {nnz, 2}, index.data());
+  file.add_f32(name + ".real", {nnz}, re.data());
+  file.add_f32(name + ".imag", {nnz}, im.data());
+}
+
+void add_dense(SafetensorsFile& file, const std::string& name, const std::vector<cfloat>& v) {
+  std::vector<float> re, im;
+  for (const cfloat& x : v) {
+    re.push_back(x.real());
+    im.push_back(x.imag());
+  }
+  const int64_t n = static_cast<int64_t>(v.size());
+  file.add_f32(name + ".real", {n}, re.data());
+  file.add_f32(name + ".imag", {n}, im.data());
+}
+
+void add_reservoir(SafetensorsFile& file, const std::string& name, const Reservoir& rc) {
+  add_sparse(file, name + ".w_in", rc.w_in());
+  add_sparse(file, name + ".w_rc", rc.w_rc());
+  add_dense(file, name + ".b", rc.bias());
+  add_dense(file, name + ".gamma", rc.gamma());
+}
+
+}  // namespace
+
+SafetensorsFile model_checkpoint(PhriModel<float>& model, const nlohmann::json& config) {
+  SafetensorsFile file;
+  file.metadata["format"] = "phri-checkpoint/1";
+  file.metadata["config"] = config.dump();
+  add_reservoir(file, "rc_s", model.rc_s());
+  add_reservoir(file, "rc_a", model.rc_a());
+  for (const ParameterRef<float>& p : model.parameters()) file.add_f32(p.name, p.shape, p.value);
+  return file;
+}
+
+Status write_file_atomically(const std::string& path, std::string_view bytes) {
+  namespace fs = std::filesystem;
+  const fs::path target(path);
+  const fs::path tmp = target.parent_path() / ("." + target.filename().string() + ".tmp");
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) return Status::IoError("cannot create " + tmp.string() + ": " + std::strerror(errno));
+  Status s = write_all(fd, bytes.data(), bytes.size());
+  if (s.ok() && ::fsync(fd) != 0)
+    s = Status::IoError(std::string("fsync failed: ") + std::strerror(errno));
+  if (::close(fd) != 0 && s.ok())
+    s = Status::IoError(std::string("close failed: ") + std::strerror(errno));
+  if (s.ok() && std::rename(tmp.c_str(), target.c_str()) != 0) {
+    s = Status::IoError("cannot rename to " + path + ": " + std::strerror(errno));
+  }
+  if (!s.ok()) {
+    ::unlink(tmp.c_str());
+    return Status::IoError(path + ": " + s.message());
+  }
+  // Make the rename itself durable.
+  const fs::path dir = target.parent_path().empty() ? fs::path(".") : target.parent_path();
+  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd >= 0) {
+    ::fsync(dfd);
+    ::close(dfd);
+  }
+  return Status::Ok();
+}
+
+Status write_safetensors(const std::string& path, const SafetensorsFile& file) {
+  return write_file_atomically(path, encode_safetensors(file));
+}
+
+Result<SafetensorsFile> read_safetensors(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return Status::NotFound(path + ": file not found");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status::IoError(path + ": cannot open for reading");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) return Status::IoError(path + ": read error");
+  Result<SafetensorsFile> file = decode_safetensors(ss.str());
+  if (!file.ok()) return Status::InvalidArgument(path + ": " + file.status().message());
+  return file;
+}
+
+}  // namespace phri

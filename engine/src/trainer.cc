@@ -1,0 +1,557 @@
+// GCC 12 reports a false -Wmaybe-uninitialized inside its AVX-512 intrinsics when Eigen's
+// kernels are inlined here; the pragma must precede every include to reach them.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+
+#include "phri/trainer.h"
+
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <memory>
+#include <set>
+#include <sstream>
+
+#include "phri/batch.h"
+#include "phri/checkpoint.h"
+#include "phri/phri_model.h"
+#include "phri/resume_state.h"
+#include "phri/td_amsgrad.h"
+
+namespace phri {
+namespace {
+
+// Rng streams of one job (Rng::split of the job seed): each use draws from its own stream, so
+// no use shifts another's numbers.
+enum Stream : uint64_t {
+  kInitStream = 1,
+  kRcStateStream,
+  kRcActionStream,
+  kShuffleStream,
+  kNoiseStream
+};
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+std::string at_step(int epoch, long step) {
+  return "epoch " + std::to_string(epoch) + ", step " + std::to_string(step);
+}
+
+// FNV-1a over the data a job depends on: a resume state only continues the same job.
+uint64_t dataset_fingerprint(const Dataset& d) {
+  uint64_t h = 1469598103934665603ULL;
+  auto mix = [&h](const void* data, size_t size) {
+    const unsigned char* p = static_cast<const unsigned char*>(data);
+    for (size_t i = 0; i < size; ++i) h = (h ^ p[i]) * 1099511628211ULL;
+  };
+  for (const Trajectory& t : d.trajectories) {
+    mix(t.split.data(), t.split.size());
+    mix(t.obs.data(), sizeof(double) * t.obs.size());
+    mix(t.act.data(), sizeof(double) * t.act.size());
+  }
+  const Normalization& n = d.normalization;
+  for (const VectorD* v : {&n.obs_mean, &n.obs_std, &n.act_mean, &n.act_std}) {
+    mix(v->data(), sizeof(double) * v->size());
+  }
+  return h;
+}
+
+Status check_vector(const VectorD& v, int size, bool positive, const char* name) {
+  if (v.size() != size) {
+    return Status::InvalidArgument(std::string("normalization ") + name + " has " +
+                                   std::to_string(v.size()) + " values, expected " +
+                                   std::to_string(size));
+  }
+  for (Index i = 0; i < v.size(); ++i) {
+    if (!std::isfinite(v[i]) || (positive && !(v[i] > 0))) {
+      return Status::InvalidArgument(std::string("normalization ") + name + " has a bad value");
+    }
+  }
+  return Status::Ok();
+}
+
+Status check_job(const Dataset& d, const TrainConfig& config) {
+  Status s = validate_config(config);
+  if (!s.ok()) return s;
+  if (d.obs_dim < 1 || d.act_dim < 1) {
+    return Status::InvalidArgument("dataset needs obs_dim >= 1 and act_dim >= 1");
+  }
+  for (size_t i = 0; i < d.trajectories.size(); ++i) {
+    const Trajectory& t = d.trajectories[i];
+    if (t.obs.cols() != d.obs_dim || t.act.cols() != d.act_dim || t.obs.rows() != t.act.rows()) {
+      return Status::InvalidArgument("trajectory " + std::to_string(i) +
+                                     " does not have the dataset's shape");
+    }
+  }
+  const Normalization& n = d.normalization;
+  for (Status c : {check_vector(n.obs_mean, d.obs_dim, false, "obs_mean"),
+                   check_vector(n.obs_std, d.obs_dim, true, "obs_std"),
+                   check_vector(n.act_mean, d.act_dim, false, "act_mean"),
+                   check_vector(n.act_std, d.act_dim, true, "act_std")}) {
+    if (!c.ok()) return c;
+  }
+  long train_steps = 0;
+  for (int i : split_indices(d, "train")) {
+    train_steps += std::max<long>(0, d.trajectories[i].obs.rows() - 1);
+  }
+  if (train_steps == 0) {
+    return Status::InvalidArgument("the dataset has no training trajectory of 2 or more steps");
+  }
+  return Status::Ok();
+}
+
+nlohmann::json normalization_json(const Normalization& n) {
+  auto vec = [](const VectorD& v) { return std::vector<double>(v.data(), v.data() + v.size()); };
+  return {{"obs_mean", vec(n.obs_mean)},
+          {"obs_std", vec(n.obs_std)},
+          {"act_mean", vec(n.act_mean)},
+          {"act_std", vec(n.act_std)}};
+}
+
+// Pooled squared errors of one split, in double (SPEC §5).
+struct ErrorSums {
+  double obs = 0, action = 0, policy = 0;
+  long obs_count = 0, act_count = 0;
+
+  SplitMetrics metrics() const {
+    SplitMetrics m;
+    m.obs_mse = obs_count > 0 ? obs / static_cast<double>(obs_count) : kNaN;
+    m.action_mse = act_count > 0 ? action / static_cast<double>(act_count) : kNaN;
+    m.policy_mse = act_count > 0 ? policy / static_cast<double>(act_count) : kNaN;
+    return m;
+  }
+};
+
+double squared_error(const Eigen::Ref<const MatrixF>& pred, const MatrixF& target, Index row) {
+  double sum = 0;
+  for (Index k = 0; k < target.cols(); ++k) {
+    const double e = static_cast<double>(pred(row, k)) - static_cast<double>(target(row, k));
+    sum += e * e;
+  }
+  return sum;
+}
+
+// One job: the model, its optimizers and every buffer of the step loop.
+class TrainingJob {
+ public:
+  TrainingJob(const Dataset& dataset, const TrainConfig& config, const Flags& flags, uint64_t seed,
+              const TrainHooks& hooks)
+      : dataset_(dataset),
+        config_(config),
+        flags_(flags),
+        seed_(seed),
+        hooks_(hooks),
+        data_(normalize(dataset)),
+        shuffle_rng_(Rng(seed).split(kShuffleStream)),
+        noise_rng_(Rng(seed).split(kNoiseStream)),
+        model_(make_model(dataset, config, flags, seed)) {
+    model_.set_parallel(hooks.threads > 1);
+    OptimizerOptions options;
+    options.kind = config.optimizer == "adam" ? OptimizerOptions::Kind::kAdam
+                                              : OptimizerOptions::Kind::kTdAmsGrad;
+    options.lr = config.lr;
+    options.beta1 = config.opt_beta1;
+    options.beta2 = config.opt_beta2;
+    options.eps = config.opt_eps;
+    options.k_dof = config.opt_k_dof;
+    options.decay = config.opt_decay;
+    // One optimizer per module: each tensor's update is independent, so modules step in
+    // parallel without changing a number.
+    for (int m = 0; m < kNumModules; ++m) {
+      optimizers_.emplace_back(model_.module_parameters(m), options);
+    }
+    train_ = split_indices(dataset, "train");
+  }
+
+  Result<TrainOutcome> run();
+
+ private:
+  static PhriModel<float> make_model(const Dataset& d, const TrainConfig& c, const Flags& f,
+                                     uint64_t seed) {
+    const Rng job(seed);
+    Rng init = job.split(kInitStream), rc_s = job.split(kRcStateStream),
+        rc_a = job.split(kRcActionStream);
+    return PhriModel<float>(model_shape(c, d.obs_dim, d.act_dim), f, init, rc_s, rc_a);
+  }
+
+  nlohmann::json identity() const;
+  std::string state_path() const {
+    return (std::filesystem::path(hooks_.state_dir) / kResumeStateFile).string();
+  }
+  Status resume(TrainOutcome& outcome);
+  Status save_state(const TrainOutcome& outcome, int epoch);
+  Status train_epoch(int epoch, EpochRecord& record);
+  Status train_batch(int epoch, long steps_per_epoch, long& step, double& loss_sum);
+  void size_buffers(Index batch);
+  void draw_noise();
+  void step_optimizers();
+  SplitMetrics evaluate(const std::vector<int>& indices, std::vector<LatentTrajectory>* latents);
+  Status write_checkpoint();
+
+  const Dataset& dataset_;
+  const TrainConfig& config_;
+  const Flags flags_;
+  const uint64_t seed_;
+  const TrainHooks& hooks_;
+  NormalizedData data_;
+  Rng shuffle_rng_, noise_rng_;
+  PhriModel<float> model_;
+  std::vector<TdAmsGrad<float>> optimizers_;
+  std::vector<int> train_;
+
+  // Step buffers, sized per batch size.
+  Batch batch_;
+  MatrixF obs_, obs_next_, act_;
+  VectorF weight_;
+  StepNoise<float> noise_;
+};
+
+nlohmann::json TrainingJob::identity() const {
+  nlohmann::json config = to_json(config_);
+  config.erase("epochs");  // a job may be resumed to train for more epochs
+  return {{"config", config},
+          {"flags", to_string(flags_)},
+          {"seed", seed_},
+          {"obs_dim", dataset_.obs_dim},
+          {"act_dim", dataset_.act_dim},
+          {"state_dim", config_.state_dim},
+          {"dataset", dataset_fingerprint(dataset_)}};
+}
+
+Status TrainingJob::resume(TrainOutcome& outcome) {
+  Result<ResumeState> state = read_resume_state(state_path());
+  if (!state.ok()) {
+    if (state.status().code() == Status::Code::kNotFound) return Status::Ok();  // fresh start
+    return Status::IoError(state.status().message());
+  }
+  if (state->identity != identity()) {
+    return Status::FailedPrecondition(state_path() +
+                                      ": the resume state belongs to another job (config, "
+                                      "flags, seed or dataset differ)");
+  }
+  std::vector<ParameterRef<float>> params = model_.parameters();
+  Status s = restore_parameters(state->parameters, params);
+  if (!s.ok()) return Status::IoError(state_path() + ": " + s.message());
+  size_t next = 0;
+  for (TdAmsGrad<float>& opt : optimizers_) {
+    const size_t count = opt.parameters().size();
+    if (next + count > state->optimizer.size()) {
+      return Status::IoError(state_path() + ": optimizer state is incomplete");
+    }
+    std::vector<TensorOptimizerState<float>> part(state->optimizer.begin() + next,
+                                                  state->optimizer.begin() + next + count);
+    s = opt.restore(part);
+    if (!s.ok()) return Status::IoError(state_path() + ": " + s.message());
+    next += count;
+  }
+  shuffle_rng_.restore(state->shuffle_rng);
+  noise_rng_.restore(state->noise_rng);
+  outcome.epochs = state->epochs;
+  return Status::Ok();
+}
+
+Status TrainingJob::save_state(const TrainOutcome& outcome, int epoch) {
+  ResumeState state;
+  state.identity = identity();
+  state.epoch = epoch;
+  state.epochs = outcome.epochs;
+  state.parameters = copy_parameters(model_.parameters());
+  for (const TdAmsGrad<float>& opt : optimizers_) {
+    for (TensorOptimizerState<float>& t : opt.state()) state.optimizer.push_back(std::move(t));
+  }
+  state.shuffle_rng = shuffle_rng_.state();
+  state.noise_rng = noise_rng_.state();
+  std::error_code ec;
+  std::filesystem::create_directories(hooks_.state_dir, ec);
+  return write_resume_state(state_path(), state);
+}
+
+void TrainingJob::size_buffers(Index batch) {
+  if (obs_.rows() == batch) return;
+  obs_.resize(batch, data_.obs_dim);
+  obs_next_.resize(batch, data_.obs_dim);
+  act_.resize(batch, data_.act_dim);
+  weight_.resize(batch);
+  noise_.state.resize(batch, config_.state_dim);
+  noise_.action.resize(batch, data_.act_dim);
+}
+
+// ε_s then ε_a, row-major, from the job's noise stream.
+void TrainingJob::draw_noise() {
+  for (Index i = 0; i < noise_.state.size(); ++i) {
+    noise_.state.data()[i] = static_cast<float>(noise_rng_.normal());
+  }
+  for (Index i = 0; i < noise_.action.size(); ++i) {
+    noise_.action.data()[i] = static_cast<float>(noise_rng_.normal());
+  }
+}
+
+void TrainingJob::step_optimizers() {
+  auto step = [this](int m) {
+    optimizers_[m].step();
+    optimizers_[m].zero_grad();
+  };
+  if (hooks_.threads > 1) {
+    tbb::parallel_for(0, kNumModules, step);
+  } else {
+    for (int m = 0; m < kNumModules; ++m) step(m);
+  }
+}
+
+// The batch walked through time, one optimizer step per time step (SPEC §4).
+Status TrainingJob::train_batch(int epoch, long steps_per_epoch, long& step, double& loss_sum) {
+  const int steps = batch_.steps();
+  for (int t = 0; t < steps; ++t) {
+    if (hooks_.cancel != nullptr && hooks_.cancel->load(std::memory_order_relaxed)) {
+      return Status::Cancelled("cancelled at " + at_step(epoch, step + 1));
+    }
+    batch_.observations(t, obs_);
+    batch_.observations(t + 1, obs_next_);
+    batch_.actions(t, act_);
+    batch_.weights(t, weight_);
+    draw_noise();
+    model_.forward(obs_, act_, &noise_);
+    const double loss =
+        model_.loss(obs_next_, act_, weight_, config_.beta1, config_.beta2, config_.beta3);
+    ++step;
+    if (!std::isfinite(loss)) {
+      return Status::FailedPrecondition("the loss became non-finite at " + at_step(epoch, step));
+    }
+    model_.backward_and_advance();
+    step_optimizers();
+    loss_sum += loss;
+    if (hooks_.on_progress) hooks_.on_progress(epoch, step, steps_per_epoch, loss);
+  }
+  return Status::Ok();
+}
+
+Status TrainingJob::train_epoch(int epoch, EpochRecord& record) {
+  const auto start = std::chrono::steady_clock::now();
+  std::vector<int> order = train_;
+  shuffle_indices(order, shuffle_rng_);
+  const auto batches = cut_batches(static_cast<int>(order.size()), config_.batch);
+  long steps_per_epoch = 0;
+  for (const auto& [begin, end] : batches) {
+    int longest = 0;
+    for (int i = begin; i < end; ++i) {
+      longest = std::max(longest, static_cast<int>(data_.obs[order[i]].rows()));
+    }
+    steps_per_epoch += std::max(0, longest - 1);
+  }
+  long step = 0;
+  double loss_sum = 0;
+  for (const auto& [begin, end] : batches) {
+    batch_.assign(data_, order.data() + begin, end - begin);
+    size_buffers(end - begin);
+    model_.begin_batch(end - begin);
+    Status s = train_batch(epoch, steps_per_epoch, step, loss_sum);
+    if (!s.ok()) return s;
+  }
+  record.epoch = epoch;
+  record.loss = step > 0 ? loss_sum / static_cast<double>(step) : kNaN;
+  record.val = evaluate(split_indices(dataset_, "val"), nullptr);
+  record.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return Status::Ok();
+}
+
+// Every trajectory walked with the means (no sampling), in batches of config.batch.
+SplitMetrics TrainingJob::evaluate(const std::vector<int>& indices,
+                                   std::vector<LatentTrajectory>* latents) {
+  ErrorSums sums;
+  const int s_dim = config_.state_dim;
+  for (const auto& [begin, end] : cut_batches(static_cast<int>(indices.size()), config_.batch)) {
+    batch_.assign(data_, indices.data() + begin, end - begin);
+    size_buffers(end - begin);
+    model_.begin_batch(end - begin);
+    const size_t first = latents != nullptr ? latents->size() : 0;
+    if (latents != nullptr) {
+      for (int b = 0; b < batch_.size(); ++b) {
+        const Trajectory& traj = dataset_.trajectories[batch_.trajectory(b)];
+        LatentTrajectory lt;
+        lt.trajectory = batch_.trajectory(b);
+        lt.split = traj.split;
+        lt.labels = traj.labels;
+        lt.states = MatrixF::Zero(std::max<Index>(0, traj.obs.rows() - 1), s_dim);
+        latents->push_back(std::move(lt));
+      }
+    }
+    for (int t = 0; t < batch_.steps(); ++t) {
+      batch_.observations(t, obs_);
+      batch_.observations(t + 1, obs_next_);
+      batch_.actions(t, act_);
+      model_.forward(obs_, act_, nullptr);
+      for (int b = 0; b < batch_.size(); ++b) {
+        if (!batch_.active(b, t)) continue;
+        sums.obs += squared_error(model_.observation_pred(), obs_next_, b);
+        sums.action += squared_error(model_.action_used(), act_, b);
+        sums.policy += squared_error(model_.policy_mean(), act_, b);
+        sums.obs_count += data_.obs_dim;
+        sums.act_count += data_.act_dim;
+        if (latents != nullptr) (*latents)[first + b].states.row(t) = model_.state_mean().row(b);
+      }
+      model_.advance();
+    }
+  }
+  return sums.metrics();
+}
+
+Status TrainingJob::write_checkpoint() {
+  nlohmann::json config = to_json(config_);
+  config["flags"] = to_string(flags_);
+  config["obs_dim"] = dataset_.obs_dim;
+  config["act_dim"] = dataset_.act_dim;
+  config["state_dim"] = config_.state_dim;
+  config["seed"] = seed_;
+  config["normalization"] = normalization_json(dataset_.normalization);
+  SafetensorsFile file = model_checkpoint(model_, config);
+  return write_safetensors(hooks_.checkpoint_path, file);
+}
+
+Result<TrainOutcome> TrainingJob::run() {
+  TrainOutcome outcome;
+  if (hooks_.resume && !hooks_.state_dir.empty()) {
+    Status s = resume(outcome);
+    if (!s.ok()) return s;
+  }
+  for (int epoch = static_cast<int>(outcome.epochs.size()) + 1; epoch <= config_.epochs; ++epoch) {
+    EpochRecord record;
+    Status s = train_epoch(epoch, record);
+    if (!s.ok()) return s;
+    outcome.epochs.push_back(record);
+    if (!hooks_.state_dir.empty()) {
+      s = save_state(outcome, epoch);
+      if (!s.ok()) return s;
+    }
+    if (hooks_.on_epoch) hooks_.on_epoch(record);
+  }
+  // Test metrics, then the latent trajectories of every split with the final model.
+  std::vector<LatentTrajectory> latents;
+  outcome.test = evaluate(split_indices(dataset_, "test"), &latents);
+  evaluate(split_indices(dataset_, "train"), &latents);
+  evaluate(split_indices(dataset_, "val"), &latents);
+  std::vector<int> other;
+  for (size_t i = 0; i < dataset_.trajectories.size(); ++i) {
+    const std::string& split = dataset_.trajectories[i].split;
+    if (split != "train" && split != "val" && split != "test") other.push_back(static_cast<int>(i));
+  }
+  evaluate(other, &latents);
+  std::sort(latents.begin(), latents.end(),
+            [](const LatentTrajectory& a, const LatentTrajectory& b) {
+              return a.trajectory < b.trajectory;
+            });
+  outcome.latents = std::move(latents);
+  if (!hooks_.checkpoint_path.empty()) {
+    Status s = write_checkpoint();
+    if (!s.ok()) return s;
+  }
+  return outcome;
+}
+
+double json_number(const nlohmann::json& j) {
+  return j.is_number() ? j.get<double>() : kNaN;
+}
+
+std::string csv_field(const std::string& s) {
+  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"') out += '"';
+    out += c;
+  }
+  return out + "\"";
+}
+
+}  // namespace
+
+Result<TrainOutcome> train(const Dataset& dataset, const TrainConfig& config, const Flags& flags,
+                           uint64_t seed, const TrainHooks& hooks) {
+  Status s = check_job(dataset, config);
+  if (!s.ok()) return s;
+  TrainHooks local = hooks;
+  local.threads = std::max(1, hooks.threads);
+  Result<TrainOutcome> result = Status::Internal("training did not run");
+  tbb::task_arena arena(local.threads);
+  arena.execute([&] {
+    TrainingJob job(dataset, config, flags, seed, local);
+    result = job.run();
+  });
+  return result;
+}
+
+nlohmann::json to_json(const SplitMetrics& m) {
+  return {{"obs_mse", m.obs_mse}, {"action_mse", m.action_mse}, {"policy_mse", m.policy_mse}};
+}
+
+nlohmann::json to_json(const EpochRecord& r) {
+  return {{"epoch", r.epoch}, {"loss", r.loss}, {"val", to_json(r.val)}, {"seconds", r.seconds}};
+}
+
+Result<SplitMetrics> split_metrics_from_json(const nlohmann::json& j) {
+  if (!j.is_object()) return Status::InvalidArgument("metrics must be an object");
+  for (const char* key : {"obs_mse", "action_mse", "policy_mse"}) {
+    if (!j.contains(key) || !(j[key].is_number() || j[key].is_null())) {
+      return Status::InvalidArgument(std::string("metrics need a number ") + key);
+    }
+  }
+  SplitMetrics m;
+  m.obs_mse = json_number(j["obs_mse"]);
+  m.action_mse = json_number(j["action_mse"]);
+  m.policy_mse = json_number(j["policy_mse"]);
+  return m;
+}
+
+Result<EpochRecord> epoch_record_from_json(const nlohmann::json& j) {
+  if (!j.is_object() || !j.contains("epoch") || !j["epoch"].is_number_integer() ||
+      !j.contains("loss") || !j.contains("val") || !j.contains("seconds")) {
+    return Status::InvalidArgument("an epoch record needs epoch, loss, val and seconds");
+  }
+  Result<SplitMetrics> val = split_metrics_from_json(j["val"]);
+  if (!val.ok()) return val.status();
+  EpochRecord r;
+  r.epoch = j["epoch"].get<int>();
+  r.loss = json_number(j["loss"]);
+  r.val = *val;
+  r.seconds = json_number(j["seconds"]);
+  return r;
+}
+
+nlohmann::json metrics_json(const nlohmann::json& config, const TrainOutcome& outcome) {
+  nlohmann::json epochs = nlohmann::json::array();
+  for (const EpochRecord& r : outcome.epochs) epochs.push_back(to_json(r));
+  return {{"config", config}, {"epochs", epochs}, {"test", to_json(outcome.test)}};
+}
+
+std::string latent_csv(const TrainOutcome& outcome) {
+  std::set<std::string> keys;
+  Index dim = 0;
+  for (const LatentTrajectory& lt : outcome.latents) {
+    for (const auto& [k, v] : lt.labels) keys.insert(k);
+    dim = std::max(dim, lt.states.cols());
+  }
+  std::ostringstream out;
+  out << "trajectory,split";
+  for (const std::string& k : keys) out << ',' << csv_field(k);
+  out << ",step";
+  for (Index k = 0; k < dim; ++k) out << ",s" << k;
+  out << '\n';
+  out.precision(9);  // float32 round trip
+  for (const LatentTrajectory& lt : outcome.latents) {
+    std::string prefix = std::to_string(lt.trajectory) + ',' + csv_field(lt.split);
+    for (const std::string& k : keys) {
+      auto it = lt.labels.find(k);
+      prefix += ',' + (it == lt.labels.end() ? std::string() : csv_field(it->second));
+    }
+    for (Index t = 0; t < lt.states.rows(); ++t) {
+      out << prefix << ',' << t;
+      for (Index k = 0; k < lt.states.cols(); ++k) out << ',' << lt.states(t, k);
+      out << '\n';
+    }
+  }
+  return out.str();
+}
+
+}  // namespace phri

@@ -1,0 +1,302 @@
+#include "phri/trainer.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <filesystem>
+
+#include "engine/periodic_dataset.h"
+#include "phri/checkpoint.h"
+#include "phri/resume_state.h"
+
+// Counts every heap allocation of this executable (operator new and Eigen's aligned buffers
+// both end in malloc), to prove the step loop allocates nothing. Left out under AddressSanitizer,
+// which owns malloc.
+#if !defined(__SANITIZE_ADDRESS__)
+#define PHRI_COUNT_ALLOCATIONS 1
+namespace {
+std::atomic<long> g_allocations{0};
+}
+extern "C" {
+void* __libc_malloc(size_t);
+void* __libc_calloc(size_t, size_t);
+void* __libc_realloc(void*, size_t);
+void* __libc_memalign(size_t, size_t);
+void* malloc(size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_malloc(n);
+}
+void* calloc(size_t n, size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_calloc(n, size);
+}
+void* realloc(void* p, size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_realloc(p, n);
+}
+int posix_memalign(void** out, size_t alignment, size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  *out = __libc_memalign(alignment, n);
+  return *out != nullptr ? 0 : 12;  // ENOMEM
+}
+void* aligned_alloc(size_t alignment, size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_memalign(alignment, n);
+}
+void* memalign(size_t alignment, size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_memalign(alignment, n);
+}
+}
+#endif
+
+namespace phri {
+namespace {
+
+using phri::testing::periodic_dataset;
+
+TrainConfig tiny_config(int epochs) {
+  TrainConfig c;
+  c.epochs = epochs;
+  c.batch = 4;
+  c.lr = 3e-3;
+  c.n_rc = 30;
+  c.hidden = 8;
+  c.history_dim = 4;
+  return c;
+}
+
+std::string temp_dir(const std::string& name) {
+  const std::string dir =
+      ::testing::TempDir() + "trainer_test_" + std::to_string(::getpid()) + "_" + name;
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+void expect_same_metrics(const SplitMetrics& a, const SplitMetrics& b) {
+  EXPECT_EQ(a.obs_mse, b.obs_mse);
+  EXPECT_EQ(a.action_mse, b.action_mse);
+  EXPECT_EQ(a.policy_mse, b.policy_mse);
+}
+
+void expect_same_outcome(const TrainOutcome& a, const TrainOutcome& b) {
+  ASSERT_EQ(a.epochs.size(), b.epochs.size());
+  for (size_t e = 0; e < a.epochs.size(); ++e) {
+    EXPECT_EQ(a.epochs[e].epoch, b.epochs[e].epoch);
+    EXPECT_EQ(a.epochs[e].loss, b.epochs[e].loss) << "epoch " << e + 1;
+    expect_same_metrics(a.epochs[e].val, b.epochs[e].val);
+  }
+  expect_same_metrics(a.test, b.test);
+  ASSERT_EQ(a.latents.size(), b.latents.size());
+  for (size_t i = 0; i < a.latents.size(); ++i) EXPECT_EQ(a.latents[i].states, b.latents[i].states);
+}
+
+TEST(Trainer, RunsEpochsAndReportsEverySplit) {
+  const Dataset d = periodic_dataset(8, 2, 3, 20, 1);
+  long last_step = 0, steps_per_epoch = 0, calls = 0;
+  int epochs_seen = 0;
+  TrainHooks hooks;
+  hooks.on_progress = [&](int epoch, long step, long per_epoch, double loss) {
+    EXPECT_GE(epoch, 1);
+    EXPECT_TRUE(std::isfinite(loss));
+    last_step = step;
+    steps_per_epoch = per_epoch;
+    ++calls;
+  };
+  hooks.on_epoch = [&](const EpochRecord& r) { epochs_seen = r.epoch; };
+  hooks.checkpoint_path = temp_dir("run") + "/checkpoint.safetensors";
+  Result<TrainOutcome> out = train(d, tiny_config(2), Flags{}, 3, hooks);
+  ASSERT_TRUE(out.ok()) << out.status().message();
+  ASSERT_EQ(out->epochs.size(), 2u);
+  EXPECT_EQ(epochs_seen, 2);
+  EXPECT_EQ(steps_per_epoch, 2 * 19);  // two batches of 4, 19 steps each
+  EXPECT_EQ(last_step, steps_per_epoch);
+  EXPECT_EQ(calls, 2 * steps_per_epoch);
+  for (const EpochRecord& r : out->epochs) {
+    EXPECT_TRUE(std::isfinite(r.loss));
+    EXPECT_GT(r.val.obs_mse, 0);
+    EXPECT_GT(r.val.action_mse, 0);
+    EXPECT_GE(r.seconds, 0);
+  }
+  EXPECT_GT(out->test.policy_mse, 0);
+  ASSERT_EQ(out->latents.size(), d.trajectories.size());
+  for (size_t i = 0; i < out->latents.size(); ++i) {
+    EXPECT_EQ(out->latents[i].trajectory, static_cast<int>(i));
+    EXPECT_EQ(out->latents[i].split, d.trajectories[i].split);
+    EXPECT_EQ(out->latents[i].labels, d.trajectories[i].labels);
+    EXPECT_EQ(out->latents[i].states.rows(), 19);
+    EXPECT_EQ(out->latents[i].states.cols(), 3);
+  }
+  Result<SafetensorsFile> ckpt = read_safetensors(hooks.checkpoint_path);
+  ASSERT_TRUE(ckpt.ok());
+  const nlohmann::json meta = nlohmann::json::parse(ckpt->metadata.at("config"));
+  EXPECT_EQ(meta["flags"], "+D+A+C");
+  EXPECT_EQ(meta["seed"], 3);
+  EXPECT_EQ(meta["obs_dim"], 4);
+  EXPECT_EQ(meta["n_rc"], 30);
+  EXPECT_EQ(meta["normalization"]["act_std"].size(), 2u);
+
+  const nlohmann::json j = metrics_json(to_json(tiny_config(2)), *out);
+  EXPECT_EQ(j["epochs"].size(), 2u);
+  EXPECT_EQ(j["epochs"][1]["epoch"], 2);
+  EXPECT_TRUE(j["test"].contains("policy_mse"));
+  const std::string csv = latent_csv(*out);
+  EXPECT_EQ(csv.substr(0, csv.find('\n')), "trajectory,split,arm,motion,speed,step,s0,s1,s2");
+}
+
+TEST(Trainer, SameResultWithOneAndTwoThreads) {
+  const Dataset d = periodic_dataset(6, 2, 2, 16, 2);
+  TrainHooks one, two;
+  one.threads = 1;
+  two.threads = 2;
+  Result<TrainOutcome> a = train(d, tiny_config(2), Flags{}, 7, one);
+  Result<TrainOutcome> b = train(d, tiny_config(2), Flags{}, 7, two);
+  ASSERT_TRUE(a.ok() && b.ok());
+  expect_same_outcome(*a, *b);
+  Result<TrainOutcome> c = train(d, tiny_config(2), Flags{}, 8, one);
+  ASSERT_TRUE(c.ok());
+  EXPECT_NE(a->test.obs_mse, c->test.obs_mse);
+}
+
+TEST(Trainer, ResumeAfterInterruptionGivesTheSameResult) {
+  const Dataset d = periodic_dataset(6, 2, 2, 16, 3);
+  Flags flags;
+  flags.complex_rc = false;
+  TrainHooks plain;
+  Result<TrainOutcome> full = train(d, tiny_config(3), flags, 5, plain);
+  ASSERT_TRUE(full.ok());
+
+  // Interrupted after epoch 1: the cancel flag is raised once its state is on disk.
+  std::atomic<bool> cancel{false};
+  TrainHooks first;
+  first.state_dir = temp_dir("resume");
+  first.cancel = &cancel;
+  first.on_epoch = [&](const EpochRecord& r) {
+    EXPECT_TRUE(std::filesystem::exists(first.state_dir + "/" + kResumeStateFile));
+    if (r.epoch == 1) cancel = true;
+  };
+  Result<TrainOutcome> cut = train(d, tiny_config(3), flags, 5, first);
+  ASSERT_FALSE(cut.ok());
+  EXPECT_EQ(cut.status().code(), Status::Code::kCancelled);
+  EXPECT_NE(cut.status().message().find("epoch 2"), std::string::npos);
+
+  TrainHooks again;
+  again.state_dir = first.state_dir;
+  again.resume = true;
+  again.threads = 2;
+  int first_epoch_run = 0;
+  again.on_progress = [&](int epoch, long, long, double) {
+    if (first_epoch_run == 0) first_epoch_run = epoch;
+  };
+  Result<TrainOutcome> resumed = train(d, tiny_config(3), flags, 5, again);
+  ASSERT_TRUE(resumed.ok()) << resumed.status().message();
+  EXPECT_EQ(first_epoch_run, 2);
+  expect_same_outcome(*full, *resumed);
+
+  // A state of another job is refused.
+  Result<TrainOutcome> other = train(d, tiny_config(3), flags, 6, again);
+  ASSERT_FALSE(other.ok());
+  EXPECT_EQ(other.status().code(), Status::Code::kFailedPrecondition);
+}
+
+TEST(Trainer, CancelStopsBetweenSteps) {
+  const Dataset d = periodic_dataset(4, 1, 1, 12, 4);
+  std::atomic<bool> cancel{false};
+  long steps = 0;
+  TrainHooks hooks;
+  hooks.cancel = &cancel;
+  hooks.on_progress = [&](int, long step, long, double) {
+    steps = step;
+    if (step == 5) cancel = true;
+  };
+  Result<TrainOutcome> out = train(d, tiny_config(3), Flags{}, 1, hooks);
+  ASSERT_FALSE(out.ok());
+  EXPECT_EQ(out.status().code(), Status::Code::kCancelled);
+  EXPECT_EQ(steps, 5);
+}
+
+TEST(Trainer, NonFiniteLossNamesEpochAndStep) {
+  const Dataset d = periodic_dataset(4, 1, 1, 12, 5);
+  TrainConfig c = tiny_config(2);
+  c.lr = 1e30;
+  Result<TrainOutcome> out = train(d, c, Flags{}, 1, TrainHooks{});
+  ASSERT_FALSE(out.ok());
+  EXPECT_EQ(out.status().code(), Status::Code::kFailedPrecondition);
+  EXPECT_NE(out.status().message().find("non-finite at epoch 1, step "), std::string::npos)
+      << out.status().message();
+}
+
+TEST(Trainer, WithoutDTheActionMseIsTheSameForEverySeed) {
+  const Dataset d = periodic_dataset(4, 2, 2, 12, 6);
+  Flags flags;
+  flags.dynamics = false;
+  Result<TrainOutcome> a = train(d, tiny_config(1), flags, 1, TrainHooks{});
+  Result<TrainOutcome> b = train(d, tiny_config(1), flags, 2, TrainHooks{});
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(a->test.action_mse, b->test.action_mse);
+  EXPECT_EQ(a->epochs[0].val.action_mse, b->epochs[0].val.action_mse);
+  EXPECT_NE(a->test.policy_mse, b->test.policy_mse);
+  EXPECT_NE(a->test.obs_mse, b->test.obs_mse);
+}
+
+TEST(Trainer, RefusesJobsThatDoNotFit) {
+  Dataset d = periodic_dataset(2, 1, 1, 10, 7);
+  TrainConfig c = tiny_config(1);
+  c.lr = 0;
+  EXPECT_EQ(train(d, c, Flags{}, 1, TrainHooks{}).status().code(), Status::Code::kInvalidArgument);
+  Dataset no_train = d;
+  for (Trajectory& t : no_train.trajectories) t.split = "test";
+  EXPECT_EQ(train(no_train, tiny_config(1), Flags{}, 1, TrainHooks{}).status().code(),
+            Status::Code::kInvalidArgument);
+  Dataset bad_norm = d;
+  bad_norm.normalization.obs_std.resize(1);
+  EXPECT_EQ(train(bad_norm, tiny_config(1), Flags{}, 1, TrainHooks{}).status().code(),
+            Status::Code::kInvalidArgument);
+}
+
+TEST(Trainer, RaggedTrajectoriesTrain) {
+  Dataset d = periodic_dataset(5, 1, 2, 14, 8);
+  for (int i : {0, 2, 6}) {
+    Trajectory& t = d.trajectories[i];
+    t.obs.conservativeResize(7 + i, Eigen::NoChange);
+    t.act.conservativeResize(7 + i, Eigen::NoChange);
+  }
+  Result<TrainOutcome> out = train(d, tiny_config(1), Flags{}, 1, TrainHooks{});
+  ASSERT_TRUE(out.ok()) << out.status().message();
+  EXPECT_EQ(out->latents[0].states.rows(), 6);
+  EXPECT_EQ(out->latents[1].states.rows(), 13);
+  EXPECT_TRUE(std::isfinite(out->test.obs_mse));
+}
+
+#ifdef PHRI_COUNT_ALLOCATIONS
+TEST(Trainer, StepLoopAllocatesNothingAfterItsFirstStep) {
+  const Dataset d = periodic_dataset(8, 1, 1, 15, 9);
+  for (int threads : {1, 2}) {
+    SCOPED_TRACE(threads);
+    long after_first = -1, allocations = 0, checked = 0;
+    TrainHooks hooks;
+    hooks.threads = threads;
+    hooks.on_progress = [&](int epoch, long step, long, double) {
+      if (epoch != 1) return;
+      const long now = g_allocations.load();
+      if (step == 1) {
+        after_first = now;
+      } else {
+        allocations = now - after_first;
+        ++checked;
+      }
+    };
+    Result<TrainOutcome> out = train(d, tiny_config(1), Flags{}, 1, hooks);
+    ASSERT_TRUE(out.ok());
+    EXPECT_GT(g_allocations.load(), after_first);  // the counter sees what the job allocates
+    EXPECT_EQ(checked, 2 * 14 - 1);                // across both batches of the epoch
+    EXPECT_EQ(allocations, 0);
+  }
+}
+#endif
+
+}  // namespace
+}  // namespace phri
