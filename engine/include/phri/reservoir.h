@@ -1,7 +1,8 @@
 // Reservoir computing modules (SPEC §1): real RC and complex CRC with fixed random sparse
 // weights, updated in batches of B trajectories. Only Re(h) leaves a reservoir; its parameters
 // are never trained and gradients never flow through its state.
-// A Reservoir is immutable after creation; const methods are safe from several threads.
+// A Reservoir is immutable after creation; const methods are safe from several threads
+// (each thread with its own ReservoirState).
 #pragma once
 
 #include <complex>
@@ -9,6 +10,7 @@
 #include <vector>
 
 #include "phri/rng.h"
+#include "phri/status.h"
 #include "phri/tensor.h"
 
 namespace phri {
@@ -27,15 +29,42 @@ struct ReservoirState {
   Matrix<cfloat> h;
   // Zeros for `batch` trajectories of a reservoir of n neurons (h_{-1} = 0).
   void reset(Index batch, Index n);
+
+  // Work space of Reservoir::step (one row's pre-activations and their moduli); sized on the
+  // first step and reused, never part of the state proper.
+  std::vector<cfloat> pre;
+  std::vector<float> mag;
 };
 
 class Reservoir {
  public:
+  // Target spectral radius of w_rc (paper §IV.B).
+  static constexpr double kSpectralRadius = 0.9;
+
   Reservoir() = default;
   // Draws a reservoir by every rule of SPEC §1 (sparsity N^-0.9, dead-input guard, spectral
   // radius 0.9, w_in and b divided by 1+n_in, leak γ with its phase bound).
-  // zero_bias sets b = 0 (the free-response protocol).
+  // zero_bias sets b = 0 (the free-response protocol); b is still drawn, so every other
+  // parameter is the same as without zero_bias. Requires n >= 1 and n_in >= 0.
+  //
+  // Draw order from rng (fixed, so a seed always gives the same weights):
+  //   1. w_in row-major over (i < n_in, j < N): uniform() < p decides a non-zero, whose value is
+  //      uniform(-1,1) (CRC: real part, then imaginary part);
+  //   2. dead-input guard, for each input row i without a non-zero in order: column below(N),
+  //      then the value as in 1;
+  //   3. w_rc row-major over (i, j), as in 1;
+  //   4. b over j, as in 1;
+  //   5. γ over j: |γ| = 1 − uniform() ∈ (0,1]; CRC then φ = uniform()·arccos(|γ|/2).
+  // The spectral radius is computed in double on the drawn values before rounding to float.
   static Reservoir create(int n, int n_in, bool complex, Rng& rng, bool zero_bias = false);
+
+  // A reservoir from stored parameters (a checkpoint, SPEC §6): entries in any order, each
+  // (row, col) at most once; b and gamma of size n. No rescaling is applied. InvalidArgument
+  // when an index is out of range, repeated, or a size does not match.
+  static Result<Reservoir> from_parameters(int n, int n_in, bool complex,
+                                           std::vector<SparseEntry> w_in,
+                                           std::vector<SparseEntry> w_rc, std::vector<cfloat> b,
+                                           std::vector<cfloat> gamma);
 
   int size() const { return n_; }
   int input_dim() const { return n_in_; }
@@ -54,6 +83,10 @@ class Reservoir {
   const std::vector<cfloat>& gamma() const { return gamma_; }
 
  private:
+  void build_columns();
+  template <bool kComplex>
+  void step_rows(const MatrixF& u, ReservoirState& state) const;
+
   int n_ = 0;
   int n_in_ = 0;
   bool complex_ = false;
@@ -62,6 +95,16 @@ class Reservoir {
   // Column-compressed copies for the update (per target neuron j, its sources).
   std::vector<int32_t> rc_start_, rc_src_, in_start_, in_src_;
   std::vector<cfloat> rc_val_, in_val_;
+  std::vector<cfloat> one_minus_gamma_;
 };
+
+// The phase-amplitude activation of CRC, tanh(|x|)·e^{i·arg x}, with act(0) = 0.
+cfloat phase_amplitude_tanh(cfloat x);
+
+// Largest |eigenvalue| of the n×n sparse matrix given by its entries (complex spectrum), in
+// double. Computed per strongly connected component of the sparsity graph: the spectrum is the
+// union of the spectra of the SCCs' diagonal blocks, and an SCC of one node without a self loop
+// contributes 0. Entries must have distinct (row, col) within [0, n).
+double spectral_radius(int n, const std::vector<SparseEntry>& entries);
 
 }  // namespace phri
