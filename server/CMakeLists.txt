@@ -2,12 +2,14 @@
 file(GLOB PHRI_SERVER_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/*.cc ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc)
 list(FILTER PHRI_SERVER_SOURCES EXCLUDE REGEX ".*/main\\.cc$")
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 add_library(phri_server STATIC ${PHRI_SERVER_SOURCES})
 target_include_directories(phri_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(phri_server PUBLIC
   PHRI_SOURCE_DIR="${PROJECT_SOURCE_DIR}" PHRI_VERSION="${PROJECT_VERSION}")
 target_link_libraries(phri_server
-  PUBLIC phri_engine CLI11::CLI11 PkgConfig::SQLITE3 PkgConfig::LIBARCHIVE Threads::Threads)
+  PUBLIC phri_engine CLI11::CLI11 PkgConfig::SQLITE3 PkgConfig::LIBARCHIVE PkgConfig::HTTPLIB
+  Threads::Threads)
 add_executable(phri main.cc)
 target_link_libraries(phri PRIVATE phri_server)
 set_target_properties(phri PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

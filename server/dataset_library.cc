@@ -1,0 +1,125 @@
+#include "dataset_library.h"
+
+#include <unistd.h>
+
+#include <filesystem>
+
+#include "clock.h"
+#include "file_io.h"
+
+namespace phri::server {
+namespace {
+
+namespace fs = std::filesystem;
+
+}  // namespace
+
+DatasetRecord describe_dataset(const Dataset& dataset) {
+  DatasetRecord r;
+  r.name = dataset.name;
+  r.dt = dataset.dt;
+  r.obs_dim = dataset.obs_dim;
+  r.act_dim = dataset.act_dim;
+  r.trajectories = static_cast<int>(dataset.trajectories.size());
+  r.splits = {{"train", 0}, {"val", 0}, {"test", 0}};
+  for (const Trajectory& t : dataset.trajectories) {
+    r.splits[t.split] = r.splits.value(t.split, 0) + 1;
+  }
+  return r;
+}
+
+DatasetLibrary::DatasetLibrary(Store& store, std::string data_dir)
+    : store_(store), data_dir_(std::move(data_dir)) {}
+
+std::string DatasetLibrary::folder(int64_t id) const {
+  return (fs::path(data_dir_) / "datasets" / std::to_string(id)).string();
+}
+
+std::string DatasetLibrary::temp_path(const std::string& stem) {
+  uint64_t n;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    n = ++temp_counter_;
+  }
+  return (fs::path(data_dir_) / "tmp" /
+          (stem + "-" + std::to_string(::getpid()) + "-" + std::to_string(n)))
+      .string();
+}
+
+Status DatasetLibrary::clear_temp() {
+  const std::string tmp = (fs::path(data_dir_) / "tmp").string();
+  Status s = remove_all(tmp);
+  if (!s.ok()) return s;
+  return make_dirs(tmp);
+}
+
+Result<DatasetRecord> DatasetLibrary::insert(const std::string& staged, const Dataset& dataset,
+                                             const std::string& source,
+                                             const nlohmann::json& params) {
+  DatasetRecord record = describe_dataset(dataset);
+  record.source = source;
+  record.params = params;
+  record.created_at = unix_now();
+  Status s = make_dirs((fs::path(data_dir_) / "datasets").string());
+  if (!s.ok()) return s;
+  // The folder is renamed into place inside the row's transaction: a crash leaves either both
+  // or a folder without a row, which the next dataset of that id replaces.
+  Result<int64_t> id = store_.insert_dataset(record, [&](int64_t new_id) {
+    const std::string target = folder(new_id);
+    Status r = remove_all(target);
+    if (!r.ok()) return r;
+    return rename_durable(staged, target);
+  });
+  if (!id.ok()) {
+    remove_all(staged);
+    return id.status();
+  }
+  record.id = *id;
+  return record;
+}
+
+Result<DatasetRecord> DatasetLibrary::add(const Dataset& dataset, const std::string& source,
+                                          const nlohmann::json& params) {
+  const std::string staged = temp_path("dataset");
+  Status s = make_dirs(staged);
+  if (s.ok()) s = write_dataset(dataset, staged);
+  if (!s.ok()) {
+    remove_all(staged);
+    return s;
+  }
+  return insert(staged, dataset, source, params);
+}
+
+Result<DatasetRecord> DatasetLibrary::add_folder(const std::string& folder, const Dataset& dataset,
+                                                 const nlohmann::json& params) {
+  return insert(folder, dataset, "import", params);
+}
+
+Result<std::shared_ptr<const Dataset>> DatasetLibrary::load(int64_t id) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    for (auto it = cache_.begin(); it != cache_.end(); ++it) {
+      if (it->first == id) {
+        cache_.splice(cache_.begin(), cache_, it);
+        return cache_.front().second;
+      }
+    }
+  }
+  Result<DatasetRecord> row = store_.dataset(id);
+  if (!row.ok()) return row.status();
+  Result<Dataset> read = read_dataset(folder(id));
+  if (!read.ok()) {
+    return Status::Internal("dataset " + std::to_string(id) +
+                            " cannot be read from the data folder: " + read.status().message());
+  }
+  auto shared = std::make_shared<const Dataset>(std::move(*read));
+  std::lock_guard<std::mutex> lock(mu_);
+  for (const auto& [cached_id, cached] : cache_) {
+    if (cached_id == id) return cached;  // loaded meanwhile by another thread
+  }
+  cache_.emplace_front(id, shared);
+  if (cache_.size() > kCached) cache_.pop_back();
+  return shared;
+}
+
+}  // namespace phri::server

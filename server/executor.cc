@@ -1,0 +1,298 @@
+#include "executor.h"
+
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <iostream>
+
+#include "clock.h"
+#include "file_io.h"
+#include "phri/train_config.h"
+#include "phri/trainer.h"
+
+namespace phri::server {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+// Training yields the CPU to the HTTP threads (nice 10 weighs about a tenth of nice 0).
+constexpr int kTrainingNice = 10;
+// How often a running job writes its progress and throughput.
+constexpr auto kProgressPeriod = std::chrono::milliseconds(500);
+
+void lower_thread_priority() {
+  const pid_t tid = static_cast<pid_t>(::syscall(SYS_gettid));
+  if (::getpriority(PRIO_PROCESS, static_cast<id_t>(tid)) < kTrainingNice) {
+    ::setpriority(PRIO_PROCESS, static_cast<id_t>(tid), kTrainingNice);
+  }
+}
+
+Result<TrainConfig> job_config(const JobRecord& job) {
+  Result<TrainConfig> config = preset_config("paper");
+  if (!config.ok()) return config;
+  Status s = apply_json(*config, job.config);
+  if (!s.ok()) return s;
+  return config;
+}
+
+// Σ (T − 1) over the training trajectories: the sample-steps of one epoch.
+double epoch_sample_steps(const Dataset& dataset) {
+  double n = 0;
+  for (const Trajectory& t : dataset.trajectories) {
+    if (t.split == "train" && t.obs.rows() > 1) n += static_cast<double>(t.obs.rows() - 1);
+  }
+  return n;
+}
+
+void log_job(int64_t id, const std::string& what) {
+  std::cerr << "phri: job " << id << " " << what << "\n";
+}
+
+}  // namespace
+
+Executor::Executor(Store& store, DatasetLibrary& datasets, Telemetry& telemetry, Options options)
+    : store_(store), datasets_(datasets), telemetry_(telemetry), options_(std::move(options)) {}
+
+Executor::~Executor() {
+  shutdown();
+}
+
+std::string Executor::job_folder(int64_t job_id) const {
+  return (fs::path(options_.data_dir) / "jobs" / std::to_string(job_id)).string();
+}
+
+std::string Executor::checkpoint_path(int64_t job_id) const {
+  return (fs::path(job_folder(job_id)) / "model.safetensors").string();
+}
+
+int Executor::busy_slots() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return busy_;
+}
+
+Status Executor::start() {
+  Result<int64_t> requeued = store_.requeue_running();
+  if (!requeued.ok()) return requeued.status();
+  if (*requeued > 0) {
+    std::cerr << "phri: " << *requeued << " job(s) interrupted earlier go back to the queue\n";
+  }
+  // TBB's worker pool must hold a thread per slot beside the threads that only wait.
+  parallelism_ = std::make_unique<tbb::global_control>(
+      tbb::global_control::max_allowed_parallelism,
+      std::max<size_t>(
+          static_cast<size_t>(options_.slots) + 1,
+          tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)));
+  arena_ = std::make_unique<tbb::task_arena>(options_.slots, /*reserved_for_masters=*/0);
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    started_ = true;
+  }
+  dispatcher_ = std::thread([this] { dispatch_loop(); });
+  return Status::Ok();
+}
+
+void Executor::notify() {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    wake_ = true;
+  }
+  cv_.notify_all();
+}
+
+void Executor::dispatch_loop() {
+  std::unique_lock<std::mutex> lock(mu_);
+  while (!stopping_) {
+    if (busy_ >= options_.slots) {
+      cv_.wait(lock, [this] { return stopping_ || busy_ < options_.slots; });
+      continue;
+    }
+    // Claimed under mu_, so that a cancel sees the job either queued or running.
+    Result<std::optional<JobRecord>> next = store_.claim_next_job(unix_now());
+    if (!next.ok()) {
+      std::cerr << "phri: cannot read the queue: " << next.status().message() << "\n";
+      cv_.wait_for(lock, std::chrono::seconds(1), [this] { return stopping_; });
+      continue;
+    }
+    if (!next->has_value()) {
+      // Polling as well as waiting: a job queued by another path is never left behind.
+      cv_.wait_for(lock, std::chrono::seconds(1), [this] { return stopping_ || wake_; });
+      wake_ = false;
+      continue;
+    }
+    JobRecord job = std::move(**next);
+    auto running = std::make_shared<Running>();
+    running_[job.id] = running;
+    ++busy_;
+    arena_->enqueue([this, job, running] { run(job, running); });
+  }
+}
+
+void Executor::run(const JobRecord& job, const std::shared_ptr<Running>& running) {
+  lower_thread_priority();
+  log_job(job.id, "started (" + job.condition + ", seed " + std::to_string(job.seed) +
+                      (job.attempts > 1 ? ", resuming" : "") + ")");
+  Result<TrainOutcome> outcome = Status::Internal("not run");
+  try {
+    Result<std::shared_ptr<const Dataset>> dataset = datasets_.load(job.dataset_id);
+    Result<TrainConfig> config = job_config(job);
+    Result<Flags> flags = parse_flags(job.condition);
+    if (!dataset.ok()) {
+      outcome = dataset.status();
+    } else if (!config.ok()) {
+      outcome = config.status();
+    } else if (!flags.ok()) {
+      outcome = flags.status();
+    } else {
+      const std::string folder = job_folder(job.id);
+      Status s = make_dirs(folder);
+      if (!s.ok()) {
+        outcome = s;
+      } else {
+        const double per_epoch = epoch_sample_steps(**dataset);
+        const int epochs = config->epochs;
+        Clock::time_point last_write = Clock::now();
+        double unreported = 0;
+        TrainHooks hooks;
+        hooks.cancel = &running->cancel;
+        hooks.state_dir = (fs::path(folder) / "state").string();
+        hooks.resume = true;
+        hooks.checkpoint_path = (fs::path(folder) / "model.safetensors.partial").string();
+        hooks.threads = 1;
+        hooks.on_progress = [&](int epoch, long step, long steps_per_epoch, double) {
+          if (steps_per_epoch > 0) unreported += per_epoch / static_cast<double>(steps_per_epoch);
+          const Clock::time_point now = Clock::now();
+          if (now - last_write < kProgressPeriod) return;
+          last_write = now;
+          telemetry_.add_sample_steps(unreported);
+          unreported = 0;
+          const double within = steps_per_epoch > 0 ? static_cast<double>(step + 1) /
+                                                          static_cast<double>(steps_per_epoch)
+                                                    : 0.0;
+          const double progress = (epoch - 1 + std::min(1.0, within)) / epochs;
+          store_.update_progress(job.id, std::min(0.999, std::max(0.0, progress)));
+        };
+        hooks.on_epoch = [&](const EpochRecord& record) {
+          telemetry_.add_sample_steps(unreported);
+          unreported = 0;
+          Status r = store_.record_epoch(
+              job.id, record, std::min(0.999, static_cast<double>(record.epoch) / epochs));
+          if (!r.ok()) log_job(job.id, "cannot record epoch: " + r.message());
+        };
+        outcome = train(**dataset, *config, *flags, job.seed, hooks);
+      }
+    }
+  } catch (const std::exception& e) {
+    outcome = Status::Internal(std::string("training stopped: ") + e.what());
+  }
+  settle(job.id, outcome, *running);
+}
+
+void Executor::settle(int64_t job_id, const Result<TrainOutcome>& outcome, const Running& running) {
+  Status s;
+  std::string etag;
+  if (outcome.ok()) {
+    const std::string partial = checkpoint_path(job_id) + ".partial";
+    s = rename_durable(partial, checkpoint_path(job_id));
+    if (s.ok()) {
+      Result<std::string> digest = file_digest(checkpoint_path(job_id));
+      if (digest.ok())
+        etag = *digest;
+      else
+        s = digest.status();
+    }
+  }
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    const double now = unix_now();
+    std::string what;
+    if (outcome.ok() && s.ok()) {
+      s = store_.finish_succeeded(job_id, *outcome, etag, now);
+      what = "succeeded";
+    } else if (outcome.ok()) {
+      s = store_.finish_failed(job_id, "cannot keep the checkpoint: " + s.message(), now);
+      what = "failed";
+    } else if (outcome.status().code() == Status::Code::kCancelled && running.requeue) {
+      s = store_.requeue(job_id);
+      what = "stopped; it resumes at the next start";
+    } else if (outcome.status().code() == Status::Code::kCancelled) {
+      s = store_.finish_cancelled(job_id, now);
+      what = "cancelled";
+    } else {
+      s = store_.finish_failed(job_id, outcome.status().message(), now);
+      what = "failed: " + outcome.status().message();
+    }
+    if (!s.ok()) what += " (not recorded: " + s.message() + ")";
+    log_job(job_id, what);
+    running_.erase(job_id);
+    --busy_;
+    // Under the lock: once busy_ is 0 a shutdown may return and the executor go away.
+    cv_.notify_all();
+  }
+}
+
+Result<JobState> Executor::cancel(int64_t job_id) {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = running_.find(job_id);
+  if (it != running_.end()) {
+    it->second->cancel = true;
+    return JobState::kRunning;
+  }
+  Result<bool> cancelled = store_.cancel_if_queued(job_id, unix_now());
+  if (!cancelled.ok()) return cancelled.status();
+  if (*cancelled) return JobState::kCancelled;
+  Result<JobRecord> job = store_.job(job_id);
+  if (!job.ok()) return job.status();
+  return Status::FailedPrecondition("job " + std::to_string(job_id) + " has already " +
+                                    (job->state == JobState::kSucceeded ? "succeeded"
+                                     : job->state == JobState::kFailed  ? "failed"
+                                                                        : "been cancelled"))
+      .with_field("id");
+}
+
+Status Executor::retry(int64_t job_id) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (running_.count(job_id)) {
+      return Status::FailedPrecondition("job " + std::to_string(job_id) + " is running")
+          .with_field("id");
+    }
+    Result<JobRecord> job = store_.job(job_id);
+    if (!job.ok()) return job.status();
+    if (job->state != JobState::kFailed && job->state != JobState::kCancelled) {
+      return Status::FailedPrecondition("job " + std::to_string(job_id) + " is " +
+                                        to_string(job->state) +
+                                        "; only failed or cancelled jobs can be retried")
+          .with_field("id");
+    }
+    Status s = remove_all(job_folder(job_id));
+    if (!s.ok()) return s;
+    Result<bool> reset = store_.reset_for_retry(job_id);
+    if (!reset.ok()) return reset.status();
+    wake_ = true;
+  }
+  cv_.notify_all();
+  return Status::Ok();
+}
+
+void Executor::shutdown() {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (!started_) return;
+    started_ = false;
+    stopping_ = true;
+    for (auto& [id, running] : running_) {
+      running->requeue = true;
+      running->cancel = true;
+    }
+  }
+  cv_.notify_all();
+  if (dispatcher_.joinable()) dispatcher_.join();
+  std::unique_lock<std::mutex> lock(mu_);
+  cv_.wait(lock, [this] { return busy_ == 0; });
+}
+
+}  // namespace phri::server

@@ -1,0 +1,37 @@
+// The API's error answers (SPEC §8): {"error": {"code", "message", "field"}} with a 4xx status
+// for anything the client got wrong, 5xx only for faults of the server itself.
+// Plain values; safe to copy between threads.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+
+#include "phri/status.h"
+
+namespace phri::server {
+
+struct ApiError {
+  int status = 400;
+  std::string code;     // e.g. "unknown_field", "wrong_type", "out_of_range", "not_found"
+  std::string message;  // one sentence for a person
+  std::string field;    // the request field it is about ("config.lr", "id"); empty: none
+
+  // 400 invalid_json, unknown_field, wrong_type, out_of_range, missing_field, invalid_argument.
+  static ApiError bad_request(std::string code, std::string message, std::string field = "");
+  static ApiError not_found(std::string message, std::string field = "id");
+  // 409: the resource is not in a state that allows the request.
+  static ApiError conflict(std::string message, std::string field = "");
+  static ApiError payload_too_large(size_t limit);
+  static ApiError unauthorized();
+  // From an engine or store Status: InvalidArgument 400, NotFound 404, FailedPrecondition and
+  // Cancelled 409; IoError and Internal are the server's faults, 500.
+  static ApiError from(const Status& status);
+};
+
+// An answer that may be an error: nullopt means go on.
+using Refusal = std::optional<ApiError>;
+
+nlohmann::json to_json(const ApiError& error);
+
+}  // namespace phri::server

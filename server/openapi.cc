@@ -1,0 +1,477 @@
+#include "openapi.h"
+
+#include <cctype>
+#include <map>
+
+namespace phri::server {
+namespace {
+
+using nlohmann::json;
+
+json ref(const std::string& schema) {
+  return {{"$ref", "#/components/schemas/" + schema}};
+}
+
+json list_of(const std::string& schema) {
+  return {
+      {"type", "object"},
+      {"required", {"items", "total"}},
+      {"properties",
+       {{"items", {{"type", "array"}, {"items", ref(schema)}}}, {"total", {{"type", "integer"}}}}}};
+}
+
+json json_body(const json& schema) {
+  return {{"application/json", {{"schema", schema}}}};
+}
+
+json answer(const std::string& description, const json& content = nullptr) {
+  json a = {{"description", description}};
+  if (!content.is_null()) a["content"] = content;
+  return a;
+}
+
+json error_answer(const std::string& description) {
+  return answer(description, json_body(ref("Error")));
+}
+
+json path_param(const std::string& name, const std::string& description) {
+  return {{"name", name},
+          {"in", "path"},
+          {"required", true},
+          {"description", description},
+          {"schema", {{"type", "integer"}, {"minimum", name == "index" ? 0 : 1}}}};
+}
+
+json query_param(const std::string& name, const json& schema, const std::string& description) {
+  return {{"name", name}, {"in", "query"}, {"description", description}, {"schema", schema}};
+}
+
+json paging() {
+  return json::array(
+      {query_param("limit",
+                   {{"type", "integer"}, {"minimum", 1}, {"maximum", 500}, {"default", 50}},
+                   "page size"),
+       query_param("offset", {{"type", "integer"}, {"minimum", 0}, {"default", 0}},
+                   "items to skip")});
+}
+
+json state_enum() {
+  return {{"type", "string"}, {"enum", {"queued", "running", "succeeded", "failed", "cancelled"}}};
+}
+
+json number() {
+  return {{"type", "number"}};
+}
+json integer() {
+  return {{"type", "integer"}};
+}
+json string() {
+  return {{"type", "string"}};
+}
+json nullable(json schema) {
+  schema["nullable"] = true;
+  return schema;
+}
+json object(const json& properties, const json& required = json::array()) {
+  json o = {{"type", "object"}, {"properties", properties}};
+  if (!required.empty()) o["required"] = required;
+  return o;
+}
+json array_of(const json& items) {
+  return {{"type", "array"}, {"items", items}};
+}
+json stat() {
+  return object({{"mean", number()}, {"median", number()}, {"std", number()}});
+}
+
+json schemas() {
+  json config = object({{"epochs", integer()},
+                        {"batch", integer()},
+                        {"lr", number()},
+                        {"n_rc", integer()},
+                        {"hidden", integer()},
+                        {"history_dim", integer()},
+                        {"beta1", number()},
+                        {"beta2", number()},
+                        {"beta3", number()},
+                        {"optimizer", {{"type", "string"}, {"enum", {"td-amsgrad", "adam"}}}},
+                        {"opt_beta1", number()},
+                        {"opt_beta2", number()},
+                        {"opt_eps", number()},
+                        {"opt_k_dof", number()},
+                        {"opt_decay", number()}});
+  config["additionalProperties"] = false;
+  json condition = {{"type", "string"}, {"pattern", "^[+-]D[+-]A[+-]C$"}, {"example", "+D+A+C"}};
+  json metrics =
+      object({{"obs_mse", number()}, {"action_mse", number()}, {"policy_mse", number()}});
+  json s;
+  s["Error"] = object(
+      {{"error", object({{"code", string()}, {"message", string()}, {"field", nullable(string())}},
+                        {"code", "message", "field"})}},
+      {"error"});
+  s["Config"] = config;
+  s["SplitMetrics"] = metrics;
+  s["DatasetCreate"] = object(
+      {{"name", {{"type", "string"}, {"maxLength", 100}, {"default", "rope"}}},
+       {"simulator",
+        object({{"seed", {{"type", "integer"}, {"minimum", 0}, {"default", 1}}},
+                {"per_condition",
+                 {{"type", "array"},
+                  {"items", integer()},
+                  {"minItems", 3},
+                  {"maxItems", 3},
+                  {"default", {11, 3, 3}},
+                  {"description", "trajectories per condition: [train, val, test]"}}},
+                {"steps",
+                 {{"type", "integer"}, {"minimum", 2}, {"maximum", 100000}, {"default", 900}}}})}},
+      {"simulator"});
+  s["DatasetCreate"]["additionalProperties"] = false;
+  s["Dataset"] =
+      object({{"id", integer()},
+              {"name", string()},
+              {"source", {{"type", "string"}, {"enum", {"simulator", "import"}}}},
+              {"simulator", nullable({{"type", "object"}})},
+              {"dt", number()},
+              {"obs_dim", integer()},
+              {"act_dim", integer()},
+              {"trajectories", integer()},
+              {"splits", object({{"train", integer()}, {"val", integer()}, {"test", integer()}})},
+              {"created_at", {{"type", "string"}, {"format", "date-time"}}}});
+  s["TrajectorySummary"] = object({{"index", integer()},
+                                   {"file", string()},
+                                   {"split", string()},
+                                   {"labels", {{"type", "object"}}},
+                                   {"steps", integer()}});
+  s["Trajectory"] = s["TrajectorySummary"];
+  s["Trajectory"]["properties"]["obs"] = array_of(array_of(number()));
+  s["Trajectory"]["properties"]["act"] = array_of(array_of(number()));
+  s["SweepCreate"] = object(
+      {{"name", {{"type", "string"}, {"maxLength", 100}, {"default", "sweep"}}},
+       {"dataset_id", integer()},
+       {"preset",
+        {{"type", "string"}, {"enum", {"paper", "quick", "smoke"}}, {"default", "quick"}}},
+       {"conditions",
+        {{"type", "array"},
+         {"items", condition},
+         {"minItems", 1},
+         {"maxItems", 8},
+         {"description", "default: all 8"}}},
+       {"seeds", {{"type", "array"}, {"items", integer()}, {"minItems", 1}, {"maxItems", 1000}}},
+       {"num_seeds",
+        {{"type", "integer"},
+         {"minimum", 1},
+         {"maximum", 1000},
+         {"description",
+          "seeds 0 … n-1; default: the preset's count (paper 20, quick 2, smoke 1)"}}},
+       {"config", ref("Config")}},
+      {"dataset_id"});
+  s["SweepCreate"]["additionalProperties"] = false;
+  json counts = object({{"queued", integer()},
+                        {"running", integer()},
+                        {"succeeded", integer()},
+                        {"failed", integer()},
+                        {"cancelled", integer()},
+                        {"total", integer()}});
+  s["Sweep"] = object({{"id", integer()},
+                       {"name", string()},
+                       {"dataset_id", integer()},
+                       {"preset", string()},
+                       {"config", ref("Config")},
+                       {"overrides", {{"type", "object"}}},
+                       {"conditions", array_of(condition)},
+                       {"seeds", array_of(integer())},
+                       {"state", state_enum()},
+                       {"counts", counts},
+                       {"progress", {{"type", "number"}, {"minimum", 0}, {"maximum", 1}}},
+                       {"eta_seconds", nullable(number())},
+                       {"jobs", array_of(integer())},
+                       {"created_at", string()},
+                       {"started_at", nullable(string())},
+                       {"finished_at", nullable(string())}});
+  s["Job"] = object({{"id", integer()},
+                     {"sweep_id", integer()},
+                     {"dataset_id", integer()},
+                     {"condition", condition},
+                     {"seed", integer()},
+                     {"state", state_enum()},
+                     {"progress", number()},
+                     {"epoch", integer()},
+                     {"epochs", integer()},
+                     {"error", nullable(string())},
+                     {"attempts", integer()},
+                     {"config", ref("Config")},
+                     {"test", nullable(ref("SplitMetrics"))},
+                     {"checkpoint", {{"type", "boolean"}}},
+                     {"created_at", string()},
+                     {"started_at", nullable(string())},
+                     {"finished_at", nullable(string())}});
+  s["Epoch"] = object({{"epoch", integer()},
+                       {"loss", number()},
+                       {"val", ref("SplitMetrics")},
+                       {"seconds", number()}});
+  s["Metrics"] = object({{"job_id", integer()},
+                         {"epochs", array_of(ref("Epoch"))},
+                         {"test", nullable(ref("SplitMetrics"))}});
+  s["Latent"] =
+      object({{"job_id", integer()},
+              {"state_dim", integer()},
+              {"trajectories", array_of(object({{"trajectory", integer()},
+                                                {"split", string()},
+                                                {"labels", {{"type", "object"}}},
+                                                {"states", array_of(array_of(number()))}}))}});
+  s["Table"] = object({{"rows", array_of(object({{"condition", condition},
+                                                 {"n", integer()},
+                                                 {"action_mse", stat()},
+                                                 {"obs_mse", stat()},
+                                                 {"policy_mse", stat()},
+                                                 {"p_action", nullable(number())},
+                                                 {"p_obs", nullable(number())}}))},
+                       {"best", {{"type", "object"}}}});
+  json series = object({{"mean", array_of(number())}, {"std", array_of(number())}});
+  s["Curves"] = object({{"conditions", array_of(object({{"condition", condition},
+                                                        {"epochs", array_of(integer())},
+                                                        {"n", array_of(integer())},
+                                                        {"action_mse", series},
+                                                        {"obs_mse", series},
+                                                        {"policy_mse", series}}))}});
+  s["Separability"] = object({{"conditions", array_of({{"type", "object"}})}});
+  s["FreeResponse"] = object({{"kind", string()},
+                              {"n", integer()},
+                              {"traces", array_of(array_of(number()))},
+                              {"frequencies", {{"type", "object"}}},
+                              {"spectrum_input", array_of(array_of(number()))},
+                              {"spectrum_free", array_of(array_of(number()))},
+                              {"rms_input", number()},
+                              {"rms_free", number()},
+                              {"ratio", number()}});
+  s["Health"] = object({{"status", string()}, {"version", string()}});
+  return s;
+}
+
+// Per route: summary, parameters, request body, success status and content.
+struct Operation {
+  std::string summary;
+  json parameters = json::array();
+  json request = nullptr;  // the requestBody content map
+  int status = 200;
+  std::string description = "OK";
+  json content = nullptr;
+  std::vector<int> errors = {400, 404};
+};
+
+std::map<std::string, Operation> operations() {
+  const json id = path_param("id", "the resource's id");
+  const json none = json::array();
+  std::map<std::string, Operation> ops;
+  ops["GET /api/v1/health"] = {"Liveness and version",   none, nullptr, 200, "OK",
+                               json_body(ref("Health")), {}};
+  ops["GET /api/v1/openapi.json"] = {
+      "This document", none, nullptr, 200, "OK", json_body({{"type", "object"}}), {}};
+  ops["GET /api/v1/datasets"] = {
+      "List datasets", paging(), nullptr, 200, "OK", json_body(list_of("Dataset")), {400}};
+  ops["POST /api/v1/datasets"] = {"Simulate a dataset (SPEC §7)",
+                                  none,
+                                  json_body(ref("DatasetCreate")),
+                                  201,
+                                  "Created",
+                                  json_body(ref("Dataset")),
+                                  {400, 401, 413}};
+  ops["POST /api/v1/datasets/import"] = {
+      "Import a SPEC §7 folder sent as a .tar.gz body",
+      json::array({query_param("name", string(), "the dataset's name (default: the manifest's)")}),
+      {{"application/gzip", {{"schema", {{"type", "string"}, {"format", "binary"}}}}}},
+      201,
+      "Created",
+      json_body(ref("Dataset")),
+      {400, 401, 413, 415}};
+  ops["GET /api/v1/datasets/{id}"] = {"One dataset", json::array({id}),        nullptr, 200,
+                                      "OK",          json_body(ref("Dataset"))};
+  json with_paging = paging();
+  with_paging.insert(with_paging.begin(), id);
+  ops["GET /api/v1/datasets/{id}/trajectories"] = {
+      "The dataset's trajectories",           with_paging, nullptr, 200, "OK",
+      json_body(list_of("TrajectorySummary"))};
+  const json traj = json::array({id, path_param("index", "the trajectory's index, from 0")});
+  ops["GET /api/v1/datasets/{id}/trajectories/{index}"] = {
+      "One trajectory in raw units", traj, nullptr, 200, "OK", json_body(ref("Trajectory"))};
+  ops["GET /api/v1/datasets/{id}/trajectories/{index}.csv"] = {
+      "The trajectory's CSV file as imported or simulated",
+      traj,
+      nullptr,
+      200,
+      "OK",
+      {{"text/csv", {{"schema", string()}}}}};
+  ops["GET /api/v1/sweeps"] = {
+      "List sweeps", paging(), nullptr, 200, "OK", json_body(list_of("Sweep")), {400}};
+  ops["GET /api/v1/sweeps"].parameters.push_back(
+      query_param("state", state_enum(), "only sweeps in this state"));
+  ops["POST /api/v1/sweeps"] = {
+      "Create a sweep: one job per condition × seed",
+      json::array({{{"name", "Idempotency-Key"},
+                    {"in", "header"},
+                    {"description", "a retried POST with the same key returns the same sweep"},
+                    {"schema", {{"type", "string"}, {"maxLength", 200}}}}}),
+      json_body(ref("SweepCreate")),
+      201,
+      "Created (or replayed, with Idempotent-Replayed: true)",
+      json_body(ref("Sweep")),
+      {400, 401, 404, 409, 413}};
+  ops["GET /api/v1/sweeps/{id}"] = {"One sweep with counts, progress and ETA",
+                                    json::array({id}),
+                                    nullptr,
+                                    200,
+                                    "OK",
+                                    json_body(ref("Sweep"))};
+  ops["GET /api/v1/sweeps/{id}/table"] = {"The SPEC §5 table over the succeeded jobs",
+                                          json::array({id}),
+                                          nullptr,
+                                          200,
+                                          "OK",
+                                          json_body(ref("Table"))};
+  ops["GET /api/v1/sweeps/{id}/curves"] = {"Validation curves per condition, mean ± std",
+                                           json::array({id}),
+                                           nullptr,
+                                           200,
+                                           "OK",
+                                           json_body(ref("Curves"))};
+  ops["GET /api/v1/sweeps/{id}/separability"] = {
+      "Silhouette by condition and k-NN accuracy of motion, arm and speed",
+      json::array({id}),
+      nullptr,
+      200,
+      "OK",
+      json_body(ref("Separability"))};
+  ops["POST /api/v1/sweeps/{id}/cancel"] = {
+      "Cancel every job not finished", json::array({id}), nullptr, 200, "OK",
+      json_body(ref("Sweep")),         {401, 404}};
+  json jobs_params = paging();
+  jobs_params.push_back(query_param("sweep_id", integer(), "only this sweep's jobs"));
+  jobs_params.push_back(query_param("state", state_enum(), "only jobs in this state"));
+  ops["GET /api/v1/jobs"] = {"List jobs", jobs_params, nullptr,
+                             200,         "OK",        json_body(list_of("Job"))};
+  ops["GET /api/v1/jobs/{id}"] = {"One job", json::array({id}),    nullptr, 200,
+                                  "OK",      json_body(ref("Job"))};
+  ops["POST /api/v1/jobs/{id}/cancel"] = {"Cancel a job; a running one stops within a second",
+                                          json::array({id}),
+                                          nullptr,
+                                          200,
+                                          "OK",
+                                          json_body(ref("Job")),
+                                          {401, 404, 409}};
+  ops["POST /api/v1/jobs/{id}/retry"] = {"Queue a failed or cancelled job again from scratch",
+                                         json::array({id}),
+                                         nullptr,
+                                         200,
+                                         "OK",
+                                         json_body(ref("Job")),
+                                         {401, 404, 409}};
+  ops["GET /api/v1/jobs/{id}/metrics"] = {"Per-epoch metrics and test metrics",
+                                          json::array({id}),
+                                          nullptr,
+                                          200,
+                                          "OK",
+                                          json_body(ref("Metrics"))};
+  ops["GET /api/v1/jobs/{id}/metrics.csv"] = {"Per-epoch metrics as CSV",
+                                              json::array({id}),
+                                              nullptr,
+                                              200,
+                                              "OK",
+                                              {{"text/csv", {{"schema", string()}}}}};
+  const json split = query_param(
+      "split", {{"type", "string"}, {"enum", {"train", "val", "test", "all"}}, {"default", "test"}},
+      "which trajectories");
+  ops["GET /api/v1/jobs/{id}/latent"] = {"Latent trajectories μ_q of a succeeded job",
+                                         json::array({id, split}),
+                                         nullptr,
+                                         200,
+                                         "OK",
+                                         json_body(ref("Latent")),
+                                         {400, 404, 409}};
+  ops["GET /api/v1/jobs/{id}/latent.tsv"] = {
+      "TensorBoard projector vectors",
+      json::array({id, split}),
+      nullptr,
+      200,
+      "OK",
+      {{"text/tab-separated-values", {{"schema", string()}}}},
+      {400, 404, 409}};
+  ops["GET /api/v1/jobs/{id}/latent-meta.tsv"] = {
+      "TensorBoard projector metadata (with a header row)",
+      json::array({id, split}),
+      nullptr,
+      200,
+      "OK",
+      {{"text/tab-separated-values", {{"schema", string()}}}},
+      {400, 404, 409}};
+  ops["GET /api/v1/jobs/{id}/checkpoint"] = {
+      "The safetensors checkpoint (SPEC §6), with ETag",
+      json::array({id}),
+      nullptr,
+      200,
+      "OK",
+      {{"application/octet-stream", {{"schema", {{"type", "string"}, {"format", "binary"}}}}}},
+      {404, 409}};
+  ops["GET /api/v1/reservoir/free-response"] = {
+      "Reservoir free response (SPEC §1)",
+      json::array(
+          {query_param("kind", {{"type", "string"}, {"enum", {"crc", "rc"}}, {"default", "crc"}},
+                       "complex or real reservoir"),
+           query_param("n",
+                       {{"type", "integer"}, {"minimum", 1}, {"maximum", 2000}, {"default", 1000}},
+                       "neurons"),
+           query_param("inputs",
+                       {{"type", "integer"}, {"minimum", 1}, {"maximum", 64}, {"default", 3}},
+                       "input dimension"),
+           query_param("seed", {{"type", "integer"}, {"minimum", 0}, {"default", 0}}, "seed")}),
+      nullptr,
+      200,
+      "OK",
+      json_body(ref("FreeResponse")),
+      {400}};
+  ops["GET /metrics"] = {"Prometheus metrics (text format 0.0.4)", none, nullptr, 200, "OK",
+                         {{"text/plain", {{"schema", string()}}}}, {}};
+  return ops;
+}
+
+}  // namespace
+
+json openapi_document(const std::vector<std::pair<std::string, std::string>>& routes,
+                      const std::string& version) {
+  const std::map<std::string, Operation> ops = operations();
+  json paths = json::object();
+  for (const auto& [method, path] : routes) {
+    auto it = ops.find(method + " " + path);
+    Operation op = it != ops.end() ? it->second : Operation{method + " " + path};
+    json o = {{"summary", op.summary}, {"operationId", method + " " + path}};
+    if (!op.parameters.empty()) o["parameters"] = op.parameters;
+    if (!op.request.is_null()) o["requestBody"] = {{"required", true}, {"content", op.request}};
+    o["responses"][std::to_string(op.status)] = answer(op.description, op.content);
+    for (int e : op.errors) {
+      static const std::map<int, std::string> why = {
+          {400, "bad input (malformed JSON, unknown field, wrong type, out of range)"},
+          {401, "missing or wrong bearer token"},
+          {404, "unknown id or route"},
+          {409, "not allowed in the resource's state"},
+          {413, "body over the size limit"},
+          {415, "unsupported Content-Type"}};
+      o["responses"][std::to_string(e)] = error_answer(why.at(e));
+    }
+    std::string lower = method;
+    for (char& c : lower) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    paths[path][lower] = o;
+  }
+  return {{"openapi", "3.0.3"},
+          {"info",
+           {{"title", "phri experiment server"},
+            {"version", version},
+            {"description",
+             "Datasets, sweeps and jobs of the ±D ±A ±C ablation. Errors are "
+             "{\"error\": {\"code\", \"message\", \"field\"}} with a 4xx status. With a token, "
+             "mutating requests need Authorization: Bearer <token>."}}},
+          {"paths", paths},
+          {"components",
+           {{"schemas", schemas()},
+            {"securitySchemes", {{"bearer", {{"type", "http"}, {"scheme", "bearer"}}}}}}}};
+}
+
+}  // namespace phri::server
