@@ -4,6 +4,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 kind=${1:-release}
 jobs=${PHRI_BUILD_JOBS:-$(nproc)}
+# Lets ccache reuse objects across clones of the repository.
+export CCACHE_BASEDIR="$PWD"
 case "$kind" in
   release) dir=build; flags=(-DCMAKE_BUILD_TYPE=Release) ;;
   asan) dir=build-asan; flags=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DPHRI_SANITIZE=ON) ;;
