@@ -269,20 +269,23 @@ Status check_entries(const char* name, int rows, int cols, std::vector<SparseEnt
   return Status::Ok();
 }
 
-// Column-compressed (by target) copy of a row-major sorted entry list.
+// Column-compressed (by target) copy of a row-major sorted entry list; sources stay ascending
+// within each target, so the sums run in a fixed order.
 void compress_by_target(int cols, const std::vector<SparseEntry>& entries,
                         std::vector<int32_t>& start, std::vector<int32_t>& src,
-                        std::vector<cfloat>& val) {
+                        std::vector<float>& re, std::vector<float>& im) {
   start.assign(cols + 1, 0);
   for (const auto& e : entries) ++start[e.col + 1];
   for (int j = 0; j < cols; ++j) start[j + 1] += start[j];
   src.resize(entries.size());
-  val.resize(entries.size());
+  re.resize(entries.size());
+  im.resize(entries.size());
   std::vector<int32_t> fill(start.begin(), start.end() - 1);
   for (const auto& e : entries) {
     const int32_t k = fill[e.col]++;
     src[k] = e.row;
-    val[k] = e.value;
+    re[k] = e.value.real();
+    im[k] = e.value.imag();
   }
 }
 
@@ -386,16 +389,23 @@ Result<Reservoir> Reservoir::from_parameters(int n, int n_in, bool complex,
 }
 
 void Reservoir::build_columns() {
-  compress_by_target(n_, w_in_, in_start_, in_src_, in_val_);
-  compress_by_target(n_, w_rc_, rc_start_, rc_src_, rc_val_);
-  one_minus_gamma_.resize(n_);
-  for (int j = 0; j < n_; ++j) one_minus_gamma_[j] = cfloat(1.0f, 0.0f) - gamma_[j];
+  compress_by_target(n_, w_in_, in_start_, in_src_, in_re_, in_im_);
+  compress_by_target(n_, w_rc_, rc_start_, rc_src_, rc_re_, rc_im_);
+  b_re_.resize(n_);
+  b_im_.resize(n_);
+  g_re_.resize(n_);
+  g_im_.resize(n_);
+  for (int j = 0; j < n_; ++j) {
+    b_re_[j] = b_[j].real();
+    b_im_[j] = b_[j].imag();
+    g_re_[j] = gamma_[j].real();
+    g_im_[j] = gamma_[j].imag();
+  }
 }
 
 void Reservoir::step(const MatrixF& u, ReservoirState& state) const {
   assert(u.rows() == state.h.rows() && u.cols() == n_in_ && state.h.cols() == n_);
-  if (state.pre.size() != static_cast<size_t>(n_)) state.pre.resize(n_);
-  if (state.mag.size() != static_cast<size_t>(2 * n_)) state.mag.resize(2 * n_);
+  if (state.work.size() != static_cast<size_t>(4 * n_)) state.work.resize(4 * n_);
   if (complex_) {
     step_rows<true>(u, state);
   } else {
@@ -404,50 +414,55 @@ void Reservoir::step(const MatrixF& u, ReservoirState& state) const {
 }
 
 // One row at a time: the row of h (8 KB at N = 1000) stays in L1 while ≈2 sources per target
-// are gathered from it. tanh runs vectorized over the whole row (Eigen's float tanh).
+// are gathered from it; tanh runs vectorized over the whole row (Eigen's float tanh). h is read
+// as interleaved floats (std::complex<float> is layout-compatible with float[2]); every complex
+// product is written out in real arithmetic.
 template <bool kComplex>
 void Reservoir::step_rows(const MatrixF& u, ReservoirState& state) const {
   const int n = n_;
-  cfloat* pre = state.pre.data();
-  float* mag = state.mag.data();
+  float* pre_re = state.work.data();
+  float* pre_im = pre_re + n;
+  float* mag = pre_im + n;
   float* act = mag + n;
   for (Index r = 0; r < state.h.rows(); ++r) {
-    cfloat* h = state.h.row(r).data();
+    float* h = reinterpret_cast<float*>(state.h.row(r).data());
     const float* ur = u.row(r).data();
-    if constexpr (kComplex) {
-      for (int j = 0; j < n; ++j) {
-        cfloat x = b_[j];
-        for (int32_t k = in_start_[j]; k < in_start_[j + 1]; ++k) x += in_val_[k] * ur[in_src_[k]];
-        float xr = x.real(), xi = x.imag();
-        for (int32_t k = rc_start_[j]; k < rc_start_[j + 1]; ++k) {
-          const cfloat w = rc_val_[k], v = h[rc_src_[k]];
-          xr += w.real() * v.real() - w.imag() * v.imag();
-          xi += w.real() * v.imag() + w.imag() * v.real();
-        }
-        pre[j] = cfloat(xr, xi);
-        mag[j] = std::sqrt(xr * xr + xi * xi);
+    for (int j = 0; j < n; ++j) {
+      float xr = b_re_[j], xi = b_im_[j];
+      for (int32_t k = in_start_[j]; k < in_start_[j + 1]; ++k) {
+        xr += in_re_[k] * ur[in_src_[k]];
+        if constexpr (kComplex) xi += in_im_[k] * ur[in_src_[k]];
       }
+      for (int32_t k = rc_start_[j]; k < rc_start_[j + 1]; ++k) {
+        const float* v = h + 2 * rc_src_[k];
+        if constexpr (kComplex) {
+          xr += rc_re_[k] * v[0] - rc_im_[k] * v[1];
+          xi += rc_re_[k] * v[1] + rc_im_[k] * v[0];
+        } else {
+          xr += rc_re_[k] * v[0];
+        }
+      }
+      pre_re[j] = xr;
+      pre_im[j] = xi;
+    }
+    if constexpr (kComplex) {
+      for (int j = 0; j < n; ++j) mag[j] = std::sqrt(pre_re[j] * pre_re[j] + pre_im[j] * pre_im[j]);
       Eigen::Map<Eigen::ArrayXf>(act, n) = Eigen::Map<const Eigen::ArrayXf>(mag, n).tanh();
       for (int j = 0; j < n; ++j) {
-        // tanh(|x|)·e^{i arg x} = x·tanh(|x|)/|x|, and act(0) = 0.
+        // act = tanh(|x|)·e^{i arg x} = x·tanh(|x|)/|x|, and act(0) = 0.
         const float scale = mag[j] > 0.0f ? act[j] / mag[j] : 0.0f;
-        h[j] = one_minus_gamma_[j] * h[j] + gamma_[j] * (pre[j] * scale);
+        const float ar = pre_re[j] * scale, ai = pre_im[j] * scale;
+        const float gr = g_re_[j], gi = g_im_[j], hr = h[2 * j], hi = h[2 * j + 1];
+        // h + γ·(act − h) = (1−γ)·h + γ·act
+        const float dr = ar - hr, di = ai - hi;
+        h[2 * j] = hr + gr * dr - gi * di;
+        h[2 * j + 1] = hi + gr * di + gi * dr;
       }
     } else {
+      Eigen::Map<Eigen::ArrayXf>(act, n) = Eigen::Map<const Eigen::ArrayXf>(pre_re, n).tanh();
       for (int j = 0; j < n; ++j) {
-        float x = b_[j].real();
-        for (int32_t k = in_start_[j]; k < in_start_[j + 1]; ++k) {
-          x += in_val_[k].real() * ur[in_src_[k]];
-        }
-        for (int32_t k = rc_start_[j]; k < rc_start_[j + 1]; ++k) {
-          x += rc_val_[k].real() * h[rc_src_[k]].real();
-        }
-        mag[j] = x;
-      }
-      Eigen::Map<Eigen::ArrayXf>(act, n) = Eigen::Map<const Eigen::ArrayXf>(mag, n).tanh();
-      for (int j = 0; j < n; ++j) {
-        const float g = gamma_[j].real();
-        h[j] = cfloat((1.0f - g) * h[j].real() + g * act[j], 0.0f);
+        h[2 * j] = (1.0f - g_re_[j]) * h[2 * j] + g_re_[j] * act[j];
+        h[2 * j + 1] = 0.0f;
       }
     }
   }

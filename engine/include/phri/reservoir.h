@@ -30,10 +30,9 @@ struct ReservoirState {
   // Zeros for `batch` trajectories of a reservoir of n neurons (h_{-1} = 0).
   void reset(Index batch, Index n);
 
-  // Work space of Reservoir::step (one row's pre-activations and their moduli); sized on the
-  // first step and reused, never part of the state proper.
-  std::vector<cfloat> pre;
-  std::vector<float> mag;
+  // Work space of Reservoir::step (one row's pre-activations, their moduli and tanh); sized on
+  // the first step and reused, never part of the state proper.
+  std::vector<float> work;
 };
 
 class Reservoir {
@@ -92,10 +91,11 @@ class Reservoir {
   bool complex_ = false;
   std::vector<SparseEntry> w_in_, w_rc_;
   std::vector<cfloat> b_, gamma_;
-  // Column-compressed copies for the update (per target neuron j, its sources).
+  // Column-compressed copies for the update (per target neuron j, its sources), with real and
+  // imaginary parts in separate arrays so that the loops stay in plain float registers.
   std::vector<int32_t> rc_start_, rc_src_, in_start_, in_src_;
-  std::vector<cfloat> rc_val_, in_val_;
-  std::vector<cfloat> one_minus_gamma_;
+  std::vector<float> rc_re_, rc_im_, in_re_, in_im_;
+  std::vector<float> b_re_, b_im_, g_re_, g_im_;
 };
 
 // The phase-amplitude activation of CRC, tanh(|x|)·e^{i·arg x}, with act(0) = 0.
