@@ -1,6 +1,7 @@
-// GCC 12 reports a false -Wmaybe-uninitialized inside its AVX-512 intrinsics when Eigen's
-// reductions are inlined here; the pragma must precede every include to reach them.
+// GCC 12 reports false -W(maybe-)uninitialized inside its AVX-512 intrinsics when Eigen's
+// kernels are inlined here; the pragmas must precede every include to reach them.
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
 
 #include "phri/layer_norm.h"
 

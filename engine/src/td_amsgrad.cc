@@ -1,6 +1,7 @@
-// GCC 12 reports a false -Wmaybe-uninitialized inside its AVX-512 intrinsics when Eigen's
-// kernels are inlined here; the pragma must precede every include to reach them.
+// GCC 12 reports false -W(maybe-)uninitialized inside its AVX-512 intrinsics when Eigen's
+// kernels are inlined here; the pragmas must precede every include to reach them.
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
 
 #include "phri/td_amsgrad.h"
 
@@ -13,6 +14,8 @@ namespace {
 // Elements per partial sum of the distance: summed in T (vectorized), the partial sums in
 // double, so that large tensors keep their precision.
 constexpr Index kDistanceChunk = 256;
+// Elements per block of the update pass.
+constexpr Index kUpdateChunk = 512;
 
 template <typename T>
 using ArrayMap = Eigen::Map<Eigen::Array<T, Eigen::Dynamic, 1>>;
@@ -75,21 +78,21 @@ void TdAmsGrad<T>::step_tensor(const ParameterRef<T>& p, Slot& s) {
   const double k = static_cast<double>(s.k);
   const T step_size = T(o.lr / (1.0 - std::pow(o.beta1, k)));
   const T sqrt_bc2 = T(std::sqrt(1.0 - std::pow(o.beta2, k)));
-  T* __restrict th = theta.data();
-  T* __restrict mm = m.data();
-  T* __restrict vv = v.data();
-  T* __restrict vx = v_max.data();
-  const T* __restrict gg = g.data();
-  // One fused pass: moments, decaying maximum, update.
-  for (Index i = 0; i < d; ++i) {
-    const T gi = gg[i];
-    const T mi = bw * mm[i] + one_minus_bw * gi;
-    const T vi = b2 * vv[i] + one_minus_b2 * (gi * gi);
-    const T vm = adam ? vi : std::max(decay * vx[i], vi);
-    mm[i] = mi;
-    vv[i] = vi;
-    vx[i] = vm;
-    th[i] -= step_size * (mi / (std::sqrt(vm) / sqrt_bc2 + eps));
+  // Moments, decaying maximum and update, chunk by chunk so that the five arrays stay in L1
+  // between the vectorized expressions.
+  for (Index i = 0; i < d; i += kUpdateChunk) {
+    const Index len = std::min(kUpdateChunk, d - i);
+    const auto gi = g.segment(i, len);
+    auto mi = m.segment(i, len);
+    auto vi = v.segment(i, len);
+    auto vmi = v_max.segment(i, len);
+    mi = bw * mi + one_minus_bw * gi;
+    vi = b2 * vi + one_minus_b2 * gi.square();
+    if (adam)
+      vmi = vi;
+    else
+      vmi = (decay * vmi).max(vi);
+    theta.segment(i, len) -= step_size * (mi / (vmi.sqrt() / sqrt_bc2 + eps));
   }
 }
 

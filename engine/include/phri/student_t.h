@@ -12,10 +12,10 @@ namespace phri {
 // ν = softplus(raw) + 1.
 double dof_from_raw(double raw);
 
-// ln Γ(x) for x > 0, error ~1e-15 relative (absolute near its roots 1 and 2); thread-safe,
+// ln Γ(x) for x > 0, error below 1e-14 (relative; absolute near the roots 1 and 2); thread-safe,
 // unlike std::lgamma, which writes the global signgam.
 double log_gamma(double x);
-// ψ(x) = d/dx ln Γ(x) for x > 0, absolute error ~1e-15.
+// ψ(x) = d/dx ln Γ(x) for x > 0, error below 1e-14 (relative; absolute near its root 1.46).
 double digamma(double x);
 
 // out[b] = Σ_j ln StudentT(x_bj; loc_bj, σ_bj, ν_bj) with

@@ -1,0 +1,130 @@
+// GCC 12 reports false -W(maybe-)uninitialized inside its AVX-512 intrinsics when Eigen's
+// kernels are inlined here; the pragmas must precede every include to reach them.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
+
+#include "phri/student_t.h"
+
+#include <gtest/gtest.h>
+
+#include <boost/math/special_functions/digamma.hpp>
+#include <cmath>
+
+#include "engine/finite_difference.h"
+#include "phri/normal.h"
+
+namespace phri {
+namespace {
+
+using testing::gradient_error;
+using testing::max_relative_error;
+using testing::numeric_gradient;
+using testing::random_matrix;
+
+TEST(StudentT, LogGammaMatchesTheLibrary) {
+  for (double x : {1e-8, 0.01, 0.3, 0.5, 0.999, 1.0, 1.5, 2.0, 2.5, 3.7, 9.99, 10.0, 55.5, 1e4}) {
+    const double expect = std::lgamma(x);
+    EXPECT_NEAR(log_gamma(x), expect, 1e-14 * std::max(1.0, std::abs(expect))) << x;
+  }
+  EXPECT_NEAR(log_gamma(0.5), 0.5 * std::log(M_PI), 4e-15);
+}
+
+TEST(StudentT, DigammaMatchesBoost) {
+  for (double x : {1e-6, 0.05, 0.5, 1.0, 1.25, 2.0, 4.5, 9.5, 10.0, 31.0, 1e5}) {
+    const double expect = boost::math::digamma(x);
+    EXPECT_NEAR(digamma(x), expect, 1e-14 * std::max(1.0, std::abs(expect))) << x;
+  }
+  EXPECT_NEAR(digamma(1.0), -0.57721566490153286, 1e-15);
+}
+
+TEST(StudentT, LogProbAtAHandComputedPoint) {
+  MatrixD head(1, 3), x(1, 1);
+  head << 0.2, 0.5, 0.3;
+  x << 1.1;
+  VectorD out(1);
+  student_t_log_prob<double>(head, x, out);
+  EXPECT_NEAR(out[0], -1.5628925159067717, 1e-13);
+  EXPECT_DOUBLE_EQ(dof_from_raw(0.0), 1 + std::log(2.0));
+}
+
+TEST(StudentT, LimitsAreCauchyAndNormal) {
+  // ν → 1: Cauchy, ln p = −ln(πσ(1 + z²)).
+  MatrixD head(1, 3), x(1, 1);
+  head << -0.4, 1.2, -60.0;
+  x << 0.9;
+  VectorD out(1);
+  student_t_log_prob<double>(head, x, out);
+  const double sigma = scale_from_raw(1.2), z = (0.9 + 0.4) / sigma;
+  EXPECT_NEAR(out[0], -std::log(M_PI * sigma * (1 + z * z)), 1e-12);
+  // ν → ∞: Normal.
+  head(0, 2) = 1e7;
+  student_t_log_prob<double>(head, x, out);
+  MatrixD normal_head(1, 2);
+  normal_head << -0.4, 1.2;
+  VectorD normal_out(1);
+  normal_log_prob<double>(normal_head, x, normal_out);
+  EXPECT_NEAR(out[0], normal_out[0], 1e-6);
+}
+
+struct Fixture {
+  MatrixD head, x;
+  double weight = -0.8;
+  Fixture() {
+    Rng rng(1);
+    head = random_matrix(3, 12, rng, -1.5, 1.5);
+    // Small ν (raw dof well below 0: ν ≈ 1.05 … 1.6), where the dof terms matter most.
+    head.rightCols(4) = random_matrix(3, 4, rng, -3, 0);
+    x = random_matrix(3, 4, rng, -3, 3);
+  }
+  double loss() {
+    VectorD out(3);
+    student_t_log_prob<double>(head, x, out);
+    return weight * out.sum();
+  }
+};
+
+TEST(StudentT, GradientsMatchFiniteDifferences) {
+  Fixture f;
+  MatrixD dhead = MatrixD::Zero(3, 12), dx = MatrixD::Zero(3, 4);
+  student_t_log_prob_backward<double>(f.head, f.x, f.weight, dhead, dx);
+  auto loss = [&] { return f.loss(); };
+  EXPECT_LT(gradient_error(f.head.data(), dhead.data(), f.head.size(), loss), 1e-7);
+  EXPECT_LT(gradient_error(f.x.data(), dx.data(), f.x.size(), loss), 1e-7);
+  MatrixD again = dhead;
+  student_t_log_prob_backward<double>(f.head, f.x, f.weight, again);
+  EXPECT_TRUE(again.isApprox(2 * dhead, 1e-15));
+}
+
+TEST(StudentT, FiniteDifferenceCheckCatchesADroppedDofTerm) {
+  Fixture f;
+  MatrixD dhead = MatrixD::Zero(3, 12);
+  student_t_log_prob_backward<double>(f.head, f.x, f.weight, dhead);
+  auto loss = [&] { return f.loss(); };
+  const std::vector<double> numeric = numeric_gradient(f.head.data(), f.head.size(), loss);
+  // Without the −1/(2ν) of ½·ln(νπ):
+  MatrixD wrong = dhead;
+  for (Index b = 0; b < 3; ++b)
+    for (Index j = 0; j < 4; ++j) {
+      const double raw = f.head(b, 8 + j);
+      wrong(b, 8 + j) += f.weight * 0.5 / dof_from_raw(raw) * sigmoid(raw);
+    }
+  EXPECT_GT(max_relative_error(wrong.data(), numeric), 1e-2);
+}
+
+TEST(StudentT, FloatAgreesWithDouble) {
+  Fixture f;
+  const MatrixF hf = f.head.cast<float>(), xf = f.x.cast<float>();
+  VectorF of(3);
+  VectorD od(3);
+  student_t_log_prob<float>(hf, xf, of);
+  student_t_log_prob<double>(f.head, f.x, od);
+  EXPECT_TRUE(of.cast<double>().isApprox(od, 1e-5));
+  MatrixF gf = MatrixF::Zero(3, 12);
+  MatrixD gd = MatrixD::Zero(3, 12);
+  student_t_log_prob_backward<float>(hf, xf, -0.8f, gf);
+  student_t_log_prob_backward<double>(f.head, f.x, -0.8, gd);
+  EXPECT_TRUE(gf.cast<double>().isApprox(gd, 1e-5));
+}
+
+}  // namespace
+}  // namespace phri
