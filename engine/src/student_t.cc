@@ -5,6 +5,7 @@
 
 #include "phri/student_t.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "phri/normal.h"
@@ -60,6 +61,100 @@ double digamma(double x) {
   return std::log(x) - 0.5 * inv - series - shift;
 }
 
+namespace {
+
+// The head functions work on rows in chunks of kLanes elements held in fixed-size double
+// arrays: Eigen vectorizes every expression below (exp, log and division only), and nothing is
+// allocated.
+constexpr int kLanes = 16;
+using Lanes = Eigen::Array<double, kLanes, 1>;
+
+// log(1 + t) for t > −1 from log alone (Eigen has no vectorized double log1p): the correction
+// term restores the digits that rounding 1 + t lost.
+Lanes log1p_lanes(const Lanes& t) {
+  const Lanes u = 1.0 + t;
+  return u.log() - ((u - 1.0) - t) / u;
+}
+
+Lanes softplus_lanes(const Lanes& x) {
+  return x.max(0.0) + log1p_lanes((-x.abs()).exp());
+}
+
+Lanes sigmoid_lanes(const Lanes& x) {
+  return 1.0 / (1.0 + (-x).exp());
+}
+
+// For a ≥ ½ the recurrences below shift a by a fixed 6 (no data-dependent loop), after which
+// the asymptotic series' first omitted terms are below 5e-14.
+constexpr double kShift = 6.0;
+
+// Stirling's series without its constant: S(x) = (x − ½)·ln x − x + Σ B₂ₖ/(2k(2k−1)x^(2k−1)).
+Lanes stirling(const Lanes& x, const Lanes& log_x) {
+  const Lanes inv = x.inverse(), inv2 = inv * inv;
+  const Lanes series =
+      inv *
+      (1.0 / 12 +
+       inv2 * (-1.0 / 360 +
+               inv2 * (1.0 / 1260 +
+                       inv2 * (-1.0 / 1680 + inv2 * (1.0 / 1188 + inv2 * (-691.0 / 360360 +
+                                                                          inv2 * (1.0 / 156)))))));
+  return (x - 0.5) * log_x - x + series;
+}
+
+// ψ(x) − ln x + 1/(2x) for large x: −Σ B₂ₖ/(2k·x^(2k)).
+Lanes digamma_tail(const Lanes& x) {
+  const Lanes inv2 = x.inverse().square();
+  return -inv2 *
+         (1.0 / 12 +
+          inv2 * (-1.0 / 120 +
+                  inv2 * (1.0 / 252 +
+                          inv2 * (-1.0 / 240 + inv2 * (1.0 / 132 + inv2 * (-691.0 / 32760 +
+                                                                           inv2 * (1.0 / 12)))))));
+}
+
+// lnΓ(a + ½) − lnΓ(a) for a ≥ ½, via Γ(a) = Γ(a + 6)/(a(a+1)…(a+5)).
+Lanes log_gamma_half_step(const Lanes& a) {
+  Lanes pa = a, pb = a + 0.5;
+  for (int k = 1; k < static_cast<int>(kShift); ++k) {
+    pa *= a + k;
+    pb *= a + (k + 0.5);
+  }
+  const Lanes xa = a + kShift, xb = a + (kShift + 0.5);
+  return stirling(xb, xb.log()) - stirling(xa, xa.log()) - (pb / pa).log();
+}
+
+// ψ(a + ½) − ψ(a) for a ≥ ½, via ψ(a) = ψ(a + 6) − Σ_{k<6} 1/(a + k).
+Lanes digamma_half_step(const Lanes& a) {
+  Lanes shift = Lanes::Zero();
+  for (int k = 0; k < static_cast<int>(kShift); ++k)
+    shift += 0.5 / ((a + k) * (a + (k + 0.5)));  // 1/(a+k) − 1/(a+k+½)
+  const Lanes xa = a + kShift, xb = a + (kShift + 0.5);
+  return (xb / xa).log() - 0.5 / xb + 0.5 / xa + digamma_tail(xb) - digamma_tail(xa) + shift;
+}
+
+// One chunk of one row: columns [j, j + len) of the loc, raw scale and raw dof blocks and of
+// x, in double; lanes past len hold harmless padding (loc = x = raw = 0).
+struct Chunk {
+  Lanes loc, raw_scale, raw_dof, x;
+  template <typename T>
+  Chunk(const Eigen::Ref<const Matrix<T>>& head, const Eigen::Ref<const Matrix<T>>& obs, Index b,
+        Index j, Index len) {
+    const Index d = obs.cols();
+    loc.setZero();
+    raw_scale.setZero();
+    raw_dof.setZero();
+    x.setZero();
+    for (Index l = 0; l < len; ++l) {
+      loc[l] = head(b, j + l);
+      raw_scale[l] = head(b, d + j + l);
+      raw_dof[l] = head(b, 2 * d + j + l);
+      x[l] = obs(b, j + l);
+    }
+  }
+};
+
+}  // namespace
+
 template <typename T>
 void student_t_log_prob(const Eigen::Ref<const Matrix<T>>& head,
                         const Eigen::Ref<const Matrix<T>>& x, Eigen::Ref<Vector<T>> out) {
@@ -67,12 +162,15 @@ void student_t_log_prob(const Eigen::Ref<const Matrix<T>>& head,
   eigen_assert(head.cols() == 3 * d && head.rows() == x.rows() && out.size() == x.rows());
   for (Index b = 0; b < x.rows(); ++b) {
     double sum = 0;
-    for (Index j = 0; j < d; ++j) {
-      const double sigma = scale_from_raw(static_cast<double>(head(b, d + j)));
-      const double nu = dof_from_raw(static_cast<double>(head(b, 2 * d + j)));
-      const double z = (static_cast<double>(x(b, j)) - static_cast<double>(head(b, j))) / sigma;
-      sum += log_gamma(0.5 * (nu + 1)) - log_gamma(0.5 * nu) - 0.5 * (std::log(nu) + kLogPi) -
-             std::log(sigma) - 0.5 * (nu + 1) * std::log1p(z * z / nu);
+    for (Index j = 0; j < d; j += kLanes) {
+      const Index len = std::min<Index>(kLanes, d - j);
+      const Chunk c(head, x, b, j, len);
+      const Lanes sigma = softplus_lanes(c.raw_scale) + kMinScale;
+      const Lanes nu = softplus_lanes(c.raw_dof) + 1.0;
+      const Lanes z = (c.x - c.loc) / sigma;
+      const Lanes lp = log_gamma_half_step(0.5 * nu) - 0.5 * (nu.log() + kLogPi) - sigma.log() -
+                       0.5 * (nu + 1.0) * log1p_lanes(z.square() / nu);
+      for (Index l = 0; l < len; ++l) sum += lp[l];
     }
     out[b] = T(sum);
   }
@@ -90,20 +188,24 @@ void log_prob_backward(const Eigen::Ref<const Matrix<T>>& head,
   eigen_assert(dhead.rows() == head.rows() && dhead.cols() == head.cols());
   const double w = weight;
   for (Index b = 0; b < x.rows(); ++b) {
-    for (Index j = 0; j < d; ++j) {
-      const double raw_scale = head(b, d + j), raw_dof = head(b, 2 * d + j);
-      const double sigma = scale_from_raw(raw_scale);
-      const double nu = dof_from_raw(raw_dof);
-      const double z = (static_cast<double>(x(b, j)) - static_cast<double>(head(b, j))) / sigma;
-      const double z2 = z * z, q = nu + z2;
-      const double d_loc = (nu + 1) * z / (sigma * q);
-      const double d_sigma = ((nu + 1) * z2 / q - 1) / sigma;
-      const double d_nu = 0.5 * (digamma(0.5 * (nu + 1)) - digamma(0.5 * nu)) - 0.5 / nu -
-                          0.5 * std::log1p(z2 / nu) + 0.5 * (nu + 1) * z2 / (nu * q);
-      dhead(b, j) += T(w * d_loc);
-      dhead(b, d + j) += T(w * d_sigma * sigmoid(raw_scale));
-      dhead(b, 2 * d + j) += T(w * d_nu * sigmoid(raw_dof));
-      if (dx) (*dx)(b, j) -= T(w * d_loc);
+    for (Index j = 0; j < d; j += kLanes) {
+      const Index len = std::min<Index>(kLanes, d - j);
+      const Chunk c(head, x, b, j, len);
+      const Lanes sigma = softplus_lanes(c.raw_scale) + kMinScale;
+      const Lanes nu = softplus_lanes(c.raw_dof) + 1.0;
+      const Lanes z = (c.x - c.loc) / sigma;
+      const Lanes z2 = z.square(), q = nu + z2;
+      const Lanes d_loc = (nu + 1.0) * z / (sigma * q);
+      const Lanes d_raw_scale = ((nu + 1.0) * z2 / q - 1.0) / sigma * sigmoid_lanes(c.raw_scale);
+      const Lanes d_nu = 0.5 * digamma_half_step(0.5 * nu) - 0.5 / nu - 0.5 * log1p_lanes(z2 / nu) +
+                         0.5 * (nu + 1.0) * z2 / (nu * q);
+      const Lanes d_raw_dof = d_nu * sigmoid_lanes(c.raw_dof);
+      for (Index l = 0; l < len; ++l) {
+        dhead(b, j + l) += T(w * d_loc[l]);
+        dhead(b, d + j + l) += T(w * d_raw_scale[l]);
+        dhead(b, 2 * d + j + l) += T(w * d_raw_dof[l]);
+        if (dx) (*dx)(b, j + l) -= T(w * d_loc[l]);
+      }
     }
   }
 }

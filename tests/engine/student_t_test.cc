@@ -66,6 +66,38 @@ TEST(StudentT, LimitsAreCauchyAndNormal) {
   EXPECT_NEAR(out[0], normal_out[0], 1e-6);
 }
 
+// The heads evaluate in vectorized chunks with a fixed recurrence shift; compare them with the
+// scalar formulas (std::lgamma, Boost's digamma) over a wide range of parameters, with row
+// lengths that are not a multiple of the chunk.
+TEST(StudentT, VectorizedHeadMatchesScalarFormulas) {
+  Rng rng(7);
+  const Index rows = 5, d = 37;
+  MatrixD head = random_matrix(rows, 3 * d, rng, -8, 8), x = random_matrix(rows, d, rng, -20, 20);
+  head.rightCols(d) = random_matrix(rows, d, rng, -12, 40);
+  VectorD out(rows);
+  student_t_log_prob<double>(head, x, out);
+  MatrixD dhead = MatrixD::Zero(rows, 3 * d);
+  student_t_log_prob_backward<double>(head, x, 1.0, dhead);
+  for (Index b = 0; b < rows; ++b) {
+    double sum = 0;
+    for (Index j = 0; j < d; ++j) {
+      const double sigma = scale_from_raw(head(b, d + j)), nu = dof_from_raw(head(b, 2 * d + j));
+      const double z = (x(b, j) - head(b, j)) / sigma, q = nu + z * z;
+      sum += std::lgamma(0.5 * (nu + 1)) - std::lgamma(0.5 * nu) - 0.5 * std::log(nu * M_PI) -
+             std::log(sigma) - 0.5 * (nu + 1) * std::log1p(z * z / nu);
+      const double d_nu =
+          0.5 * (boost::math::digamma(0.5 * (nu + 1)) - boost::math::digamma(0.5 * nu)) - 0.5 / nu -
+          0.5 * std::log1p(z * z / nu) + 0.5 * (nu + 1) * z * z / (nu * q);
+      const double expect = d_nu * sigmoid(head(b, 2 * d + j));
+      EXPECT_NEAR(dhead(b, 2 * d + j), expect, 1e-12 * std::max(1e-3, std::abs(expect)))
+          << b << "," << j << " nu " << nu;
+      const double d_loc = (nu + 1) * z / (sigma * q);
+      EXPECT_NEAR(dhead(b, j), d_loc, 1e-13 * std::max(1.0, std::abs(d_loc)));
+    }
+    EXPECT_NEAR(out[b], sum, 1e-12 * std::abs(sum));
+  }
+}
+
 struct Fixture {
   MatrixD head, x;
   double weight = -0.8;
