@@ -112,9 +112,12 @@ export function render(view, [id], query, scope) {
   })().catch((err) => scope.onError(err));
 }
 
+// "(rotation, left, slow)": motion, arm and speed first (the paper's tuple), then other labels.
 function labelText(labels) {
   if (!labels) return "";
-  return `(${Object.values(labels).join(", ")})`;
+  const keys = ["motion", "arm", "speed"].filter((k) => k in labels)
+    .concat(Object.keys(labels).filter((k) => !["motion", "arm", "speed"].includes(k)).sort());
+  return `(${keys.map((k) => labels[k]).join(", ")})`;
 }
 
 function timeAxis(traj, dataset, n) {

@@ -34,7 +34,10 @@ export function render(view, _params, _query, scope) {
 // {"train": 88, "val": 24, "test": 24} → "88 train · 24 val · 24 test".
 export function splitsText(splits) {
   if (!splits || typeof splits !== "object") return "—";
-  return Object.entries(splits).map(([k, v]) => `${typeof v === "object" ? v.length ?? JSON.stringify(v) : v} ${k}`)
+  const order = ["train", "val", "test"];
+  const rank = (k) => (order.includes(k) ? order.indexOf(k) : order.length);
+  return Object.entries(splits).sort(([a], [b]) => rank(a) - rank(b) || a.localeCompare(b))
+    .map(([k, v]) => `${typeof v === "object" ? v.length ?? JSON.stringify(v) : v} ${k}`)
     .join(" · ");
 }
 

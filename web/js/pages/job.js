@@ -155,18 +155,18 @@ function drawCurves(valPlot, lossPlot, metrics) {
                    showlegend: false }));
 }
 
+// Download links; the server's Content-Disposition names the files.
 function downloadLinks(job) {
   const base = `/jobs/${api.seg(job.id)}`;
   const ready = job.state === "succeeded";
-  const item = (label, path, name, available, note) => h("li", {},
-    available ? h("a", { href: api.url(`${base}/${path}`), download: name, class: "download",
-                         dataset: { kind: path } }, label)
-              : h("span", { class: "muted" }, `${label} (${note})`),
-    " ", h("small", { class: "muted" }, name));
+  const hasCheckpoint = job.checkpoint !== undefined ? Boolean(job.checkpoint) : ready || job.epoch > 0;
+  const item = (label, path, available, note) => h("li", {},
+    available ? h("a", { href: api.url(`${base}/${path}`), download: "", class: "download", dataset: { kind: path } }, label)
+              : h("span", { class: "muted" }, `${label} (${note})`));
   return [
-    item("Checkpoint (safetensors)", "checkpoint", `job-${job.id}.safetensors`, ready || job.epoch > 0, "after the first epoch"),
-    item("Metrics per epoch (CSV)", "metrics.csv", `job-${job.id}-metrics.csv`, true, ""),
-    item("Latent states (TensorBoard projector TSV)", "latent.tsv", `job-${job.id}-latent.tsv`, ready, "after the last epoch"),
-    item("Latent labels (projector metadata TSV)", "latent-meta.tsv", `job-${job.id}-latent-meta.tsv`, ready, "after the last epoch"),
+    item("Checkpoint (safetensors)", "checkpoint", hasCheckpoint, "after the first epoch"),
+    item("Metrics per epoch (CSV)", "metrics.csv", true, ""),
+    item("Latent states (TensorBoard projector TSV)", "latent.tsv", ready, "after the last epoch"),
+    item("Latent labels (projector metadata TSV)", "latent-meta.tsv", ready, "after the last epoch"),
   ];
 }

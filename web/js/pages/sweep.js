@@ -102,22 +102,18 @@ export function render(view, [id], query, scope) {
   });
 }
 
+// Table, curves and separability load independently: one that fails shows its own message.
 async function refreshResults(id, table, curves, separability, anySucceeded) {
-  const [rows, curveData] = await Promise.all([
-    api.get(`/sweeps/${api.seg(id)}/table`),
-    api.get(`/sweeps/${api.seg(id)}/curves`),
+  const base = `/sweeps/${api.seg(id)}`;
+  const unavailable = (el, err) => replace(el, h("p", { class: "muted" }, `Not available (${err.message}).`));
+  await Promise.all([
+    api.get(`${base}/table`).then((rows) => replace(table, sweepTable(rows)), (err) => unavailable(table, err)),
+    api.get(`${base}/curves`).then((data) => curves.update(data), (err) => unavailable(curves.note, err)),
+    anySucceeded
+      ? api.get(`${base}/separability`).then((data) => replace(separability, separabilityView(data)),
+                                                (err) => unavailable(separability, err))
+      : Promise.resolve(replace(separability, h("p", { class: "muted" }, "Not available until a job has finished."))),
   ]);
-  replace(table, sweepTable(rows));
-  curves.update(curveData);
-  if (anySucceeded) {
-    try {
-      replace(separability, separabilityView(await api.get(`/sweeps/${api.seg(id)}/separability`)));
-    } catch (err) {
-      replace(separability, h("p", { class: "muted" }, `Not available yet (${err.message}).`));
-    }
-  } else {
-    replace(separability, h("p", { class: "muted" }, "Not available until a job has finished."));
-  }
 }
 
 function sweepFacts(sweep, bar) {

@@ -15,10 +15,11 @@ export function curvesPanel(scope, { id }) {
                                        "aria-label": "validation action MSE per epoch and condition" }));
   const obs = scope.plot(h("div", { class: "plot", id: `${id}-obs`, role: "img",
                                     "aria-label": "validation observation MSE per epoch and condition" }));
-  const el = h("div", { class: "two-col" },
+  const note = h("div", { class: "plot-note" });
+  const el = h("div", {}, note, h("div", { class: "two-col" },
     h("figure", {}, h("figcaption", {}, "(a) Robot action ",
                       h("label", { class: "inline" }, "metric ", select)), action),
-    h("figure", {}, h("figcaption", {}, "(b) Human observation"), obs));
+    h("figure", {}, h("figcaption", {}, "(b) Human observation"), obs)));
   let last = null;
   const redraw = () => {
     if (!last) return;
@@ -31,7 +32,9 @@ export function curvesPanel(scope, { id }) {
   select.addEventListener("change", redraw);
   return {
     el,
+    note,
     update(data) {
+      note.replaceChildren();
       last = data;
       redraw();
     },
