@@ -245,11 +245,13 @@ describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
   });
 
   it("draws RC and CRC free responses on the reservoir page", async () => {
-    await page.goto(`${BASE}/#/reservoir?n=200&inputs=3&seed=0&show=20`);
+    await page.goto(`${BASE}/#/reservoir?n=200&inputs=3&seed=0`);
     for (const kind of ["rc", "crc"]) {
-      for (const panel of ["traces", "input", "free"]) {
-        const t = await waitTraces(`res-${kind}-${panel}`, 20, 60000);
-        assert.equal(t.length, 20, `${kind} ${panel}: 20 neurons drawn`);
+      const t = await waitTraces(`res-${kind}-traces`, 1, 60000);
+      assert.ok(t.every((x) => x.n === 500), `${kind}: traces over 100 driven + 400 free steps`);
+      for (const panel of ["input", "free"]) {
+        const s = await waitTraces(`res-${kind}-${panel}`, 1);
+        assert.ok(s.every((x) => x.n > 1), `${kind} ${panel}: a spectrum`);
       }
     }
     await shot("reservoir");

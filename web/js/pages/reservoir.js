@@ -1,6 +1,6 @@
 // #/reservoir: the free response of a real RC and a complex CRC drawn with the same N and seed
 // (SPEC §1, paper Fig. sim_crc): Re(h) traces under 100 steps of random input and 400 of zero
-// input, and the FFT magnitude spectra of both phases. ?n=&inputs=&seed=&show= keeps the choice.
+// input, and the FFT magnitude spectra of both phases. ?n=&inputs=&seed= keeps the choice.
 import * as api from "../api.js";
 import { append, h, num, replace } from "../dom.js";
 import { field, onSubmit, submitRow } from "../forms.js";
@@ -11,7 +11,7 @@ const KINDS = [
   { kind: "crc", title: "CRC (complex)" },
 ];
 const PANELS = [
-  { key: "traces", caption: "(a) Re(h) of each neuron" },
+  { key: "traces", caption: "(a) Re(h) of sampled neurons" },
   { key: "input", caption: "(b) FFT during the random inputs [0, 100)" },
   { key: "free", caption: "(c) FFT of the free response [100, 500)" },
 ];
@@ -24,7 +24,6 @@ export function render(view, _params, query, scope) {
     field({ label: "Neurons N", field: "n", input: input("n", value("n", 1000)) }),
     field({ label: "Inputs", field: "inputs", input: input("inputs", value("inputs", 3)) }),
     field({ label: "Seed", field: "seed", input: input("seed", value("seed", 0)) }),
-    field({ label: "Neurons drawn", field: "show", input: input("show", value("show", 30), { min: "1" }) }),
     submitRow("Draw"));
   const rows = KINDS.map(({ kind, title }) => {
     const summary = h("p", { class: "muted", "aria-live": "polite" });
@@ -43,17 +42,18 @@ export function render(view, _params, query, scope) {
   const drawAll = async (params) => {
     const [path] = location.hash.split("?");
     history.replaceState(null, "", `${path}?${new URLSearchParams(params)}`);
-    const show = Math.max(1, Number(params.show) || 30);
     const query = { n: params.n, inputs: params.inputs, seed: params.seed };
     const results = await Promise.all(rows.map((r) => api.get("/reservoir/free-response", { kind: r.kind, ...query })));
-    results.forEach((data, i) => drawRow(rows[i], readFreeResponse(data), show));
+    const read = results.map(readFreeResponse);
+    const ranges = sharedRanges(read);
+    read.forEach((fr, i) => drawRow(rows[i], fr, ranges));
   };
   onSubmit(form, async () => {
     const data = new FormData(form);
-    const params = Object.fromEntries(["n", "inputs", "seed", "show"].map((k) => [k, String(data.get(k) ?? "").trim()]));
+    const params = Object.fromEntries(["n", "inputs", "seed"].map((k) => [k, String(data.get(k) ?? "").trim()]));
     await drawAll(params);
   });
-  drawAll({ n: value("n", 1000), inputs: value("inputs", 3), seed: value("seed", 0), show: value("show", 30) })
+  drawAll({ n: value("n", 1000), inputs: value("inputs", 3), seed: value("seed", 0) })
     .catch((err) => {
       const line = form.querySelector(".form-error");
       line.textContent = err.message;
@@ -61,48 +61,82 @@ export function render(view, _params, query, scope) {
     });
 }
 
-// Per-neuron series from the response: traces [neuron][step], spectra of both phases
-// [neuron][bin] with their frequencies (cycles per step), and the RMS ratio.
+// The response as drawable series: traces [neuron][step] of the sampled neurons, spectra as a
+// list of series (one per neuron, or one averaged over all neurons) on their frequency grid
+// (cycles per step), and the RMS ratio of the free response to the driven one.
 export function readFreeResponse(data) {
-  const traces = neuronMajor(data.traces ?? data.re_h ?? [], data.n);
+  const steps = (data.input_steps ?? 100) + (data.free_steps ?? 400);
+  const neurons = Array.isArray(data.neurons) ? data.neurons : null;
+  const traces = neuronMajor(data.traces ?? [], neurons ? neurons.length : null, steps);
   const spectra = data.spectra || {};
-  const input = neuronMajor(spectra.input ?? spectra.forced ?? data.spectrum_input ?? [], data.n);
-  const free = neuronMajor(spectra.free ?? data.spectrum_free ?? [], data.n);
-  const freqs = (len, given) => given || Array.from({ length: len }, (_, k) => k / (2 * Math.max(1, len - 1)));
+  const input = seriesOf(data.spectrum_input ?? spectra.input, neurons, steps);
+  const free = seriesOf(data.spectrum_free ?? spectra.free, neurons, steps);
+  const grid = (len, given) => (Array.isArray(given) && given.length === len ? given
+    : Array.from({ length: len }, (_, k) => k / (2 * Math.max(1, len - 1))));
+  const f = data.frequencies;
   return {
     traces,
+    neurons,
     input,
     free,
-    freqInput: freqs(input[0]?.length ?? 0, spectra.input_freqs ?? spectra.freqs_input ?? data.freqs_input),
-    freqFree: freqs(free[0]?.length ?? 0, spectra.free_freqs ?? spectra.freqs_free ?? data.freqs_free),
-    rmsRatio: data.rms_ratio ?? data.rms?.ratio ?? null,
+    averaged: !Array.isArray((data.spectrum_input ?? spectra.input)?.[0]),
+    freqInput: grid(input[0]?.length ?? 0, Array.isArray(f) ? f : f?.input),
+    freqFree: grid(free[0]?.length ?? 0, Array.isArray(f) ? f : f?.free),
+    ratio: data.ratio ?? data.rms_ratio ?? null,
+    rmsInput: data.rms_input ?? null,
+    rmsFree: data.rms_free ?? null,
+    dominant: data.dominant_frequencies || [],
     inputSteps: data.input_steps ?? 100,
+    n: data.n ?? null,
   };
 }
 
-// Arrays come as [neuron][step] or [step][neuron]; n (the neuron count) tells which.
-function neuronMajor(rows, n) {
+// A 2-D array as [neuron][step]: `count` (the sampled neurons) or `steps` tells the layout.
+function neuronMajor(rows, count, steps) {
   if (!Array.isArray(rows) || !rows.length || !Array.isArray(rows[0])) return [];
-  if (n && rows.length !== n && rows[0].length === n) return rows[0].map((_, j) => rows.map((r) => r[j]));
-  return rows;
+  const transpose = () => rows[0].map((_, j) => rows.map((r) => r[j]));
+  if (count) return rows.length === count ? rows : rows[0].length === count ? transpose() : rows;
+  return rows.length === steps && rows[0].length !== steps ? transpose() : rows;
 }
 
-function drawRow(row, fr, show) {
-  const pick = (series) => series.slice(0, show);
+// A spectrum: one series (averaged) or one per neuron.
+function seriesOf(value, neurons, steps) {
+  if (!Array.isArray(value) || !value.length) return [];
+  if (!Array.isArray(value[0])) return [value];
+  return neuronMajor(value, neurons ? neurons.length : null, steps);
+}
+
+// One y range per panel for RC and CRC alike, so the decay against the oscillation shows.
+function sharedRanges(responses) {
+  const max = (key, abs) => Math.max(1e-12, ...responses.flatMap((fr) => fr[key].flat()
+    .filter(Number.isFinite).map((v) => (abs ? Math.abs(v) : v))));
+  const trace = 1.05 * max("traces", true);
+  return { traces: [-trace, trace], input: [0, 1.05 * max("input")], free: [0, 1.05 * max("free")] };
+}
+
+function drawRow(row, fr, ranges) {
   const steps = fr.traces[0]?.length ?? 0;
   const x = Array.from({ length: steps }, (_, i) => i);
-  const line = (y, xs, i) => ({ x: xs, y, type: "scatter", mode: "lines", showlegend: false,
-                                 line: { width: 1, color: `hsl(${(i * 47) % 360},60%,45%)` }, hoverinfo: "skip" });
-  draw(row.plots[0], pick(fr.traces).map((y, i) => line(y, x, i)),
+  const colour = (i) => `hsl(${(i * 47) % 360},60%,45%)`;
+  const line = (y, xs, i, name) => ({ x: xs, y, type: "scatter", mode: "lines", name, showlegend: false,
+                                       line: { width: 1, color: colour(i) } });
+  draw(row.plots[0], fr.traces.map((y, i) => line(y, x, i, fr.neurons ? `neuron ${fr.neurons[i]}` : `neuron ${i}`)),
        baseLayout({ height: 260, margin: { l: 50, r: 10, t: 10, b: 40 }, xaxis: { title: { text: "step" } },
-                    yaxis: { title: { text: "Re(h)" } },
+                    yaxis: { title: { text: "Re(h)" }, range: ranges.traces },
                     shapes: [{ type: "line", x0: fr.inputSteps, x1: fr.inputSteps, yref: "paper", y0: 0, y1: 1,
                                line: { dash: "dot", color: "#888", width: 1 } }] }));
-  const spectrumLayout = baseLayout({ height: 260, margin: { l: 50, r: 10, t: 10, b: 40 },
-                                      xaxis: { title: { text: "frequency (cycles / step)" } },
-                                      yaxis: { title: { text: "|FFT|" } } });
-  draw(row.plots[1], pick(fr.input).map((y, i) => line(y, fr.freqInput, i)), spectrumLayout);
-  draw(row.plots[2], pick(fr.free).map((y, i) => line(y, fr.freqFree, i)), spectrumLayout);
-  replace(row.summary, `${fr.traces.length} neurons, ${Math.min(show, fr.traces.length)} drawn`,
-          fr.rmsRatio !== null ? ` · RMS of the free response / RMS under input: ${num(fr.rmsRatio, 4)}` : "");
+  const spectrumLayout = (range) => baseLayout({
+    height: 260, margin: { l: 56, r: 10, t: 10, b: 40 }, xaxis: { title: { text: "frequency (cycles / step)" } },
+    yaxis: { title: { text: fr.averaged ? "mean |FFT| / L" : "|FFT|" }, range } });
+  const spectrum = (series, freqs) => series.map((y, i) => ({
+    ...line(y, freqs, i, fr.averaged ? "mean over all neurons" : `neuron ${i}`),
+    line: { width: fr.averaged ? 2 : 1, color: fr.averaged ? "#1f4e79" : colour(i) },
+  }));
+  draw(row.plots[1], spectrum(fr.input, fr.freqInput), spectrumLayout(ranges.input));
+  draw(row.plots[2], spectrum(fr.free, fr.freqFree), spectrumLayout(ranges.free));
+  const parts = [`${fr.n ?? "?"} neurons, ${fr.traces.length} traces drawn`];
+  if (fr.averaged) parts.push("spectra averaged over all neurons");
+  if (fr.ratio !== null) parts.push(`RMS free / driven: ${num(fr.ratio, 4)}`);
+  if (fr.dominant.length) parts.push(`dominant frequencies: ${fr.dominant.map((f) => num(f, 4)).join(", ")} cycles/step`);
+  replace(row.summary, parts.join(" · "));
 }
