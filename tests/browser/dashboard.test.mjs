@@ -97,6 +97,7 @@ describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
     context.on("page", watch);
     page = context.pages()[0] || (await context.newPage());
     page.setDefaultTimeout(30000);
+    page.setDefaultNavigationTimeout(120000); // the first load parses the 4.8 MB Plotly bundle
   });
 
   after(async () => {

@@ -110,7 +110,7 @@ export function facts(pairs) {
 }
 
 // A definition list whose values are updated in place: update(pairs) rewrites only the values
-// that changed (compared with isEqualNode), so a focused link inside keeps its focus.
+// whose text changed, so a focused link keeps its focus and an opened <details> stays open.
 export function liveFacts() {
   const dl = h("dl", { class: "facts" });
   const cells = new Map();
@@ -125,7 +125,8 @@ export function liveFacts() {
           dl.append(h("dt", {}, label), dd);
         }
         const node = value instanceof Node ? value : document.createTextNode(String(value));
-        const same = dd.childNodes.length === 1 && (dd.firstChild === node || dd.firstChild.isEqualNode(node));
+        const same = dd.childNodes.length === 1 && (dd.firstChild === node ||
+          (dd.firstChild.nodeName === node.nodeName && dd.firstChild.textContent === node.textContent));
         if (!same) dd.replaceChildren(node);
       }
     },

@@ -71,8 +71,7 @@ export function render(view, [id], query, scope) {
     if (datasetName === null && sweep.dataset_id !== undefined && sweep.dataset_id !== null) {
       datasetName = sweep.dataset_name || "";
       if (!datasetName) {
-        api.get(`/datasets/${api.seg(sweep.dataset_id)}`).then((d) => { datasetName = d.name || ""; })
-          .catch(() => {});
+        datasetName = await api.get(`/datasets/${api.seg(sweep.dataset_id)}`).then((d) => d.name || "", () => "");
       }
     }
     header.update(sweepFacts({ ...sweep, dataset_name: sweep.dataset_name || datasetName }, bar));
@@ -130,15 +129,23 @@ function sweepFacts(sweep, bar) {
       : "—"],
     ["Preset", sweep.preset || "—"],
     ["Seeds", (sweep.seeds || []).join(", ") || "—"],
-    ["Config", configText(sweep.config)],
+    ["Overrides", sweep.overrides ? configText(sweep.overrides) : "—"],
+    ["Config", configDetails(sweep.config)],
   ];
 }
 
 function configText(config) {
   if (!config || typeof config !== "object") return "—";
   const entries = Object.entries(config);
-  if (!entries.length) return "preset defaults";
+  if (!entries.length) return "none (preset defaults)";
   return h("code", {}, entries.map(([k, v]) => `${k}=${typeof v === "object" ? JSON.stringify(v) : v}`)
     .join("  "));
+}
+
+// The resolved config, folded: the preset plus the overrides.
+function configDetails(config) {
+  if (!config || typeof config !== "object") return "—";
+  const n = Object.keys(config).length;
+  return h("details", { class: "config" }, h("summary", {}, `${n} keys`), configText(config));
 }
 
