@@ -4,4 +4,8 @@
 
 #include <CLI/CLI.hpp>
 
-namespace phri::cli {}  // namespace phri::cli
+namespace phri::cli {
+
+void register_reservoir(CLI::App& app, int* exit_code);
+
+}  // namespace phri::cli
