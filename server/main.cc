@@ -9,6 +9,9 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", PHRI_VERSION);
   app.require_subcommand(1);
   int exit_code = 0;
+  phri::cli::register_simulate(app, &exit_code);
+  phri::cli::register_import(app, &exit_code);
+  phri::cli::register_export(app, &exit_code);
   phri::cli::register_reservoir(app, &exit_code);
   try {
     app.parse(argc, argv);
