@@ -1,7 +1,8 @@
 // td-AmsGrad (SPEC §3): t-momentum (a Student-t-weighted first moment that discounts outlier
 // gradients) with a decaying AmsGrad maximum of the second moment; plain Adam as an option.
 // State per parameter tensor: m, v, v_max (in T), W (double) and the step count k. One
-// vectorized pass per tensor; step() allocates nothing. Not thread-safe.
+// vectorized pass per tensor for the distance and one for the update; step() allocates
+// nothing. Not thread-safe.
 #pragma once
 
 #include <cstdint>
