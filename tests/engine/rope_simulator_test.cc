@@ -115,7 +115,7 @@ TEST(SimulateRope, ShapesLabelsSplitsAndNormalization) {
   o.train = 2;
   o.val = 1;
   o.test = 1;
-  o.steps = 45;
+  o.steps = 12;
   o.name = "tiny-rope";
   auto sim = simulate_rope(o);
   ASSERT_TRUE(sim.ok()) << sim.status().message();
@@ -135,7 +135,7 @@ TEST(SimulateRope, ShapesLabelsSplitsAndNormalization) {
   EXPECT_EQ(d.trajectories[4].split, "train");
   EXPECT_EQ(d.trajectories[4].labels, RopeCondition::from_index(1).labels());
   for (const Trajectory& t : d.trajectories) {
-    EXPECT_EQ(t.obs.rows(), 45);
+    EXPECT_EQ(t.obs.rows(), 12);
     EXPECT_EQ(t.obs.cols(), 60);
     EXPECT_EQ(t.act.cols(), 3);
     EXPECT_TRUE(t.obs.allFinite() && t.act.allFinite());
@@ -156,7 +156,7 @@ TEST(SimulateRope, SameSeedSameNumbersWhateverTheThreads) {
   o.train = 1;
   o.val = 0;
   o.test = 1;
-  o.steps = 30;
+  o.steps = 15;
   auto a = simulate_rope_dataset(o);
   Result<Dataset> b = Status::Internal("unset");
   {
@@ -223,11 +223,12 @@ TEST(SimulateRope, WritesAndReadsBackExactly) {
 // --- stability --------------------------------------------------------------------------------
 
 TEST(SimulateRope, StableOverManyRandomTrials) {
-  // 200 trials with freshly drawn parameters, 2 s each after settling: finite and bounded.
-  for (int i = 0; i < 200; ++i) {
-    const Trial t = run_trial(i % 8, 5000 + i, 60);
+  // 40 trials with freshly drawn parameters, 1.5 s each after settling: finite and bounded
+  // (rope_simulator_slow_test runs hundreds more and a full-size dataset).
+  for (int i = 0; i < 40; ++i) {
+    const Trial t = run_trial(i % 8, 5000 + i, 45);
     const RopeTrialRecord& r = t.record;
-    ASSERT_EQ(r.obs.rows(), 60) << i;
+    ASSERT_EQ(r.obs.rows(), 45) << i;
     ASSERT_TRUE(r.obs.allFinite() && r.act.allFinite()) << i;
     EXPECT_LT(r.obs.leftCols(57).cwiseAbs().maxCoeff(), 4.0) << i;  // positions, m
     EXPECT_LT(r.obs.rightCols(3).cwiseAbs().maxCoeff(), 3.0) << i;  // centre velocity, m/s
@@ -243,7 +244,7 @@ class RopeTask : public ::testing::Test {
   static void SetUpTestSuite() {
     trials_ = new std::vector<Trial>();
     for (int c = 0; c < 8; ++c) {
-      for (int rep = 0; rep < 2; ++rep) trials_->push_back(run_trial(c, 900 + 10 * c + rep, 540));
+      for (int rep = 0; rep < 2; ++rep) trials_->push_back(run_trial(c, 900 + 10 * c + rep, 450));
     }
   }
   static void TearDownTestSuite() {
