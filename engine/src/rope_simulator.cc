@@ -1,5 +1,13 @@
 #include "phri/rope_simulator.h"
 
+// GCC 12 with -march=native on AVX-512 machines reports false positives from inside Eigen's
+// packet reductions (-Wmaybe-uninitialized on _mm512_undefined_pd, -Warray-bounds on a
+// 512-bit load); they are not about this file's code.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Warray-bounds"
+#endif
+
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
@@ -18,7 +26,7 @@ double side_of(Arm arm) {
 // The torso, head and passive arm follow the active hand; lean is smoothed over ~0.15 s.
 class BodyResponse {
  public:
-  BodyResponse(const RopeTrial& trial) : trial_(trial) {}
+  explicit BodyResponse(const RopeTrial& trial) : trial_(trial) {}
 
   BodyMotion update(const HumanPartner& human, const Eigen::Vector3d& rope_force,
                     const Eigen::Vector3d& robot_tip) {
