@@ -19,10 +19,10 @@ option(PHRI_NATIVE "Tune for the build machine (-march=native)" ON)
 set(PHRI_MARCH "" CACHE STRING "Explicit -march value (overrides PHRI_NATIVE), e.g. x86-64-v3")
 
 add_compile_options(-Wall -Wextra -Werror)
-# GCC 12 reports false "maybe uninitialized" values inside its own AVX-512 intrinsics when
+# GCC 12 reports false "(maybe) uninitialized" values inside its own AVX-512 intrinsics when
 # Eigen's complex kernels are inlined; keep the warning visible but not fatal.
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-  add_compile_options(-Wno-error=maybe-uninitialized)
+  add_compile_options(-Wno-error=maybe-uninitialized -Wno-error=uninitialized)
 endif()
 if(PHRI_MARCH)
   add_compile_options(-march=${PHRI_MARCH})
