@@ -45,8 +45,11 @@ Status invalid(const std::string& where, const std::string& what) {
 
 Result<std::string> read_text(const fs::path& path, const std::string& name) {
   std::error_code ec;
-  if (!fs::exists(path, ec)) return Status::NotFound(name + ": file not found");
-  if (!fs::is_regular_file(path, ec)) return Status::InvalidArgument(name + ": not a regular file");
+  const fs::file_status st = fs::symlink_status(path, ec);
+  if (!fs::exists(st)) return Status::NotFound(name + ": file not found");
+  // A link could point outside the folder (archives can carry them): regular files only.
+  if (fs::is_symlink(st)) return Status::InvalidArgument(name + ": is a symbolic link");
+  if (!fs::is_regular_file(st)) return Status::InvalidArgument(name + ": not a regular file");
   std::ifstream in(path, std::ios::binary);
   if (!in) return Status::IoError(name + ": cannot open for reading");
   std::ostringstream ss;

@@ -249,6 +249,14 @@ TEST_F(DatasetFolder, MissingCsvFile) {
   expect_contains(error(), {"t1.csv", "not found"});
 }
 
+TEST_F(DatasetFolder, SymbolicLinksAreRefused) {
+  write_good(manifest());
+  write("outside.csv", "o0,o1,a0\n1,2,3\n3,4,5\n");
+  fs::remove(dir_ / "t1.csv");
+  fs::create_symlink(dir_ / "outside.csv", dir_ / "t1.csv");
+  expect_contains(error(), {"t1.csv", "symbolic link"});
+}
+
 TEST_F(DatasetFolder, HeaderErrors) {
   write_good(manifest());
   write("t0.csv", "o0,o1\n1,2\n3,4\n");
