@@ -14,9 +14,13 @@ ctest --test-dir build --output-on-failure -j "$(nproc)" --timeout 900
 
 echo "== ASan+UBSan build and tests" >&2
 scripts/build.sh asan
-ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-  PHRI_SANITIZED=1 ctest --test-dir build-asan --output-on-failure -j "$(nproc)" --timeout 1800 \
-  -LE slow
+export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 PHRI_SANITIZED=1
+# Engine suites also check for leaks; server suites start and signal real server processes,
+# whose worker threads are still alive at a signalled exit, so leak checking is off there.
+ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
+  ctest --test-dir build-asan --output-on-failure -j "$(nproc)" --timeout 1800 -L engine -LE slow
+ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 \
+  ctest --test-dir build-asan --output-on-failure -j "$(nproc)" --timeout 1800 -L server -LE slow
 
 if [ -x tests/browser/run.sh ]; then
   echo "== browser tests" >&2
