@@ -2,7 +2,7 @@
 // condition and k-NN accuracy of motion / arm / speed. The view reads whatever nesting the
 // server sends: one row per condition, nested objects flattened into "a.b" columns, and
 // {mean, std} pairs shown as "mean ± std".
-import { h, num } from "../dom.js";
+import { h } from "../dom.js";
 import { byConditionOrder, conditionLabel } from "../plots.js";
 
 function isStat(v) {
@@ -18,10 +18,16 @@ function flatten(obj, prefix = "", out = {}) {
   return out;
 }
 
+// Integers as they are (counts), other numbers with three decimals.
+function fixed(v) {
+  if (!Number.isFinite(v)) return "—";
+  return Number.isInteger(v) ? String(v) : v.toFixed(3);
+}
+
 function cell(v) {
-  if (isStat(v)) return `${num(v.mean, 3)}${Number.isFinite(v.std) ? ` ± ${num(v.std, 3)}` : ""}`;
-  if (typeof v === "number") return num(v, 3);
-  if (Array.isArray(v)) return v.map((x) => (typeof x === "number" ? num(x, 3) : String(x))).join(", ");
+  if (isStat(v)) return `${fixed(v.mean)}${Number.isFinite(v.std) ? ` ± ${fixed(v.std)}` : ""}`;
+  if (typeof v === "number") return fixed(v);
+  if (Array.isArray(v)) return v.map((x) => (typeof x === "number" ? fixed(x) : String(x))).join(", ");
   return v === null || v === undefined ? "—" : String(v);
 }
 
