@@ -22,8 +22,10 @@ ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
 ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 \
   ctest --test-dir build-asan --output-on-failure -j "$(nproc)" --timeout 1800 -L server -LE slow
 
-if [ -x tests/browser/run.sh ]; then
+if build/phri serve --help >/dev/null 2>&1; then
   echo "== browser tests" >&2
-  tests/browser/run.sh
+  bash tests/browser/run.sh
+else
+  echo "== browser tests skipped: this build has no 'phri serve'" >&2
 fi
 echo "all tests passed" >&2
