@@ -22,7 +22,7 @@ ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
 ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 \
   ctest --test-dir build-asan --output-on-failure -j "$(nproc)" --timeout 1800 -L server -LE slow
 
-if build/phri --help | grep -qE "^ +serve +"; then
+if build/phri --help 2>/dev/null | grep -E "^ +serve +" >/dev/null; then
   echo "== browser tests" >&2
   bash tests/browser/run.sh
 else
