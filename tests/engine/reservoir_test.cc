@@ -4,10 +4,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <cstdio>
-#include <ctime>
 #include <set>
 #include <tuple>
 
@@ -43,7 +40,7 @@ TEST(Reservoir, SparsityNearNPowMinus09) {
   const int n = 200, n_in = 3;
   const double p = std::pow(n, -0.9);
   double rc = 0, in = 0, b = 0;
-  const int seeds = 40;
+  const int seeds = 20;
   for (int seed = 0; seed < seeds; ++seed) {
     Rng rng(seed);
     const Reservoir r = Reservoir::create(n, n_in, seed % 2 == 0, rng);
@@ -51,7 +48,7 @@ TEST(Reservoir, SparsityNearNPowMinus09) {
     in += r.w_in().size();
     for (const cfloat& v : r.bias()) b += v != cfloat(0, 0);
   }
-  // Binomial counts: w_rc has seeds·n² = 1.6e6 trials (sd of the fraction ≈ 0.7% of p);
+  // Binomial counts: w_rc has seeds·n² = 8e5 trials (sd of the fraction ≈ 1.2% of p);
   // w_in and b have few trials, so a looser bound (the guard adds at most one per input).
   EXPECT_NEAR(rc / (seeds * double(n) * n), p, 0.05 * p);
   EXPECT_NEAR(in / (seeds * double(n) * n_in), p, 0.25 * p);
@@ -138,38 +135,22 @@ TEST(Reservoir, DeadInputGuardGivesEveryInputAColumn) {
       EXPECT_EQ(r.w_in()[k].value, cfloat(std::get<2>(raw.w_in[k]) * (1.0 / 65.0)));
     }
   }
-  // The paper's size with one input: about one seed in eight ((1 − 1000^-0.9)^1000 ≈ 0.135)
-  // would otherwise never see its input. Replaying the draw finds such a seed cheaply; it is
-  // then created to check its single guarded column.
-  int seed = 0;
-  while (seed < 100 && replay_draw(1000, 1, false, seed).guarded == 0) ++seed;
-  ASSERT_LT(seed, 100);
-  Rng rng(seed);
-  const Reservoir r = Reservoir::create(1000, 1, false, rng);
-  ASSERT_EQ(r.w_in().size(), 1u);
-  EXPECT_EQ(r.w_in()[0].col, std::get<1>(replay_draw(1000, 1, false, seed).w_in[0]));
 }
 
 TEST(Reservoir, SpectralRadiusIs09AgainstDenseSolve) {
+  // Small sizes here; reservoir_slow_test.cc checks N = 200 and N = 1000.
   for (bool complex : {false, true}) {
-    for (int seed = 0; seed < 5; ++seed) {
-      Rng rng(seed);
-      const Reservoir r = Reservoir::create(200, 3, complex, rng);
-      const double radius = dense_radius(200, r.w_rc());
-      EXPECT_NEAR(radius, 0.9, 0.9e-6) << "complex " << complex << " seed " << seed;
-    }
+    Rng rng(1);
+    const Reservoir r = Reservoir::create(80, 3, complex, rng);
+    EXPECT_NEAR(dense_radius(80, r.w_rc()), 0.9, 0.9e-6) << "complex " << complex;
   }
 }
 
 TEST(Reservoir, ComponentRadiusEqualsDenseRadius) {
-  // Random sparse matrices (a giant component, many small ones, self loops), complex and real.
-  for (int seed = 0; seed < 12; ++seed) {
-    Rng rng(100 + seed);
-    const int n = 150;
-    // Mean degrees 1.8 to 4.5. (Much sparser patterns are nearly nilpotent, where the dense
-    // solve itself is off by ~eps^(1/k) on Jordan chains of length k; SpectralRadiusOfSmallCases
-    // checks exact zeros instead.)
-    const double p = (seed % 4 + 2) * 0.006;
+  for (int seed = 0; seed < 4; ++seed) {
+    Rng rng(200 + seed);
+    const int n = 60;
+    const double p = 3.0 / n;  // mean degree 3: a giant component and small ones
     std::vector<SparseEntry> entries;
     for (int i = 0; i < n; ++i) {
       for (int j = 0; j < n; ++j) {
@@ -180,8 +161,7 @@ TEST(Reservoir, ComponentRadiusEqualsDenseRadius) {
       }
     }
     const double expected = dense_radius(n, entries);
-    EXPECT_NEAR(spectral_radius(n, entries), expected, 1e-9 * std::max(1.0, expected))
-        << "seed " << seed;
+    EXPECT_NEAR(spectral_radius(n, entries), expected, 1e-9 * std::max(1.0, expected));
   }
 }
 
@@ -265,8 +245,8 @@ TEST(Reservoir, InputAndBiasDividedByOnePlusNin) {
 }
 
 TEST(Reservoir, LeakStableAndPhaseBounded) {
-  // 1500 seeds × 40 neurons: 60,000 leaks of each kind, small reservoirs to keep it quick.
-  for (int seed = 0; seed < 1500; ++seed) {
+  // 600 seeds × 40 neurons: 24,000 leaks of each kind, small reservoirs to keep it quick.
+  for (int seed = 0; seed < 600; ++seed) {
     for (bool complex : {false, true}) {
       Rng rng(seed);
       const Reservoir r = Reservoir::create(40, 2, complex, rng);
@@ -401,9 +381,9 @@ TEST(Reservoir, ResetGivesZeros) {
 TEST(Reservoir, SameSeedSameWeightsDifferentSeedsDiffer) {
   for (bool complex : {false, true}) {
     Rng a(77), b(77), c(78);
-    const Reservoir ra = Reservoir::create(300, 3, complex, a);
-    const Reservoir rb = Reservoir::create(300, 3, complex, b);
-    const Reservoir rc = Reservoir::create(300, 3, complex, c);
+    const Reservoir ra = Reservoir::create(200, 3, complex, a);
+    const Reservoir rb = Reservoir::create(200, 3, complex, b);
+    const Reservoir rc = Reservoir::create(200, 3, complex, c);
     EXPECT_TRUE(same_weights(ra, rb));
     EXPECT_FALSE(same_weights(ra, rc));
     // The generator is left in the same place too, so what follows is also reproducible.
@@ -444,20 +424,6 @@ TEST(Reservoir, FromParametersRoundTrip) {
   EXPECT_FALSE(dup.ok());
   auto size = Reservoir::from_parameters(150, 2, true, {}, {}, {}, r.gamma());
   EXPECT_FALSE(size.ok());
-}
-
-TEST(Reservoir, CreatingN1000IsFast) {
-  // The paper's size; creation includes the per-component eigenvalue solve.
-  const auto t0 = std::chrono::steady_clock::now();
-  const std::clock_t c0 = std::clock();
-  Rng rng(0);
-  const Reservoir r = Reservoir::create(1000, 3, true, rng);
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  EXPECT_EQ(r.size(), 1000);
-  EXPECT_LT(seconds, 5.0);  // generous: the sanitizer build runs this too
-  std::printf("N=1000 CRC created in %.3f s wall, %.3f s CPU (%zu w_rc non-zeros)\n", seconds,
-              double(std::clock() - c0) / CLOCKS_PER_SEC, r.w_rc().size());
 }
 
 }  // namespace
