@@ -2,7 +2,8 @@
 # Files named *_slow_test.cc get the label "slow" (left out of the sanitizer run).
 function(phri_test_labels src out)
   if(src MATCHES "_slow_test\\.cc$")
-    set(${out} "${ARGV2};slow" PARENT_SCOPE)
+    # gtest_discover_tests keeps a single label only, so slow suites carry just "slow".
+    set(${out} "slow" PARENT_SCOPE)
   else()
     set(${out} "${ARGV2}" PARENT_SCOPE)
   endif()
