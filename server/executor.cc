@@ -10,6 +10,7 @@
 
 #include "clock.h"
 #include "file_io.h"
+#include "latent_separability.h"
 #include "phri/train_config.h"
 #include "phri/trainer.h"
 
@@ -194,7 +195,9 @@ void Executor::run(const JobRecord& job, const std::shared_ptr<Running>& running
 void Executor::settle(int64_t job_id, const Result<TrainOutcome>& outcome, const Running& running) {
   Status s;
   std::string etag;
+  LatentSeparability separability;
   if (outcome.ok()) {
+    separability = score_latents(outcome->latents);
     const std::string partial = checkpoint_path(job_id) + ".partial";
     s = rename_durable(partial, checkpoint_path(job_id));
     if (s.ok()) {
@@ -210,7 +213,7 @@ void Executor::settle(int64_t job_id, const Result<TrainOutcome>& outcome, const
     const double now = unix_now();
     std::string what;
     if (outcome.ok() && s.ok()) {
-      s = store_.finish_succeeded(job_id, *outcome, etag, now);
+      s = store_.finish_succeeded(job_id, *outcome, separability, etag, now);
       what = "succeeded";
     } else if (outcome.ok()) {
       s = store_.finish_failed(job_id, "cannot keep the checkpoint: " + s.message(), now);

@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
   phri::cli::register_simulate(app, &exit_code);
   phri::cli::register_import(app, &exit_code);
   phri::cli::register_export(app, &exit_code);
+  phri::cli::register_serve(app, &exit_code);
   phri::cli::register_reservoir(app, &exit_code);
   try {
     app.parse(argc, argv);

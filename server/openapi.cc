@@ -234,16 +234,28 @@ json schemas() {
                                                         {"action_mse", series},
                                                         {"obs_mse", series},
                                                         {"policy_mse", series}}))}});
-  s["Separability"] = object({{"conditions", array_of({{"type", "object"}})}});
+  json mean_std_n =
+      object({{"mean", nullable(number())}, {"std", nullable(number())}, {"n", integer()}});
+  s["Separability"] = object(
+      {{"k", integer()},
+       {"conditions", array_of(object({{"condition", condition},
+                                       {"n", integer()},
+                                       {"silhouette", mean_std_n},
+                                       {"knn_accuracy",
+                                        {{"type", "object"},
+                                         {"additionalProperties", mean_std_n},
+                                         {"description", "per label: motion, arm, speed"}}}}))}});
   s["FreeResponse"] = object({{"kind", string()},
                               {"n", integer()},
+                              {"neurons", array_of(integer())},
                               {"traces", array_of(array_of(number()))},
-                              {"frequencies", {{"type", "object"}}},
+                              {"frequencies", array_of(number())},
                               {"spectrum_input", array_of(array_of(number()))},
                               {"spectrum_free", array_of(array_of(number()))},
                               {"rms_input", number()},
                               {"rms_free", number()},
-                              {"ratio", number()}});
+                              {"ratio", number()},
+                              {"dominant_frequencies", array_of(number())}});
   s["Health"] = object({{"status", string()}, {"version", string()}});
   return s;
 }
@@ -422,7 +434,10 @@ std::map<std::string, Operation> operations() {
            query_param("inputs",
                        {{"type", "integer"}, {"minimum", 1}, {"maximum", 64}, {"default", 3}},
                        "input dimension"),
-           query_param("seed", {{"type", "integer"}, {"minimum", 0}, {"default", 0}}, "seed")}),
+           query_param("seed", {{"type", "integer"}, {"minimum", 0}, {"default", 0}}, "seed"),
+           query_param("sample",
+                       {{"type", "integer"}, {"minimum", 1}, {"maximum", 256}, {"default", 32}},
+                       "neurons whose traces are returned (evenly spaced)")}),
       nullptr,
       200,
       "OK",

@@ -50,7 +50,7 @@ Refusal json_integer(const json& value, const std::string& field, int64_t lo, in
   const std::string range = "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
   if (value.is_number_unsigned()) {
     const uint64_t v = value.get<uint64_t>();
-    if (v > static_cast<uint64_t>(hi)) {
+    if (v > static_cast<uint64_t>(hi) || (lo >= 0 && v < static_cast<uint64_t>(lo))) {
       return ApiError::bad_request("out_of_range", field + " must be an integer in " + range,
                                    field);
     }
@@ -143,7 +143,13 @@ Refusal JsonFields::finish() const {
 }
 
 Refusal check_query(const httplib::Request& req, std::initializer_list<const char*> allowed) {
-  for (const auto& [name, value] : req.params) {
+  // Names from the URL only: httplib also files a form-encoded body (curl -d without a JSON
+  // Content-Type) under params.
+  const size_t q = req.target.find('?');
+  if (q == std::string::npos) return std::nullopt;
+  httplib::Params query;
+  httplib::detail::parse_query_text(req.target.substr(q + 1), query);
+  for (const auto& [name, value] : query) {
     bool known = false;
     for (const char* a : allowed) known = known || name == a;
     if (!known) {

@@ -281,12 +281,18 @@ Status insert_epoch(sqlite3* db, int64_t job_id, const EpochRecord& e) {
 Status delete_results(sqlite3* db, int64_t job_id) {
   for (const char* sql :
        {"DELETE FROM epochs WHERE job_id = ?", "DELETE FROM latents WHERE job_id = ?",
-        "DELETE FROM test_results WHERE job_id = ?"}) {
+        "DELETE FROM test_results WHERE job_id = ?", "DELETE FROM separability WHERE job_id = ?"}) {
     Stmt st(db, sql);
     Status s = st.bind(1, job_id).run();
     if (!s.ok()) return s;
   }
   return Status::Ok();
+}
+
+Status insert_separability(sqlite3* db, int64_t job_id, const LatentSeparability& s) {
+  Stmt st(db, "INSERT OR REPLACE INTO separability(job_id, silhouette, knn) VALUES (?, ?, ?)");
+  const json knn = s.knn;
+  return st.bind(1, job_id).bind_optional(2, s.silhouette).bind(3, knn.dump()).run();
 }
 
 // Runs an UPDATE on the writer and says whether it changed a row.
@@ -780,7 +786,8 @@ Status Store::record_epoch(int64_t job_id, const EpochRecord& record, double pro
   return tx.commit();
 }
 
-Status Store::finish_succeeded(int64_t job_id, const TrainOutcome& outcome, const std::string& etag,
+Status Store::finish_succeeded(int64_t job_id, const TrainOutcome& outcome,
+                               const LatentSeparability& separability, const std::string& etag,
                                double now) {
   std::lock_guard<std::mutex> lock(write_mu_);
   Transaction tx(writer_);
@@ -817,6 +824,8 @@ Status Store::finish_succeeded(int64_t job_id, const TrainOutcome& outcome, cons
                    .run();
     if (!s.ok()) return s;
   }
+  Status sep = insert_separability(writer_, job_id, separability);
+  if (!sep.ok()) return sep;
   Stmt st(writer_,
           "UPDATE jobs SET state = 'succeeded', progress = 1, epoch = ?, error = NULL, "
           "finished_at = ?, checkpoint_etag = ? WHERE id = ?");
@@ -923,6 +932,35 @@ Result<std::vector<LatentTrajectory>> Store::latents(int64_t job_id,
     l.states.resize(steps, dim);
     if (!bytes.empty()) std::memcpy(l.states.data(), bytes.data(), bytes.size());
     out.push_back(std::move(l));
+  }
+  if (rc != SQLITE_DONE) return st.error();
+  return out;
+}
+
+Status Store::record_separability(int64_t job_id, const LatentSeparability& separability) {
+  std::lock_guard<std::mutex> lock(write_mu_);
+  return insert_separability(writer_, job_id, separability);
+}
+
+Result<std::map<int64_t, LatentSeparability>> Store::sweep_separability(int64_t sweep_id) {
+  auto r = reader();
+  if (!r.ok()) return r.status();
+  Stmt st((*r)->db(),
+          "SELECT s.job_id, s.silhouette, s.knn FROM separability s JOIN jobs j ON j.id = s.job_id "
+          "WHERE j.sweep_id = ? ORDER BY s.job_id");
+  if (!st.prepared()) return st.error();
+  st.bind(1, sweep_id);
+  std::map<int64_t, LatentSeparability> out;
+  int rc;
+  while ((rc = st.step()) == SQLITE_ROW) {
+    LatentSeparability s;
+    s.silhouette = st.opt_f64(1);
+    Result<json> knn = parse_json(st.text(2));
+    if (!knn.ok()) return knn.status();
+    for (auto it = knn->begin(); it != knn->end(); ++it) {
+      if (it.value().is_number()) s.knn[it.key()] = it.value().get<double>();
+    }
+    out[st.i64(0)] = std::move(s);
   }
   if (rc != SQLITE_DONE) return st.error();
   return out;

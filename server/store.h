@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -17,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "latent_separability.h"
 #include "migrations.h"
 #include "phri/status.h"
 #include "phri/trainer.h"
@@ -177,9 +179,10 @@ class Store {
   Status update_progress(int64_t job_id, double progress);
   // Stores one epoch's record (replacing a record of the same epoch) and the job's progress.
   Status record_epoch(int64_t job_id, const EpochRecord& record, double progress);
-  // Running → succeeded with every epoch record, the test metrics, the latents and the
-  // checkpoint's ETag, in one transaction.
-  Status finish_succeeded(int64_t job_id, const TrainOutcome& outcome, const std::string& etag,
+  // Running → succeeded with every epoch record, the test metrics, the latents, their
+  // separability and the checkpoint's ETag, in one transaction.
+  Status finish_succeeded(int64_t job_id, const TrainOutcome& outcome,
+                          const LatentSeparability& separability, const std::string& etag,
                           double now);
   // Running → failed with the reason.
   Status finish_failed(int64_t job_id, const std::string& error, double now);
@@ -189,8 +192,8 @@ class Store {
   Status requeue(int64_t job_id);
   // Queued → cancelled. False when the job was not queued.
   Result<bool> cancel_if_queued(int64_t job_id, double now);
-  // Failed or cancelled → queued, dropping its epochs, test results and latents. False when the
-  // job is in another state.
+  // Failed or cancelled → queued, dropping its epochs, test results, latents and separability.
+  // False when the job is in another state.
   Result<bool> reset_for_retry(int64_t job_id);
 
   // --- results --------------------------------------------------------------------------------
@@ -198,6 +201,10 @@ class Store {
   // Latent trajectories of a job, by trajectory index; split filters when set.
   Result<std::vector<LatentTrajectory>> latents(int64_t job_id,
                                                 const std::optional<std::string>& split);
+  // Stores (replacing) a job's separability.
+  Status record_separability(int64_t job_id, const LatentSeparability& separability);
+  // The separability of the sweep's jobs that have one, by job id.
+  Result<std::map<int64_t, LatentSeparability>> sweep_separability(int64_t sweep_id);
 
  private:
   class Reader;

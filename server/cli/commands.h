@@ -9,6 +9,7 @@ namespace phri::cli {
 void register_simulate(CLI::App& app, int* exit_code);
 void register_import(CLI::App& app, int* exit_code);
 void register_export(CLI::App& app, int* exit_code);
+void register_serve(CLI::App& app, int* exit_code);
 void register_reservoir(CLI::App& app, int* exit_code);
 
 }  // namespace phri::cli

@@ -226,7 +226,14 @@ TEST_F(StoreTest, JobLifecycleAndResults) {
   l.states.resize(2, 3);
   l.states << 1, 2, 3, 4, 5, 6;
   outcome.latents = {l};
-  ASSERT_TRUE(store->finish_succeeded(job, outcome, "etag1", 9.0).ok());
+  LatentSeparability sep;
+  sep.silhouette = 0.25;
+  sep.knn = {{"motion", 0.75}, {"arm", 1.0}};
+  ASSERT_TRUE(store->finish_succeeded(job, outcome, sep, "etag1", 9.0).ok());
+  std::map<int64_t, LatentSeparability> seps = *store->sweep_separability(c.sweep.id);
+  ASSERT_EQ(seps.size(), 1u);
+  EXPECT_DOUBLE_EQ(*seps[job].silhouette, 0.25);
+  EXPECT_DOUBLE_EQ(seps[job].knn.at("arm"), 1.0);
 
   Result<JobRecord> done = store->job(job);
   ASSERT_TRUE(done.ok());

@@ -1,0 +1,253 @@
+#include "api.h"
+
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+
+#include "clock.h"
+#include "http_reply.h"
+
+namespace phri::server {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+bool is_mutating(const std::string& method) {
+  return method == "POST" || method == "PUT" || method == "PATCH" || method == "DELETE";
+}
+
+// Compares in time independent of where the first difference is.
+bool same_secret(const std::string& a, const std::string& b) {
+  unsigned char diff = a.size() == b.size() ? 0 : 1;
+  for (size_t i = 0; i < a.size(); ++i) {
+    diff |= static_cast<unsigned char>(a[i] ^ (i < b.size() ? b[i] : 0));
+  }
+  return diff == 0;
+}
+
+std::vector<std::string> split_path(const std::string& path) {
+  std::vector<std::string> out;
+  size_t start = 1;  // after the leading '/'
+  if (path.empty() || path[0] != '/') return out;
+  for (;;) {
+    const size_t slash = path.find('/', start);
+    out.push_back(
+        path.substr(start, slash == std::string::npos ? std::string::npos : slash - start));
+    if (slash == std::string::npos) break;
+    start = slash + 1;
+  }
+  return out;
+}
+
+// Matches one path against a template of literal segments and "{name}" segments, which may
+// carry a literal suffix ("{index}.csv"). A parameter is never empty.
+bool match_template(const std::vector<std::string>& tmpl, const std::vector<std::string>& path,
+                    Api::Params* params) {
+  if (tmpl.size() != path.size()) return false;
+  Api::Params out;
+  for (size_t i = 0; i < tmpl.size(); ++i) {
+    const std::string& t = tmpl[i];
+    const std::string& p = path[i];
+    if (t.empty() || t[0] != '{') {
+      if (t != p) return false;
+      continue;
+    }
+    const std::string suffix = t.substr(t.find('}') + 1);
+    if (p.size() <= suffix.size() || p.compare(p.size() - suffix.size(), suffix.size(), suffix)) {
+      return false;
+    }
+    out.push_back(p.substr(0, p.size() - suffix.size()));
+  }
+  *params = std::move(out);
+  return true;
+}
+
+ApiError error_for_status(int status) {
+  switch (status) {
+    case 404:
+      return ApiError::not_found("no such route", "path");
+    case 413:
+      return {413, "payload_too_large", "the request body is too large", "body"};
+    case 414:
+      return {414, "uri_too_long", "the request URI is too long", "path"};
+    case 416:
+      return {416, "range_not_satisfiable", "the requested range is not in the file", "Range"};
+    default:
+      break;
+  }
+  if (status >= 500) return {status, "internal", "the server failed to answer", ""};
+  return {status, "bad_request", "the request could not be read", ""};
+}
+
+}  // namespace
+
+Api::Api(Store& store, DatasetLibrary& datasets, Executor& executor, Telemetry& telemetry,
+         ApiOptions options)
+    : store_(store),
+      datasets_(datasets),
+      executor_(executor),
+      telemetry_(telemetry),
+      options_(std::move(options)),
+      started_at_(unix_now()) {}
+
+const std::vector<Api::Route>& Api::routes() {
+  // Suffixed templates come before the plain ones they would otherwise be taken for.
+  static const std::vector<Route> table = {
+      {"GET", "/api/v1/health", &Api::health},
+      {"GET", "/api/v1/openapi.json", &Api::openapi},
+      {"GET", "/api/v1/datasets", &Api::list_datasets},
+      {"POST", "/api/v1/datasets", &Api::create_dataset},
+      {"POST", "/api/v1/datasets/import", &Api::import_dataset},
+      {"GET", "/api/v1/datasets/{id}", &Api::get_dataset},
+      {"GET", "/api/v1/datasets/{id}/trajectories", &Api::list_trajectories},
+      {"GET", "/api/v1/datasets/{id}/trajectories/{index}.csv", &Api::get_trajectory_csv},
+      {"GET", "/api/v1/datasets/{id}/trajectories/{index}", &Api::get_trajectory},
+      {"GET", "/api/v1/sweeps", &Api::list_sweeps},
+      {"POST", "/api/v1/sweeps", &Api::create_sweep},
+      {"GET", "/api/v1/sweeps/{id}", &Api::get_sweep},
+      {"GET", "/api/v1/sweeps/{id}/table", &Api::sweep_table},
+      {"GET", "/api/v1/sweeps/{id}/curves", &Api::sweep_curves},
+      {"GET", "/api/v1/sweeps/{id}/separability", &Api::sweep_separability},
+      {"POST", "/api/v1/sweeps/{id}/cancel", &Api::cancel_sweep},
+      {"GET", "/api/v1/jobs", &Api::list_jobs},
+      {"GET", "/api/v1/jobs/{id}", &Api::get_job},
+      {"POST", "/api/v1/jobs/{id}/cancel", &Api::cancel_job},
+      {"POST", "/api/v1/jobs/{id}/retry", &Api::retry_job},
+      {"GET", "/api/v1/jobs/{id}/metrics", &Api::job_metrics},
+      {"GET", "/api/v1/jobs/{id}/metrics.csv", &Api::job_metrics_csv},
+      {"GET", "/api/v1/jobs/{id}/latent", &Api::job_latent},
+      {"GET", "/api/v1/jobs/{id}/latent.tsv", &Api::job_latent_tsv},
+      {"GET", "/api/v1/jobs/{id}/latent-meta.tsv", &Api::job_latent_meta_tsv},
+      {"GET", "/api/v1/jobs/{id}/checkpoint", &Api::job_checkpoint},
+      {"GET", "/api/v1/reservoir/free-response", &Api::free_response},
+      {"GET", "/metrics", &Api::prometheus},
+  };
+  return table;
+}
+
+const Api::Route* Api::match(const std::string& method, const std::string& path, Params* params,
+                             bool* path_known) const {
+  const std::vector<std::string> parts = split_path(path);
+  *path_known = false;
+  const std::string wanted = method == "HEAD" ? "GET" : method;
+  for (const Route& route : routes()) {
+    Params p;
+    if (!match_template(split_path(route.path), parts, &p)) continue;
+    *path_known = true;
+    if (wanted == route.method) {
+      *params = std::move(p);
+      return &route;
+    }
+  }
+  return nullptr;
+}
+
+Refusal Api::admit(const httplib::Request& req, bool before_body) const {
+  const bool upload = req.path == "/api/v1/datasets/import";
+  const size_t limit = upload ? options_.max_upload_bytes : options_.max_json_bytes;
+  // Before the body is read, only bodies too large to read even to refuse them are turned away
+  // (the connection is then closed under a client that may still be sending); smaller ones are
+  // read so that the client gets a clean answer on a connection it can keep.
+  const size_t drain = upload ? limit : kDrainFactor * limit;
+  size_t length = 0;
+  if (req.has_header("Content-Length")) {
+    const std::string text = req.get_header_value("Content-Length");
+    char* end = nullptr;
+    length = static_cast<size_t>(std::strtoull(text.c_str(), &end, 10));
+    if (end == text.c_str() || *end != '\0') {
+      return ApiError::bad_request("invalid_argument", "Content-Length is not a number",
+                                   "Content-Length");
+    }
+  }
+  if (before_body && length <= drain) return std::nullopt;
+  if (!options_.token.empty() && is_mutating(req.method)) {
+    const std::string header = req.get_header_value("Authorization");
+    const std::string prefix = "Bearer ";
+    if (header.compare(0, prefix.size(), prefix) != 0 ||
+        !same_secret(header.substr(prefix.size()), options_.token)) {
+      return ApiError::unauthorized();
+    }
+  }
+  if (std::max(length, req.body.size()) > limit) return ApiError::payload_too_large(limit);
+  return std::nullopt;
+}
+
+void Api::dispatch(const httplib::Request& req, httplib::Response& res) {
+  const Clock::time_point start = Clock::now();
+  Params params;
+  bool path_known = false;
+  const Route* route = match(req.method, req.path, &params, &path_known);
+  std::string label = route ? route->path : "unmatched";
+  if (Refusal refusal = admit(req, /*before_body=*/false)) {
+    write_error(res, *refusal);
+  } else if (route == nullptr && path_known) {
+    std::string allow;
+    for (const Route& r : routes()) {
+      Params p;
+      if (match_template(split_path(r.path), split_path(req.path), &p)) {
+        allow += (allow.empty() ? "" : ", ") + std::string(r.method);
+      }
+    }
+    res.set_header("Allow", allow);
+    write_error(res, {405, "method_not_allowed",
+                      req.method + " is not allowed here (allowed: " + allow + ")", "method"});
+  } else if (route == nullptr) {
+    write_error(res, ApiError::not_found("no route " + req.method + " " + req.path, "path"));
+  } else {
+    try {
+      (this->*(route->handler))(req, res, params);
+    } catch (const std::exception& e) {
+      write_error(res, {500, "internal", std::string("the server failed: ") + e.what(), ""});
+    }
+  }
+  if (res.status < 0) res.status = 200;
+  const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  telemetry_.observe_request(label, req.method, res.status, seconds);
+}
+
+void Api::install(httplib::Server& server) {
+  server.set_payload_max_length(std::max(options_.max_upload_bytes, options_.max_json_bytes));
+  server.set_read_timeout(30, 0);
+  server.set_write_timeout(120, 0);
+  server.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+    Refusal refusal = admit(req, /*before_body=*/true);
+    if (!refusal) return httplib::Server::HandlerResponse::Unhandled;
+    write_error(res, *refusal);
+    // The body is left unread: the connection cannot carry another request.
+    res.set_header("Connection", "close");
+    Params params;
+    bool known = false;
+    const Route* route = match(req.method, req.path, &params, &known);
+    telemetry_.observe_request(route ? route->path : "unmatched", req.method, res.status, 0.0);
+    return httplib::Server::HandlerResponse::Handled;
+  });
+  server.set_error_handler(
+      httplib::Server::HandlerWithResponse([](const httplib::Request&, httplib::Response& res) {
+        // Answers written by a route keep their body; httplib's own (a body over the limit, an
+        // unreadable request) get the API's error shape.
+        if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
+        write_error(res, error_for_status(res.status));
+        return httplib::Server::HandlerResponse::Handled;
+      }));
+  server.set_exception_handler(
+      [](const httplib::Request&, httplib::Response& res, std::exception_ptr) {
+        write_error(res, {500, "internal", "the server failed to answer", ""});
+      });
+  std::error_code ec;
+  if (!options_.web_dir.empty() && std::filesystem::is_directory(options_.web_dir, ec)) {
+    server.set_mount_point("/", options_.web_dir);
+    server.set_file_extension_and_mimetype_mapping("mjs", "text/javascript");
+    server.set_file_extension_and_mimetype_mapping("map", "application/json");
+  }
+  const auto handler = [this](const httplib::Request& req, httplib::Response& res) {
+    dispatch(req, res);
+  };
+  server.Get(".*", handler);
+  server.Post(".*", handler);
+  server.Put(".*", handler);
+  server.Patch(".*", handler);
+  server.Delete(".*", handler);
+  server.Options(".*", handler);
+}
+
+}  // namespace phri::server

@@ -1,0 +1,107 @@
+// The REST API (SPEC §8, README's API table) over the store, the dataset library and the
+// executor: routes, validation and JSON shapes. Handlers validate and translate; the science
+// is the engine's and the SQL the store's. Also GET /metrics and the dashboard's static files.
+//
+// Every answer to a bad request is a 4xx with {"error": {"code", "message", "field"}}. With a
+// token, POST, PUT, PATCH and DELETE need "Authorization: Bearer <token>"; bodies are limited
+// (JSON and uploads separately) before they are read. Thread-safe: handlers run on the HTTP
+// server's thread pool.
+#pragma once
+
+#include <cstddef>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "dataset_library.h"
+#include "executor.h"
+#include "http.h"
+#include "http_errors.h"
+#include "store.h"
+#include "telemetry.h"
+
+namespace phri::server {
+
+struct ApiOptions {
+  std::string token;                          // empty: no authentication
+  size_t max_json_bytes = size_t{1} << 20;    // JSON request bodies
+  size_t max_upload_bytes = size_t{1} << 30;  // POST /datasets/import
+  std::string web_dir;                        // the dashboard; empty or missing: none
+  std::string data_dir;                       // downloads never read outside it
+};
+
+class Api {
+ public:
+  // Path parameters of a matched route, in template order.
+  using Params = std::vector<std::string>;
+  using Handler = void (Api::*)(const httplib::Request&, httplib::Response&, const Params&);
+
+  struct Route {
+    const char* method;
+    const char* path;  // OpenAPI template: "/api/v1/jobs/{id}", a parameter may carry a suffix
+    Handler handler;
+  };
+
+  Api(Store& store, DatasetLibrary& datasets, Executor& executor, Telemetry& telemetry,
+      ApiOptions options);
+
+  // Registers the routes, the body limits, authentication, the error answers and the static
+  // files on server.
+  void install(httplib::Server& server);
+
+  // Every route, in matching order; the OpenAPI document describes exactly these.
+  static const std::vector<Route>& routes();
+
+ private:
+  // The route matching method and path (nullptr when none) and its parameters; *path_known
+  // tells whether some route has that path under another method.
+  const Route* match(const std::string& method, const std::string& path, Params* params,
+                     bool* path_known) const;
+  // Authentication and the body limits. before_body: only what must be refused unread.
+  Refusal admit(const httplib::Request& req, bool before_body) const;
+  // Bodies up to this many times the JSON limit are read before they are refused.
+  static constexpr size_t kDrainFactor = 8;
+  void dispatch(const httplib::Request& req, httplib::Response& res);
+
+  // --- /datasets (api_datasets.cc)
+  void list_datasets(const httplib::Request&, httplib::Response&, const Params&);
+  void create_dataset(const httplib::Request&, httplib::Response&, const Params&);
+  void import_dataset(const httplib::Request&, httplib::Response&, const Params&);
+  void get_dataset(const httplib::Request&, httplib::Response&, const Params&);
+  void list_trajectories(const httplib::Request&, httplib::Response&, const Params&);
+  void get_trajectory(const httplib::Request&, httplib::Response&, const Params&);
+  void get_trajectory_csv(const httplib::Request&, httplib::Response&, const Params&);
+  // --- /sweeps (api_sweeps.cc)
+  void create_sweep(const httplib::Request&, httplib::Response&, const Params&);
+  void list_sweeps(const httplib::Request&, httplib::Response&, const Params&);
+  void get_sweep(const httplib::Request&, httplib::Response&, const Params&);
+  void sweep_table(const httplib::Request&, httplib::Response&, const Params&);
+  void sweep_curves(const httplib::Request&, httplib::Response&, const Params&);
+  void sweep_separability(const httplib::Request&, httplib::Response&, const Params&);
+  void cancel_sweep(const httplib::Request&, httplib::Response&, const Params&);
+  // --- /jobs (api_jobs.cc)
+  void list_jobs(const httplib::Request&, httplib::Response&, const Params&);
+  void get_job(const httplib::Request&, httplib::Response&, const Params&);
+  void cancel_job(const httplib::Request&, httplib::Response&, const Params&);
+  void retry_job(const httplib::Request&, httplib::Response&, const Params&);
+  void job_metrics(const httplib::Request&, httplib::Response&, const Params&);
+  void job_metrics_csv(const httplib::Request&, httplib::Response&, const Params&);
+  void job_latent(const httplib::Request&, httplib::Response&, const Params&);
+  void job_latent_tsv(const httplib::Request&, httplib::Response&, const Params&);
+  void job_latent_meta_tsv(const httplib::Request&, httplib::Response&, const Params&);
+  void job_checkpoint(const httplib::Request&, httplib::Response&, const Params&);
+  // --- the rest (api_system.cc)
+  void health(const httplib::Request&, httplib::Response&, const Params&);
+  void openapi(const httplib::Request&, httplib::Response&, const Params&);
+  void prometheus(const httplib::Request&, httplib::Response&, const Params&);
+  void free_response(const httplib::Request&, httplib::Response&, const Params&);
+
+  Store& store_;
+  DatasetLibrary& datasets_;
+  Executor& executor_;
+  Telemetry& telemetry_;
+  const ApiOptions options_;
+  const double started_at_;
+};
+
+}  // namespace phri::server

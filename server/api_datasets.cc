@@ -1,0 +1,262 @@
+// /api/v1/datasets: simulate, import, list, read, download.
+#include <filesystem>
+
+#include "api.h"
+#include "api_json.h"
+#include "archive_import.h"
+#include "file_io.h"
+#include "http_reply.h"
+#include "phri/rope_simulator.h"
+#include "request_fields.h"
+
+namespace phri::server {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+// Beyond the simulator's own checks: what one request may ask the server to hold in memory
+// (about 3× the paper's dataset).
+constexpr int64_t kMaxSimulatedRows = 400000;
+constexpr size_t kMaxName = 100;
+
+// POST /datasets body: {"name", "simulator": {"seed", "per_condition": [train, val, test],
+// "steps"}}.
+Refusal read_simulation(const json& body, SimulationOptions* options) {
+  JsonFields fields(body);
+  std::string name;
+  if (Refusal r = fields.string("name", 0, kMaxName, &name)) return r;
+  if (!name.empty()) options->name = name;
+  const json* sim = fields.take("simulator");
+  if (Refusal r = fields.finish()) return r;
+  if (sim == nullptr) {
+    return ApiError::bad_request("missing_field",
+                                 "simulator is required (to import a dataset folder, POST a "
+                                 ".tar.gz to /api/v1/datasets/import)",
+                                 "simulator");
+  }
+  if (!sim->is_object()) {
+    return ApiError::bad_request("wrong_type", "simulator must be an object", "simulator");
+  }
+  JsonFields s(*sim, "simulator.");
+  int64_t seed = static_cast<int64_t>(options->seed);
+  if (Refusal r = s.integer("seed", 0, (int64_t{1} << 53) - 1, &seed)) return r;
+  options->seed = static_cast<uint64_t>(seed);
+  int64_t steps = options->steps;
+  if (Refusal r = s.integer("steps", 2, 100000, &steps)) return r;
+  options->steps = static_cast<int>(steps);
+  if (const json* per = s.take("per_condition")) {
+    const std::string field = "simulator.per_condition";
+    if (!per->is_array() || per->size() != 3) {
+      return ApiError::bad_request(
+          "wrong_type", field + " must be an array of 3 integers [train, val, test]", field);
+    }
+    int64_t counts[3];
+    for (int i = 0; i < 3; ++i) {
+      const std::string item = field + "[" + std::to_string(i) + "]";
+      if (Refusal r = json_integer((*per)[i], item, i == 0 ? 1 : 0, 10000, &counts[i])) return r;
+    }
+    options->train = static_cast<int>(counts[0]);
+    options->val = static_cast<int>(counts[1]);
+    options->test = static_cast<int>(counts[2]);
+  }
+  if (Refusal r = s.finish()) return r;
+  const int64_t rows =
+      int64_t{8} * (options->train + options->val + options->test) * options->steps;
+  if (rows > kMaxSimulatedRows) {
+    return ApiError::bad_request("out_of_range",
+                                 "8 conditions × (train + val + test) × steps must be at most " +
+                                     std::to_string(kMaxSimulatedRows) + " rows, got " +
+                                     std::to_string(rows),
+                                 "simulator.per_condition");
+  }
+  return std::nullopt;
+}
+
+json simulation_params(const SimulationOptions& o) {
+  return {{"seed", o.seed}, {"per_condition", {o.train, o.val, o.test}}, {"steps", o.steps}};
+}
+
+bool is_archive_type(const std::string& content_type) {
+  const std::string type = content_type.substr(0, content_type.find(';'));
+  return type.empty() || type == "application/gzip" || type == "application/x-gzip" ||
+         type == "application/x-tar" || type == "application/x-gtar" ||
+         type == "application/octet-stream" || type == "application/x-compressed-tar" ||
+         type == "application/tar+gzip";
+}
+
+json trajectory_summary(const Trajectory& t, int index) {
+  return {{"index", index},
+          {"file", t.file},
+          {"split", t.split},
+          {"labels", t.labels},
+          {"steps", t.obs.rows()}};
+}
+
+json rows_of(const MatrixD& m) {
+  json out = json::array();
+  for (Index r = 0; r < m.rows(); ++r) {
+    json row = json::array();
+    for (Index c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
+    out.push_back(std::move(row));
+  }
+  return out;
+}
+
+}  // namespace
+
+void Api::list_datasets(const httplib::Request& req, httplib::Response& res, const Params&) {
+  Page page;
+  if (Refusal r = check_query(req, {"limit", "offset"})) return write_error(res, *r);
+  if (Refusal r = query_page(req, &page)) return write_error(res, *r);
+  Result<Listing<DatasetRecord>> list = store_.datasets(page);
+  if (!list.ok()) return write_error(res, ApiError::from(list.status()));
+  json items = json::array();
+  for (const DatasetRecord& d : list->items) items.push_back(to_json(d));
+  write_json(res, 200, {{"items", items}, {"total", list->total}});
+}
+
+void Api::create_dataset(const httplib::Request& req, httplib::Response& res, const Params&) {
+  if (Refusal r = check_query(req, {})) return write_error(res, *r);
+  json body;
+  if (Refusal r = parse_json_object(req.body, &body)) return write_error(res, *r);
+  SimulationOptions options;
+  if (Refusal r = read_simulation(body, &options)) return write_error(res, *r);
+  Result<Dataset> dataset = simulate_rope_dataset(options);
+  if (!dataset.ok()) {
+    Status s = dataset.status();
+    if (s.code() == Status::Code::kInvalidArgument && !s.field().empty() &&
+        s.field().rfind("simulator.", 0) != 0) {
+      s = s.with_field("simulator." + s.field());
+    }
+    return write_error(res, ApiError::from(s));
+  }
+  dataset->name = options.name;
+  Result<DatasetRecord> record = datasets_.add(*dataset, "simulator", simulation_params(options));
+  if (!record.ok()) return write_error(res, ApiError::from(record.status()));
+  res.set_header("Location", "/api/v1/datasets/" + std::to_string(record->id));
+  write_json(res, 201, to_json(*record));
+}
+
+void Api::import_dataset(const httplib::Request& req, httplib::Response& res, const Params&) {
+  if (Refusal r = check_query(req, {"name"})) return write_error(res, *r);
+  std::string name;
+  if (req.has_param("name")) {
+    if (Refusal r = json_string(req.get_param_value("name"), "name", 1, kMaxName, &name)) {
+      return write_error(res, *r);
+    }
+  }
+  if (!is_archive_type(req.get_header_value("Content-Type"))) {
+    return write_error(res, {415, "unsupported_media_type",
+                             "send the dataset folder as a .tar.gz body (Content-Type: "
+                             "application/gzip)",
+                             "Content-Type"});
+  }
+  if (req.body.empty()) {
+    return write_error(res, ApiError::bad_request(
+                                "invalid_archive",
+                                "the body is empty; send a .tar.gz of a dataset folder", "body"));
+  }
+  const std::string staging = datasets_.temp_path("import");
+  Result<std::string> folder = unpack_dataset_archive(req.body, staging);
+  Result<Dataset> dataset = folder.ok() ? read_dataset(*folder) : Result<Dataset>(folder.status());
+  if (!dataset.ok()) {
+    remove_all(staging);
+    const Status& s = dataset.status();
+    if (s.code() == Status::Code::kIoError || s.code() == Status::Code::kInternal) {
+      return write_error(res, ApiError::from(s));
+    }
+    return write_error(
+        res, ApiError::bad_request(folder.ok() ? "invalid_dataset" : "invalid_archive", s.message(),
+                                   "body"));
+  }
+  const json params = {{"manifest_name", dataset->name}, {"archive_bytes", req.body.size()}};
+  if (!name.empty()) dataset->name = name;
+  Result<DatasetRecord> record = datasets_.add_folder(*folder, *dataset, params);
+  remove_all(staging);
+  if (!record.ok()) return write_error(res, ApiError::from(record.status()));
+  res.set_header("Location", "/api/v1/datasets/" + std::to_string(record->id));
+  write_json(res, 201, to_json(*record));
+}
+
+void Api::get_dataset(const httplib::Request& req, httplib::Response& res, const Params& p) {
+  int64_t id = 0;
+  if (Refusal r = check_query(req, {})) return write_error(res, *r);
+  if (Refusal r = path_id(p[0], "dataset", &id)) return write_error(res, *r);
+  Result<DatasetRecord> d = store_.dataset(id);
+  if (!d.ok()) return write_error(res, ApiError::from(d.status()));
+  write_json(res, 200, to_json(*d));
+}
+
+void Api::list_trajectories(const httplib::Request& req, httplib::Response& res, const Params& p) {
+  int64_t id = 0;
+  Page page;
+  if (Refusal r = check_query(req, {"limit", "offset"})) return write_error(res, *r);
+  if (Refusal r = path_id(p[0], "dataset", &id)) return write_error(res, *r);
+  if (Refusal r = query_page(req, &page)) return write_error(res, *r);
+  Result<std::shared_ptr<const Dataset>> d = datasets_.load(id);
+  if (!d.ok()) return write_error(res, ApiError::from(d.status()));
+  const auto& trajectories = (*d)->trajectories;
+  const int64_t total = static_cast<int64_t>(trajectories.size());
+  json items = json::array();
+  for (int64_t i = page.offset; i < total && i < page.offset + page.limit; ++i) {
+    items.push_back(trajectory_summary(trajectories[static_cast<size_t>(i)], static_cast<int>(i)));
+  }
+  write_json(res, 200, {{"items", items}, {"total", total}});
+}
+
+// The trajectory of path parameters {id}/{index}, or a refusal.
+static Refusal find_trajectory(DatasetLibrary& datasets, const Api::Params& p,
+                               std::shared_ptr<const Dataset>* out, int* index) {
+  int64_t id = 0;
+  if (Refusal r = path_id(p[0], "dataset", &id)) return r;
+  Result<std::shared_ptr<const Dataset>> d = datasets.load(id);
+  if (!d.ok()) return ApiError::from(d.status());
+  int64_t i = -1;
+  const int64_t n = static_cast<int64_t>((*d)->trajectories.size());
+  const std::string& text = p[1];
+  const bool digits = !text.empty() && text.size() < 10 &&
+                      text.find_first_not_of("0123456789") == std::string::npos;
+  if (digits) i = std::stoll(text);
+  if (i < 0 || i >= n) {
+    return ApiError::not_found("dataset " + std::to_string(id) + " has no trajectory \"" + text +
+                                   "\" (indices 0 to " + std::to_string(n - 1) + ")",
+                               "index");
+  }
+  *out = *d;
+  *index = static_cast<int>(i);
+  return std::nullopt;
+}
+
+void Api::get_trajectory(const httplib::Request& req, httplib::Response& res, const Params& p) {
+  if (Refusal r = check_query(req, {})) return write_error(res, *r);
+  std::shared_ptr<const Dataset> d;
+  int index = 0;
+  if (Refusal r = find_trajectory(datasets_, p, &d, &index)) return write_error(res, *r);
+  const Trajectory& t = d->trajectories[static_cast<size_t>(index)];
+  json out = trajectory_summary(t, index);
+  out["obs"] = rows_of(t.obs);
+  out["act"] = rows_of(t.act);
+  write_json(res, 200, out);
+}
+
+void Api::get_trajectory_csv(const httplib::Request& req, httplib::Response& res, const Params& p) {
+  if (Refusal r = check_query(req, {})) return write_error(res, *r);
+  std::shared_ptr<const Dataset> d;
+  int index = 0;
+  if (Refusal r = find_trajectory(datasets_, p, &d, &index)) return write_error(res, *r);
+  const std::string& file = d->trajectories[static_cast<size_t>(index)].file;
+  const std::string folder = datasets_.folder(std::stoll(p[0]));
+  const std::string path = (fs::path(folder) / file).string();
+  if (!is_inside(folder, path)) {
+    return write_error(
+        res, ApiError::not_found("the trajectory's file is not in the data folder", "index"));
+  }
+  Result<std::string> bytes = read_file(path);
+  if (!bytes.ok()) return write_error(res, ApiError::from(bytes.status()));
+  res.set_header("Content-Disposition", "attachment; filename=\"" + file + "\"");
+  res.status = 200;
+  res.set_content(std::move(*bytes), "text/csv");
+}
+
+}  // namespace phri::server

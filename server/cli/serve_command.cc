@@ -1,0 +1,93 @@
+// phri serve: the experiment server (SPEC §8) in the foreground. SIGINT or SIGTERM stops it
+// cleanly: no new requests, running jobs back to the queue (they resume at the next start),
+// the database flushed.
+#include <pthread.h>
+#include <signal.h>
+
+#include <cstdlib>
+#include <iostream>
+#include <memory>
+#include <thread>
+
+#include "cli/commands.h"
+#include "cli/exit_code.h"
+#include "service.h"
+
+namespace phri::cli {
+namespace {
+
+struct ServeArgs {
+  server::ServiceOptions options;
+  std::string token;
+  int jobs = 0;
+  int64_t max_upload_mb = 1024;
+};
+
+int serve(const ServeArgs& args) {
+  server::ServiceOptions options = args.options;
+  options.token = args.token;
+  if (options.token.empty()) {
+    if (const char* env = std::getenv("PHRI_TOKEN")) options.token = env;
+  }
+  options.slots = args.jobs > 0
+                      ? args.jobs
+                      : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  options.max_upload_bytes = static_cast<size_t>(args.max_upload_mb) << 20;
+
+  // A client that hangs up mid-answer must not end the server.
+  signal(SIGPIPE, SIG_IGN);
+  // Signals go to one watcher thread: block them before any other thread exists.
+  sigset_t stop_signals;
+  sigemptyset(&stop_signals);
+  sigaddset(&stop_signals, SIGINT);
+  sigaddset(&stop_signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+
+  Result<std::unique_ptr<server::Service>> service = server::Service::open(options);
+  if (!service.ok()) return exit_code_for(service.status());
+  server::Service* svc = service->get();
+  std::thread watcher([svc, stop_signals] {
+    int signal = 0;
+    sigwait(&stop_signals, &signal);
+    svc->stop();
+  });
+  Status s = svc->run();
+  // Wakes the watcher if run() ended without a signal.
+  pthread_kill(watcher.native_handle(), SIGTERM);
+  watcher.join();
+  service->reset();
+  return exit_code_for(s);
+}
+
+}  // namespace
+
+void register_serve(CLI::App& app, int* exit_code) {
+  auto args = std::make_shared<ServeArgs>();
+  args->options.web_dir = PHRI_SOURCE_DIR "/web";
+  args->options.migrations_dir = PHRI_SOURCE_DIR "/migrations";
+  CLI::App* cmd =
+      app.add_subcommand("serve", "Run the experiment server: REST API, dashboard, jobs");
+  cmd->add_option("--data", args->options.data_dir, "data folder (database, datasets, jobs)")
+      ->capture_default_str();
+  cmd->add_option("--host", args->options.host,
+                  "address to listen on; beyond loopback a token is required")
+      ->capture_default_str();
+  cmd->add_option("--port", args->options.port, "port (0: any free port)")
+      ->check(CLI::Range(0, 65535))
+      ->capture_default_str();
+  cmd->add_option("--jobs", args->jobs, "jobs trained at once (default: hardware threads)")
+      ->check(CLI::Range(1, 1024));
+  cmd->add_option("--token", args->token,
+                  "bearer token required by mutating requests (default: $PHRI_TOKEN)");
+  cmd->add_option("--web", args->options.web_dir, "the dashboard's folder")->capture_default_str();
+  cmd->add_option("--migrations", args->options.migrations_dir, "schema migrations folder")
+      ->capture_default_str();
+  cmd->add_option("--max-upload-mb", args->max_upload_mb, "largest dataset upload, in MiB")
+      ->check(CLI::Range(1, 65536))
+      ->capture_default_str();
+  cmd->add_flag("--demo", args->options.demo,
+                "on an empty data folder, simulate the default dataset and queue the quick sweep");
+  cmd->callback([args, exit_code] { *exit_code = serve(*args); });
+}
+
+}  // namespace phri::cli

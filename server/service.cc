@@ -1,0 +1,158 @@
+#include "service.h"
+
+#include <chrono>
+#include <filesystem>
+#include <iostream>
+#include <thread>
+
+#include "clock.h"
+#include "file_io.h"
+#include "phri/rope_simulator.h"
+#include "phri/train_config.h"
+
+namespace phri::server {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string url_host(const std::string& host) {
+  return host.find(':') != std::string::npos ? "[" + host + "]" : host;
+}
+
+}  // namespace
+
+bool is_loopback(const std::string& host) {
+  if (host == "localhost" || host == "::1" || host == "[::1]") return true;
+  // 127.a.b.c with numeric parts.
+  if (host.rfind("127.", 0) != 0) return false;
+  int dots = 0;
+  for (char c : host) {
+    if (c == '.') {
+      ++dots;
+    } else if (c < '0' || c > '9') {
+      return false;
+    }
+  }
+  return dots == 3;
+}
+
+Service::Service(const ServiceOptions& options) : options_(options) {}
+
+Service::~Service() {
+  if (executor_) executor_->shutdown();
+}
+
+Result<std::unique_ptr<Service>> Service::open(const ServiceOptions& options) {
+  if (!is_loopback(options.host) && options.token.empty()) {
+    return Status::InvalidArgument("refusing to listen on " + options.host +
+                                   " without a token: beyond loopback every client could start "
+                                   "and cancel jobs (give --token or PHRI_TOKEN)")
+        .with_field("host");
+  }
+  if (options.slots < 1) return Status::InvalidArgument("--jobs must be at least 1");
+  std::unique_ptr<Service> service(new Service(options));
+  for (const char* sub : {"", "datasets", "jobs", "tmp"}) {
+    Status s = make_dirs((fs::path(options.data_dir) / sub).string());
+    if (!s.ok()) return s;
+  }
+  Result<std::vector<Migration>> migrations = load_migrations(options.migrations_dir);
+  if (!migrations.ok()) return migrations.status();
+  Result<std::unique_ptr<Store>> store =
+      Store::open((fs::path(options.data_dir) / "phri.db").string(), *migrations);
+  if (!store.ok()) return store.status();
+  service->store_ = std::move(*store);
+  service->datasets_ = std::make_unique<DatasetLibrary>(*service->store_, options.data_dir);
+  Status s = service->datasets_->clear_temp();
+  if (!s.ok()) return s;
+  Executor::Options exec;
+  exec.slots = options.slots;
+  exec.data_dir = options.data_dir;
+  service->executor_ =
+      std::make_unique<Executor>(*service->store_, *service->datasets_, service->telemetry_, exec);
+  ApiOptions api;
+  api.token = options.token;
+  api.web_dir = options.web_dir;
+  api.data_dir = options.data_dir;
+  api.max_upload_bytes = options.max_upload_bytes;
+  service->api_ = std::make_unique<Api>(*service->store_, *service->datasets_, *service->executor_,
+                                        service->telemetry_, api);
+  const int threads = options.http_threads;
+  service->http_.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
+  service->api_->install(service->http_);
+  if (options.port == 0) {
+    service->port_ = service->http_.bind_to_any_port(options.host);
+  } else if (service->http_.bind_to_port(options.host, options.port)) {
+    service->port_ = options.port;
+  } else {
+    service->port_ = -1;
+  }
+  if (service->port_ <= 0) {
+    return Status::IoError("cannot listen on " + options.host + ":" + std::to_string(options.port) +
+                           " (in use, or not an address here)");
+  }
+  return service;
+}
+
+Status Service::seed_demo() {
+  Result<Listing<DatasetRecord>> existing = store_->datasets(Page{1, 0});
+  if (!existing.ok()) return existing.status();
+  if (existing->total > 0) return Status::Ok();
+  std::cerr << "phri: empty data folder: simulating the default dataset (seed 1, 11/3/3 per "
+               "condition, 900 steps)\n";
+  SimulationOptions sim;
+  Result<Dataset> dataset = simulate_rope_dataset(sim);
+  if (!dataset.ok()) return dataset.status();
+  const nlohmann::json params = {
+      {"seed", sim.seed}, {"per_condition", {sim.train, sim.val, sim.test}}, {"steps", sim.steps}};
+  Result<DatasetRecord> record = datasets_->add(*dataset, "simulator", params);
+  if (!record.ok()) return record.status();
+  Result<TrainConfig> config = preset_config("quick");
+  if (!config.ok()) return config.status();
+  NewSweep sweep;
+  sweep.name = "quick demo";
+  sweep.dataset_id = record->id;
+  sweep.preset = "quick";
+  sweep.config = to_json(*config);
+  sweep.overrides = nlohmann::json::object();
+  sweep.conditions = all_conditions();
+  for (int s = 0; s < preset_num_seeds("quick"); ++s) sweep.seeds.push_back(s);
+  sweep.created_at = unix_now();
+  Result<CreatedSweep> created = store_->create_sweep(sweep);
+  if (!created.ok()) return created.status();
+  std::cerr << "phri: queued sweep " << created->sweep.id << " (quick preset, "
+            << created->jobs.size() << " jobs) on dataset " << record->id << "\n";
+  executor_->notify();
+  return Status::Ok();
+}
+
+Status Service::run() {
+  Status s = executor_->start();
+  if (!s.ok()) return s;
+  if (options_.demo && !stop_requested_) {
+    s = seed_demo();
+    if (!s.ok()) std::cerr << "phri: demo not seeded: " << s.message() << "\n";
+  }
+  if (!stop_requested_) {
+    std::cerr << "phri: listening on http://" << url_host(options_.host) << ":" << port_
+              << "/ (data " << options_.data_dir << ", " << options_.slots << " job slot"
+              << (options_.slots == 1 ? "" : "s")
+              << (options_.token.empty() ? "" : ", token required for changes") << ")" << std::endl;
+    http_.listen_after_bind();
+  }
+  serving_done_ = true;
+  std::cerr << "phri: stopping: running jobs go back to the queue\n";
+  executor_->shutdown();
+  std::cerr << "phri: stopped" << std::endl;
+  return Status::Ok();
+}
+
+void Service::stop() {
+  stop_requested_ = true;
+  // httplib's stop() does nothing before listening has begun: wait for one or the other.
+  while (!http_.is_running() && !serving_done_) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  http_.stop();
+}
+
+}  // namespace phri::server

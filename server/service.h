@@ -1,0 +1,69 @@
+// One phri server process (SPEC §8): the store in <data>/phri.db, the dataset library, the
+// executor and the HTTP API, put together, started and stopped in the right order. Listening
+// beyond loopback needs a token. Thread-safe: stop() may be called from any thread (e.g. a
+// signal watcher) while run() serves.
+#pragma once
+
+#include <atomic>
+#include <memory>
+#include <string>
+
+#include "api.h"
+#include "dataset_library.h"
+#include "executor.h"
+#include "http.h"
+#include "migrations.h"
+#include "store.h"
+#include "telemetry.h"
+
+namespace phri::server {
+
+struct ServiceOptions {
+  std::string data_dir = "data";
+  std::string host = "127.0.0.1";
+  int port = 8080;  // 0: any free port
+  int slots = 1;    // jobs trained at once
+  std::string token;
+  std::string web_dir;         // the dashboard's static files
+  std::string migrations_dir;  // NNNN_*.sql
+  bool demo = false;           // on an empty data folder: the default dataset and the quick sweep
+  int http_threads = 16;
+  size_t max_upload_bytes = size_t{1} << 30;
+};
+
+// True for 127.0.0.0/8, ::1 and "localhost".
+bool is_loopback(const std::string& host);
+
+class Service {
+ public:
+  // Checks the options (InvalidArgument for a non-loopback host without a token), prepares the
+  // data folder, opens the store (applying migrations) and binds the port (IoError when busy).
+  static Result<std::unique_ptr<Service>> open(const ServiceOptions& options);
+  ~Service();
+
+  // The bound port (useful with port 0).
+  int port() const { return port_; }
+  // Requeues interrupted jobs, seeds the demo when asked, prints "listening on http://…" to
+  // stderr and serves until stop(). Then running jobs go back to the queue and the store is
+  // flushed. Returns the first failure, if any.
+  Status run();
+  // Stops accepting requests; run() then winds down and returns.
+  void stop();
+
+ private:
+  explicit Service(const ServiceOptions& options);
+  Status seed_demo();
+
+  const ServiceOptions options_;
+  std::unique_ptr<Store> store_;
+  Telemetry telemetry_;
+  std::unique_ptr<DatasetLibrary> datasets_;
+  std::unique_ptr<Executor> executor_;
+  std::unique_ptr<Api> api_;
+  httplib::Server http_;
+  int port_ = 0;
+  std::atomic<bool> stop_requested_{false};
+  std::atomic<bool> serving_done_{false};
+};
+
+}  // namespace phri::server

@@ -1,0 +1,224 @@
+// Starts the real phri binary (PHRI_BINARY) as `phri serve --port 0` on a temporary data folder
+// and talks to it over HTTP on 127.0.0.1, for the API tests. Each ServerProcess owns its child
+// and kills it when destroyed; each TempDir removes its folder.
+#pragma once
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "http.h"
+
+namespace phri::testing {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+// Builds under sanitizers run several times slower; timeouts scale by this.
+inline double slowdown() {
+  return std::getenv("PHRI_SANITIZED") ? 6.0 : 1.0;
+}
+
+class TempDir {
+ public:
+  explicit TempDir(const std::string& stem) {
+    static int counter = 0;
+    path_ = fs::temp_directory_path() /
+            ("phri-" + stem + "-" + std::to_string(::getpid()) + "-" + std::to_string(++counter));
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+struct Reply {
+  int status = 0;  // 0: no answer
+  std::string body;
+  httplib::Headers headers;
+  json parsed() const {
+    json j = json::parse(body, nullptr, false);
+    return j;
+  }
+  std::string header(const std::string& name) const {
+    auto it = headers.find(name);
+    return it == headers.end() ? "" : it->second;
+  }
+};
+
+class ServerProcess {
+ public:
+  // data_dir: the server's --data; extra: more arguments; env: NAME=VALUE pairs to set.
+  ServerProcess(fs::path data_dir, std::vector<std::string> extra = {},
+                std::vector<std::string> env = {})
+      : data_dir_(std::move(data_dir)), extra_(std::move(extra)), env_(std::move(env)) {
+    ::signal(SIGPIPE, SIG_IGN);  // a server that closes mid-request must not end the test
+  }
+  ~ServerProcess() { kill9(); }
+
+  // Starts the binary and waits for "listening on http://127.0.0.1:PORT". False (with the log
+  // in log()) when it exits or does not listen in time.
+  bool start(double timeout_s = 60) {
+    log_path_ = data_dir_.parent_path() /
+                (data_dir_.filename().string() + "-server-" + std::to_string(++starts_) + ".log");
+    std::vector<std::string> args = {PHRI_BINARY, "serve",  "--port",
+                                     "0",         "--data", data_dir_.string()};
+    args.insert(args.end(), extra_.begin(), extra_.end());
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      const int fd = ::open(log_path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      ::dup2(fd, 2);
+      ::dup2(fd, 1);
+      for (const std::string& e : env_) ::putenv(const_cast<char*>(e.c_str()));
+      std::vector<char*> argv;
+      for (std::string& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      ::execv(argv[0], argv.data());
+      ::_exit(127);
+    }
+    const auto deadline =
+        std::chrono::steady_clock::now() +
+        std::chrono::milliseconds(static_cast<int>(timeout_s * 1000 * slowdown()));
+    while (std::chrono::steady_clock::now() < deadline) {
+      const std::string text = log();
+      const std::string marker = "listening on http://127.0.0.1:";
+      const size_t at = text.find(marker);
+      if (at != std::string::npos) {
+        port_ = std::atoi(text.c_str() + at + marker.size());
+        return port_ > 0;
+      }
+      int status = 0;
+      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
+        exit_status_ = status;
+        pid_ = -1;
+        return false;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return false;
+  }
+
+  // The process's exit code after it ended by itself (-1 when still running or killed).
+  int wait_exit(double timeout_s = 30) {
+    const auto deadline =
+        std::chrono::steady_clock::now() +
+        std::chrono::milliseconds(static_cast<int>(timeout_s * 1000 * slowdown()));
+    while (pid_ > 0 && std::chrono::steady_clock::now() < deadline) {
+      int status = 0;
+      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
+        exit_status_ = status;
+        pid_ = -1;
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    if (pid_ > 0) return -1;
+    return WIFEXITED(exit_status_) ? WEXITSTATUS(exit_status_) : -1;
+  }
+
+  // SIGTERM, then the exit code (waits for the clean shutdown).
+  int terminate(double timeout_s = 60) {
+    if (pid_ <= 0) return -1;
+    ::kill(pid_, SIGTERM);
+    return wait_exit(timeout_s);
+  }
+
+  void kill9() {
+    if (pid_ <= 0) return;
+    ::kill(pid_, SIGKILL);
+    int status = 0;
+    ::waitpid(pid_, &status, 0);
+    pid_ = -1;
+  }
+
+  int port() const { return port_; }
+  std::string log() const {
+    std::ifstream in(log_path_);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  }
+
+  Reply request(const std::string& method, const std::string& path, const std::string& body = "",
+                const std::string& content_type = "application/json",
+                const httplib::Headers& headers = {}) const {
+    httplib::Client client("127.0.0.1", port_);
+    client.set_read_timeout(120, 0);
+    client.set_write_timeout(120, 0);
+    auto send = [&]() {
+      if (method == "POST") return client.Post(path.c_str(), headers, body, content_type.c_str());
+      if (method == "PUT") return client.Put(path.c_str(), headers, body, content_type.c_str());
+      if (method == "DELETE") return client.Delete(path.c_str(), headers);
+      return client.Get(path.c_str(), headers);
+    };
+    httplib::Result r = send();
+    Reply out;
+    if (!r) return out;
+    out.status = r->status;
+    out.body = r->body;
+    out.headers = r->headers;
+    return out;
+  }
+  Reply get(const std::string& path, const httplib::Headers& headers = {}) const {
+    return request("GET", path, "", "", headers);
+  }
+  Reply post(const std::string& path, const json& body,
+             const httplib::Headers& headers = {}) const {
+    return request("POST", path, body.dump(), "application/json", headers);
+  }
+
+  // Polls GET path until pred(body) holds; false on timeout.
+  template <typename Pred>
+  bool wait_for(const std::string& path, Pred pred, double timeout_s = 60) const {
+    const auto deadline =
+        std::chrono::steady_clock::now() +
+        std::chrono::milliseconds(static_cast<int>(timeout_s * 1000 * slowdown()));
+    while (std::chrono::steady_clock::now() < deadline) {
+      Reply r = get(path);
+      if (r.status == 200 && pred(r.parsed())) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return false;
+  }
+
+ private:
+  fs::path data_dir_;
+  std::vector<std::string> extra_;
+  std::vector<std::string> env_;
+  fs::path log_path_;
+  pid_t pid_ = -1;
+  int port_ = 0;
+  int starts_ = 0;
+  int exit_status_ = 0;
+};
+
+// A small simulated dataset: 8 conditions × (1 train, 1 val, 1 test) trajectories of `steps`.
+inline json tiny_dataset(int steps = 60, int seed = 1) {
+  return {{"name", "tiny"},
+          {"simulator", {{"seed", seed}, {"per_condition", {1, 1, 1}}, {"steps", steps}}}};
+}
+
+// True when a job state is final.
+inline bool is_final_state(const std::string& s) {
+  return s == "succeeded" || s == "failed" || s == "cancelled";
+}
+
+}  // namespace phri::testing
