@@ -13,6 +13,8 @@ int main(int argc, char** argv) {
   phri::cli::register_import(app, &exit_code);
   phri::cli::register_export(app, &exit_code);
   phri::cli::register_serve(app, &exit_code);
+  phri::cli::register_train(app, &exit_code);
+  phri::cli::register_bench(app, &exit_code);
   phri::cli::register_reservoir(app, &exit_code);
   try {
     app.parse(argc, argv);

@@ -327,7 +327,16 @@ void PhriModel<T>::zero_grad() {
   for (int m = 0; m < kNumModules; ++m) module(m).zero_grad();
 }
 
+template <typename T>
+PhriModel<T> job_model(const ModelShape& shape, const Flags& flags, uint64_t seed) {
+  const Rng job(seed);
+  Rng init = job.split(1), rc_s = job.split(2), rc_a = job.split(3);
+  return PhriModel<T>(shape, flags, init, rc_s, rc_a);
+}
+
 template class PhriModel<float>;
 template class PhriModel<double>;
+template PhriModel<float> job_model(const ModelShape&, const Flags&, uint64_t);
+template PhriModel<double> job_model(const ModelShape&, const Flags&, uint64_t);
 
 }  // namespace phri

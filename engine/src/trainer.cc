@@ -26,14 +26,8 @@ namespace phri {
 namespace {
 
 // Rng streams of one job (Rng::split of the job seed): each use draws from its own stream, so
-// no use shifts another's numbers.
-enum Stream : uint64_t {
-  kInitStream = 1,
-  kRcStateStream,
-  kRcActionStream,
-  kShuffleStream,
-  kNoiseStream
-};
+// no use shifts another's numbers. Streams 1-3 initialize the model (job_model).
+enum Stream : uint64_t { kShuffleStream = 4, kNoiseStream = 5 };
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
@@ -148,7 +142,8 @@ class TrainingJob {
         data_(normalize(dataset)),
         shuffle_rng_(Rng(seed).split(kShuffleStream)),
         noise_rng_(Rng(seed).split(kNoiseStream)),
-        model_(make_model(dataset, config, flags, seed)) {
+        model_(
+            job_model<float>(model_shape(config, dataset.obs_dim, dataset.act_dim), flags, seed)) {
     model_.set_parallel(hooks.threads > 1);
     OptimizerOptions options;
     options.kind = config.optimizer == "adam" ? OptimizerOptions::Kind::kAdam
@@ -170,14 +165,6 @@ class TrainingJob {
   Result<TrainOutcome> run();
 
  private:
-  static PhriModel<float> make_model(const Dataset& d, const TrainConfig& c, const Flags& f,
-                                     uint64_t seed) {
-    const Rng job(seed);
-    Rng init = job.split(kInitStream), rc_s = job.split(kRcStateStream),
-        rc_a = job.split(kRcActionStream);
-    return PhriModel<float>(model_shape(c, d.obs_dim, d.act_dim), f, init, rc_s, rc_a);
-  }
-
   nlohmann::json identity() const;
   std::string state_path() const {
     return (std::filesystem::path(hooks_.state_dir) / kResumeStateFile).string();

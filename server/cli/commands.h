@@ -10,6 +10,8 @@ void register_simulate(CLI::App& app, int* exit_code);
 void register_import(CLI::App& app, int* exit_code);
 void register_export(CLI::App& app, int* exit_code);
 void register_serve(CLI::App& app, int* exit_code);
+void register_train(CLI::App& app, int* exit_code);
+void register_bench(CLI::App& app, int* exit_code);
 void register_reservoir(CLI::App& app, int* exit_code);
 
 }  // namespace phri::cli

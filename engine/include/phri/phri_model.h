@@ -147,4 +147,9 @@ class PhriModel {
   Matrix<T> d_state_;   // ∂L/∂s_t
 };
 
+// The model of a job seed: FCNs drawn from Rng(seed).split(1), rc_s from split(2), rc_a from
+// split(3) (the trainer's other streams, shuffling and noise, are split(4) and split(5)).
+template <typename T>
+PhriModel<T> job_model(const ModelShape& shape, const Flags& flags, uint64_t seed);
+
 }  // namespace phri

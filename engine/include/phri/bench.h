@@ -1,0 +1,54 @@
+// Training throughput of the real step loop (phri bench): train() on random data of a preset's
+// shapes (obs 60, act 3, state 3, one batch of the preset's size), timed after warm-up, against
+// the machine's Eigen GEMM rate at the model's largest layer shape measured in the same run.
+// Not thread-safe (one benchmark at a time per process).
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "phri/status.h"
+#include "phri/train_config.h"
+
+namespace phri {
+
+struct BenchOptions {
+  std::string preset = "paper";  // paper | quick (smoke allowed for tests)
+  int threads = 1;
+  double seconds = 5;  // measured time after warm-up
+  Flags flags;
+  uint64_t seed = 1;
+};
+
+struct BenchResult {
+  std::string preset;
+  std::string flags;
+  int threads = 1;
+  int batch = 0;
+  int n_rc = 0;
+  int hidden = 0;
+  long steps = 0;                   // time steps measured
+  double seconds = 0;               // their wall time
+  double sample_steps_per_s = 0;    // trajectories × time steps per second
+  double ms_per_step = 0;           // one optimizer step (the whole batch)
+  double flop_per_sample_step = 0;  // from the layer shapes, see flop_per_sample_step()
+  double achieved_gflops = 0;       // flop_per_sample_step × sample_steps_per_s
+  double gemm_gflops = 0;           // Eigen GEMM [B, N]·[N, H], `threads` at once
+  double efficiency = 0;            // achieved / gemm
+  double peak_rss_mb = 0;           // of the process
+};
+
+// Floating-point operations of one trajectory's time step: forward and backward (weight and,
+// where computed, input gradient) of every Linear at 2·in·out each, plus the reservoir updates
+// (a complex multiply-add is 8, a real one 2, and per neuron 20 (CRC) or 5 (RC) for bias,
+// activation and leak). nnz_in/nnz_rc: non-zeros per reservoir, summed over rc_s and rc_a.
+double flop_per_sample_step(const TrainConfig& config, int obs_dim, int act_dim, bool complex_rc,
+                            double nnz_in, double nnz_rc);
+
+// Runs the benchmark. InvalidArgument for an unknown preset, threads < 1 or seconds <= 0.
+Result<BenchResult> run_bench(const BenchOptions& options);
+
+// The one-line JSON of phri bench.
+nlohmann::json to_json(const BenchResult& result);
+
+}  // namespace phri

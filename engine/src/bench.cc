@@ -1,0 +1,206 @@
+// GCC 12 reports a false -Wmaybe-uninitialized inside its AVX-512 intrinsics when Eigen's
+// kernels are inlined here; the pragma must precede every include to reach them.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+
+#include "phri/bench.h"
+
+#include <sys/resource.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <atomic>
+#include <chrono>
+#include <vector>
+
+#include "phri/dataset.h"
+#include "phri/phri_model.h"
+#include "phri/reservoir.h"
+#include "phri/rng.h"
+#include "phri/tensor.h"
+#include "phri/trainer.h"
+
+namespace phri {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+constexpr int kObsDim = 60, kActDim = 3;
+constexpr int kSteps = 400;        // per trajectory; epochs repeat until the time is up
+constexpr long kWarmupSteps = 20;  // not timed
+
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// One batch of random trajectories: standard normal observations and actions.
+Dataset random_dataset(int batch, uint64_t seed) {
+  Dataset d;
+  d.name = "bench";
+  d.obs_dim = kObsDim;
+  d.act_dim = kActDim;
+  Rng rng(seed);
+  for (int i = 0; i < batch; ++i) {
+    Trajectory t;
+    t.file = "traj_" + std::to_string(i) + ".csv";
+    t.split = "train";
+    t.obs = MatrixD(kSteps, kObsDim);
+    t.act = MatrixD(kSteps, kActDim);
+    for (Index k = 0; k < t.obs.size(); ++k) t.obs.data()[k] = rng.normal();
+    for (Index k = 0; k < t.act.size(); ++k) t.act.data()[k] = rng.normal();
+    d.trajectories.push_back(std::move(t));
+  }
+  d.normalization = *compute_normalization(d);
+  return d;
+}
+
+// Aggregate rate of `threads` independent GEMMs [B, N]·[N, H] running at once.
+double measure_gemm_gflops(int batch, int n, int hidden, int threads) {
+  std::vector<MatrixF> a(threads), b(threads), c(threads);
+  Rng rng(99);
+  for (int k = 0; k < threads; ++k) {
+    a[k] = MatrixF(batch, n);
+    b[k] = MatrixF(n, hidden);
+    c[k] = MatrixF::Zero(batch, hidden);
+    for (Index i = 0; i < a[k].size(); ++i) a[k].data()[i] = static_cast<float>(rng.uniform());
+    for (Index i = 0; i < b[k].size(); ++i) b[k].data()[i] = static_cast<float>(rng.uniform());
+  }
+  const double flop = 2.0 * batch * n * hidden;
+  std::atomic<long> total{0};
+  tbb::task_arena arena(threads);
+  const auto start = Clock::now();
+  arena.execute([&] {
+    tbb::parallel_for(0, threads, [&](int k) {
+      long reps = 0;
+      const auto mine = Clock::now();
+      do {
+        for (int r = 0; r < 20; ++r) c[k].noalias() = a[k] * b[k];
+        reps += 20;
+      } while (seconds_since(mine) < 0.5);
+      total += reps;
+    });
+  });
+  const double elapsed = seconds_since(start);
+  return flop * static_cast<double>(total.load()) / elapsed / 1e9;
+}
+
+double peak_rss_mb() {
+  struct rusage usage {};
+  ::getrusage(RUSAGE_SELF, &usage);
+  return static_cast<double>(usage.ru_maxrss) / 1024.0;  // KiB on Linux
+}
+
+}  // namespace
+
+double flop_per_sample_step(const TrainConfig& c, int obs_dim, int act_dim, bool complex_rc,
+                            double nnz_in, double nnz_rc) {
+  const double n = c.n_rc, h = c.hidden, f = c.history_dim, s = c.state_dim;
+  const double o = obs_dim, a = act_dim;
+  // An FCN's Linears: in→H, H→H, H→out; forward, weight gradient and input gradient, except
+  // that the first layer of feat_s/feat_a skips its input gradient (reservoir states are
+  // constants).
+  auto fcn = [h](double in, double out, bool input_grad) {
+    const double first = 2 * in * h, middle = 2 * h * h, last = 2 * h * out;
+    return first * (input_grad ? 3 : 2) + (middle + last) * 3;
+  };
+  double linear = 0;
+  linear += 2 * fcn(n, f, false);     // feat_s, feat_a
+  linear += fcn(f, 2 * s, true);      // prior_s
+  linear += fcn(o + f, 2 * s, true);  // enc_s
+  linear += fcn(f, 2 * a, true);      // prior_a
+  linear += fcn(s + f, 2 * a, true);  // policy
+  linear += fcn(s + a, s, true);      // dyn
+  linear += fcn(s, 3 * o, true);      // dec
+  const double mac = complex_rc ? 8 : 2;
+  const double per_neuron = complex_rc ? 20 : 5;
+  const double reservoirs = mac * (nnz_in + nnz_rc) + per_neuron * 2 * n;
+  return linear + reservoirs;
+}
+
+Result<BenchResult> run_bench(const BenchOptions& options) {
+  if (options.preset != "paper" && options.preset != "quick" && options.preset != "smoke") {
+    return Status::InvalidArgument("unknown preset \"" + options.preset +
+                                   "\" (expected paper or quick)")
+        .with_field("preset");
+  }
+  if (options.threads < 1 || options.threads > 1024) {
+    return Status::InvalidArgument("--threads must be in [1, 1024]").with_field("threads");
+  }
+  if (!(options.seconds > 0) || options.seconds > 3600) {
+    return Status::InvalidArgument("--seconds must be in (0, 3600]").with_field("seconds");
+  }
+  Result<TrainConfig> preset = preset_config(options.preset);
+  if (!preset.ok()) return preset.status();
+  TrainConfig config = *preset;
+  config.epochs = 100000;  // stopped by time, not by epochs
+  const Dataset data = random_dataset(config.batch, options.seed);
+
+  std::atomic<bool> stop{false};
+  long measured = 0;
+  Clock::time_point start;
+  double elapsed = 0;
+  TrainHooks hooks;
+  hooks.threads = options.threads;
+  hooks.cancel = &stop;
+  long done = 0;
+  hooks.on_progress = [&](int, long, long, double) {
+    ++done;
+    if (done == kWarmupSteps) {
+      start = Clock::now();
+    } else if (done > kWarmupSteps) {
+      measured = done - kWarmupSteps;
+      elapsed = seconds_since(start);
+      if (elapsed >= options.seconds) stop = true;
+    }
+  };
+  Result<TrainOutcome> run = train(data, config, options.flags, options.seed, hooks);
+  if (!run.ok() && run.status().code() != Status::Code::kCancelled) return run.status();
+  if (measured == 0) return Status::Internal("the benchmark took no timed step");
+
+  // Non-zeros of the reservoirs of the model that was trained.
+  const PhriModel<float> model =
+      job_model<float>(model_shape(config, kObsDim, kActDim), options.flags, options.seed);
+  const Reservoir& rc_s = model.rc_s();
+  const Reservoir& rc_a = model.rc_a();
+
+  BenchResult r;
+  r.preset = options.preset;
+  r.flags = to_string(options.flags);
+  r.threads = options.threads;
+  r.batch = config.batch;
+  r.n_rc = config.n_rc;
+  r.hidden = config.hidden;
+  r.steps = measured;
+  r.seconds = elapsed;
+  const double steps_per_s = static_cast<double>(measured) / elapsed;
+  r.sample_steps_per_s = steps_per_s * config.batch;
+  r.ms_per_step = 1000.0 / steps_per_s;
+  r.flop_per_sample_step =
+      flop_per_sample_step(config, kObsDim, kActDim, options.flags.complex_rc,
+                           static_cast<double>(rc_s.w_in().size() + rc_a.w_in().size()),
+                           static_cast<double>(rc_s.w_rc().size() + rc_a.w_rc().size()));
+  r.achieved_gflops = r.flop_per_sample_step * r.sample_steps_per_s / 1e9;
+  r.gemm_gflops = measure_gemm_gflops(config.batch, config.n_rc, config.hidden, options.threads);
+  r.efficiency = r.achieved_gflops / r.gemm_gflops;
+  r.peak_rss_mb = peak_rss_mb();
+  return r;
+}
+
+nlohmann::json to_json(const BenchResult& r) {
+  return {{"preset", r.preset},
+          {"flags", r.flags},
+          {"threads", r.threads},
+          {"batch", r.batch},
+          {"n_rc", r.n_rc},
+          {"hidden", r.hidden},
+          {"steps", r.steps},
+          {"seconds", r.seconds},
+          {"sample_steps_per_s", r.sample_steps_per_s},
+          {"ms_per_step", r.ms_per_step},
+          {"flop_per_sample_step", r.flop_per_sample_step},
+          {"achieved_gflops", r.achieved_gflops},
+          {"gemm_gflops", r.gemm_gflops},
+          {"efficiency", r.efficiency},
+          {"peak_rss_mb", r.peak_rss_mb}};
+}
+
+}  // namespace phri

@@ -1,0 +1,207 @@
+// phri train and phri bench as a user runs them: outputs, bad input, and a run killed with
+// SIGKILL after its first epoch and resumed, which must end exactly like an uninterrupted run.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "engine/periodic_dataset.h"
+#include "phri/checkpoint.h"
+#include "phri/dataset.h"
+#include "phri/resume_state.h"
+#include "phri/trainer.h"
+
+namespace phri {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string temp_dir(const std::string& name) {
+  const std::string dir =
+      ::testing::TempDir() + "train_cli_test_" + std::to_string(::getpid()) + "_" + name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+struct RunResult {
+  int exit_code = -1;
+  std::string output;  // stdout and stderr
+};
+
+std::string quote(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+RunResult run_phri(const std::vector<std::string>& args) {
+  std::string cmd = quote(PHRI_BINARY);
+  for (const std::string& a : args) cmd += " " + quote(a);
+  cmd += " 2>&1";
+  RunResult r;
+  FILE* pipe = ::popen(cmd.c_str(), "r");
+  if (pipe == nullptr) return r;
+  char buf[4096];
+  size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, pipe)) > 0) r.output.append(buf, n);
+  const int status = ::pclose(pipe);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+pid_t spawn_phri(const std::vector<std::string>& args) {
+  std::vector<std::string> all = {PHRI_BINARY};
+  all.insert(all.end(), args.begin(), args.end());
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    std::vector<char*> argv;
+    for (std::string& a : all) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+// A small dataset folder (train 8, val 2, test 2 trajectories).
+std::string write_small_dataset(int steps) {
+  const std::string dir = temp_dir("data_" + std::to_string(steps));
+  const Dataset d = testing::periodic_dataset(8, 2, 2, steps, 11);
+  EXPECT_TRUE(write_dataset(d, dir).ok());
+  return dir;
+}
+
+const std::vector<std::string> kSmall = {"--preset", "smoke",    "--set",  "n_rc=24",
+                                         "--set",    "hidden=8", "--set",  "batch=4",
+                                         "--set",    "lr=0.003", "--quiet"};
+
+std::vector<std::string> with(std::vector<std::string> base, const std::vector<std::string>& more) {
+  base.insert(base.end(), more.begin(), more.end());
+  return base;
+}
+
+// metrics.json without the wall times, which differ from run to run.
+nlohmann::json without_seconds(nlohmann::json m) {
+  for (nlohmann::json& e : m["epochs"]) e.erase("seconds");
+  return m;
+}
+
+TEST(TrainCli, WritesMetricsLatentsAndCheckpoint) {
+  const std::string data = write_small_dataset(20);
+  const std::string out = temp_dir("out");
+  RunResult r = run_phri(with({"train", "--data", data, "--flags", "+D-A+C", "--seed", "4", "--set",
+                               "epochs=2", "--out", out},
+                              kSmall));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const nlohmann::json m = nlohmann::json::parse(read_text(out + "/metrics.json"));
+  EXPECT_EQ(m["config"]["flags"], "+D-A+C");
+  EXPECT_EQ(m["config"]["seed"], 4);
+  EXPECT_EQ(m["config"]["epochs"], 2);
+  EXPECT_EQ(m["config"]["n_rc"], 24);
+  ASSERT_EQ(m["epochs"].size(), 2u);
+  EXPECT_EQ(m["epochs"][0]["epoch"], 1);
+  for (const char* key : {"obs_mse", "action_mse", "policy_mse"}) {
+    EXPECT_TRUE(m["epochs"][1]["val"][key].is_number()) << key;
+    EXPECT_TRUE(m["test"][key].is_number()) << key;
+  }
+  EXPECT_TRUE(m["epochs"][1]["loss"].is_number());
+
+  const std::string csv = read_text(out + "/latent.csv");
+  EXPECT_EQ(csv.substr(0, csv.find('\n')), "trajectory,split,arm,motion,speed,step,s0,s1,s2");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 12 * 19);
+
+  Result<SafetensorsFile> ckpt = read_safetensors(out + "/checkpoint.safetensors");
+  ASSERT_TRUE(ckpt.ok()) << ckpt.status().message();
+  EXPECT_EQ(ckpt->metadata.at("format"), "phri-checkpoint/1");
+  EXPECT_NE(ckpt->find("dec.6.weight"), nullptr);
+  EXPECT_NE(ckpt->find("rc_a.gamma.imag"), nullptr);
+}
+
+TEST(TrainCli, BadInputExitsWithCodeTwo) {
+  const std::string data = write_small_dataset(10);
+  const std::string out = temp_dir("bad");
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"--flags", "+D+X+C"}, "flags"}, {{"--set", "bogus=1"}, "bogus"},
+      {{"--set", "lr=-1"}, "lr"},       {{"--set", "epochs=zero"}, "epochs"},
+      {{"--preset", "huge"}, "preset"}, {{"--threads", "0"}, "threads"},
+  };
+  for (const auto& [extra, word] : cases) {
+    RunResult r = run_phri(with({"train", "--data", data, "--out", out, "--quiet"}, extra));
+    EXPECT_EQ(r.exit_code, 2) << extra[1] << ": " << r.output;
+    EXPECT_NE(r.output.find(word), std::string::npos) << r.output;
+  }
+  RunResult missing = run_phri({"train", "--data", out + "/nowhere", "--out", out});
+  EXPECT_EQ(missing.exit_code, 2) << missing.output;
+  RunResult no_data = run_phri({"train", "--out", out});
+  EXPECT_EQ(no_data.exit_code, 2) << no_data.output;
+}
+
+TEST(TrainCli, KilledAfterFirstEpochAndResumedMatchesUninterrupted) {
+  const std::string data = write_small_dataset(120);
+  const std::vector<std::string> job = with(
+      {"train", "--data", data, "--flags", "+D+A+C", "--seed", "9", "--set", "epochs=4"}, kSmall);
+  const std::string full = temp_dir("full");
+  RunResult r = run_phri(with(job, {"--out", full}));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+
+  const std::string cut = temp_dir("cut");
+  const std::string state = cut + "/" + kResumeStateFile;
+  const pid_t pid = spawn_phri(with(job, {"--out", cut}));
+  ASSERT_GT(pid, 0);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (!fs::exists(state) && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+  ASSERT_TRUE(fs::exists(state));
+  ::kill(pid, SIGKILL);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  Result<ResumeState> saved = read_resume_state(state);
+  ASSERT_TRUE(saved.ok()) << saved.status().message();
+  EXPECT_LT(saved->epoch, 4) << "the run ended before it was killed";
+
+  RunResult resumed = run_phri(with(job, {"--out", cut, "--resume", "--threads", "2"}));
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+  const nlohmann::json a = nlohmann::json::parse(read_text(full + "/metrics.json"));
+  const nlohmann::json b = nlohmann::json::parse(read_text(cut + "/metrics.json"));
+  EXPECT_EQ(without_seconds(a), without_seconds(b));
+  EXPECT_EQ(read_text(full + "/latent.csv"), read_text(cut + "/latent.csv"));
+  EXPECT_EQ(read_text(full + "/checkpoint.safetensors"),
+            read_text(cut + "/checkpoint.safetensors"));
+}
+
+TEST(BenchCli, PrintsOneJsonLine) {
+  RunResult r = run_phri({"bench", "--preset", "smoke", "--seconds", "0.2"});
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  ASSERT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+  const nlohmann::json j = nlohmann::json::parse(r.output);
+  for (const char* key : {"sample_steps_per_s", "ms_per_step", "flop_per_sample_step",
+                          "achieved_gflops", "gemm_gflops", "efficiency", "peak_rss_mb"}) {
+    ASSERT_TRUE(j.contains(key)) << key;
+    EXPECT_GT(j[key].get<double>(), 0) << key;
+  }
+  EXPECT_EQ(run_phri({"bench", "--preset", "huge"}).exit_code, 2);
+  EXPECT_EQ(run_phri({"bench", "--flags", "DAC"}).exit_code, 2);
+  EXPECT_EQ(run_phri({"bench", "--seconds", "-1"}).exit_code, 2);
+}
+
+}  // namespace
+}  // namespace phri
