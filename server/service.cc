@@ -1,5 +1,9 @@
 #include "service.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include <chrono>
 #include <filesystem>
 #include <iostream>
@@ -40,6 +44,7 @@ Service::Service(const ServiceOptions& options) : options_(options) {}
 
 Service::~Service() {
   if (executor_) executor_->shutdown();
+  if (lock_fd_ >= 0) ::close(lock_fd_);
 }
 
 Result<std::unique_ptr<Service>> Service::open(const ServiceOptions& options) {
@@ -54,6 +59,13 @@ Result<std::unique_ptr<Service>> Service::open(const ServiceOptions& options) {
   for (const char* sub : {"", "datasets", "jobs", "tmp"}) {
     Status s = make_dirs((fs::path(options.data_dir) / sub).string());
     if (!s.ok()) return s;
+  }
+  const std::string lock = (fs::path(options.data_dir) / "phri.lock").string();
+  service->lock_fd_ = ::open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (service->lock_fd_ < 0) return Status::IoError(lock + ": cannot open");
+  if (::flock(service->lock_fd_, LOCK_EX | LOCK_NB) != 0) {
+    return Status::FailedPrecondition("another phri serve is using the data folder " +
+                                      options.data_dir);
   }
   Result<std::vector<Migration>> migrations = load_migrations(options.migrations_dir);
   if (!migrations.ok()) return migrations.status();

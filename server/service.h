@@ -37,7 +37,8 @@ bool is_loopback(const std::string& host);
 class Service {
  public:
   // Checks the options (InvalidArgument for a non-loopback host without a token), prepares the
-  // data folder, opens the store (applying migrations) and binds the port (IoError when busy).
+  // data folder and takes its lock (FailedPrecondition while another phri serves it), opens the
+  // store (applying migrations) and binds the port (IoError when busy).
   static Result<std::unique_ptr<Service>> open(const ServiceOptions& options);
   ~Service();
 
@@ -62,6 +63,7 @@ class Service {
   std::unique_ptr<Api> api_;
   httplib::Server http_;
   int port_ = 0;
+  int lock_fd_ = -1;  // flock on <data>/phri.lock, released when the process ends
   std::atomic<bool> stop_requested_{false};
   std::atomic<bool> serving_done_{false};
 };

@@ -76,5 +76,16 @@ TEST(ApiAuth, RefusesToListenBeyondLoopbackWithoutAToken) {
   }
 }
 
+TEST(ServeOptions, OneServerPerDataFolder) {
+  TempDir dir("one-per-folder");
+  ServerProcess first(dir.path() / "data", {"--jobs", "1"});
+  ASSERT_TRUE(first.start()) << first.log();
+  ServerProcess second(dir.path() / "data", {"--jobs", "1"});
+  EXPECT_FALSE(second.start(20));
+  EXPECT_EQ(second.wait_exit(), 1);
+  EXPECT_NE(second.log().find("another phri serve"), std::string::npos) << second.log();
+  EXPECT_EQ(first.get("/api/v1/health").status, 200);
+}
+
 }  // namespace
 }  // namespace phri::testing

@@ -77,8 +77,11 @@ class ServerProcess {
   // Starts the binary and waits for "listening on http://127.0.0.1:PORT". False (with the log
   // in log()) when it exits or does not listen in time.
   bool start(double timeout_s = 60) {
-    log_path_ = data_dir_.parent_path() /
-                (data_dir_.filename().string() + "-server-" + std::to_string(++starts_) + ".log");
+    static int instances = 0;
+    if (id_ == 0) id_ = ++instances;
+    log_path_ =
+        data_dir_.parent_path() / (data_dir_.filename().string() + "-server-" +
+                                   std::to_string(id_) + "-" + std::to_string(++starts_) + ".log");
     std::vector<std::string> args = {PHRI_BINARY, "serve",  "--port",
                                      "0",         "--data", data_dir_.string()};
     args.insert(args.end(), extra_.begin(), extra_.end());
@@ -207,6 +210,7 @@ class ServerProcess {
   pid_t pid_ = -1;
   int port_ = 0;
   int starts_ = 0;
+  int id_ = 0;
   int exit_status_ = 0;
 };
 
