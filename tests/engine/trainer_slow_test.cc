@@ -3,10 +3,47 @@
 // number for every seed.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cstdio>
 
 #include "engine/periodic_dataset.h"
 #include "phri/trainer.h"
+
+// Counts heap allocations (operator new and Eigen's buffers both end in malloc); left out under
+// AddressSanitizer, which owns malloc.
+#if !defined(__SANITIZE_ADDRESS__)
+#define PHRI_COUNT_ALLOCATIONS 1
+namespace {
+std::atomic<long> g_allocations{0};
+}
+extern "C" {
+void* __libc_malloc(size_t);
+void* __libc_calloc(size_t, size_t);
+void* __libc_realloc(void*, size_t);
+void* __libc_memalign(size_t, size_t);
+void* malloc(size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_malloc(n);
+}
+void* calloc(size_t n, size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_calloc(n, size);
+}
+void* realloc(void* p, size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_realloc(p, n);
+}
+int posix_memalign(void** out, size_t alignment, size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  *out = __libc_memalign(alignment, n);
+  return *out != nullptr ? 0 : 12;  // ENOMEM
+}
+void* aligned_alloc(size_t alignment, size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_memalign(alignment, n);
+}
+}
+#endif
 
 namespace phri {
 namespace {
@@ -44,6 +81,27 @@ TEST(TrainerSlow, WithDAndATheActionIsLearned) {
     }
   }
 }
+
+#ifdef PHRI_COUNT_ALLOCATIONS
+// The paper's sizes (N = 1000, H = 100, batch 44, obs 60): the step loop allocates nothing after
+// its first step, with one thread and with two.
+TEST(TrainerSlow, PaperSizeStepLoopAllocatesNothing) {
+  const Dataset d = testing::periodic_dataset(44, 0, 0, 25, 22, 60, 3);
+  TrainConfig c = *preset_config("paper");
+  c.epochs = 1;
+  for (int threads : {1, 2}) {
+    long after_first = 0, allocations = -1;
+    TrainHooks hooks;
+    hooks.threads = threads;
+    hooks.on_progress = [&](int, long step, long, double) {
+      if (step == 1) after_first = g_allocations.load();
+      allocations = g_allocations.load() - after_first;
+    };
+    ASSERT_TRUE(train(d, c, Flags{}, 1, hooks).ok());
+    EXPECT_EQ(allocations, 0) << threads << " threads";
+  }
+}
+#endif
 
 }  // namespace
 }  // namespace phri
