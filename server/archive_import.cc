@@ -56,7 +56,7 @@ Status copy_data(archive* a, const fs::path& target, int64_t* budget) {
   }
   out.close();
   if (!out) return Status::IoError(target.string() + ": write failed");
-  return Status::Ok();
+  return sync_file(target.string());
 }
 
 // Entries that clash (a file where a folder is needed, a name given twice as file and folder)

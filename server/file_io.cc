@@ -21,6 +21,8 @@ void sync_dir(const fs::path& dir) {
   ::close(fd);
 }
 
+}  // namespace
+
 Status sync_file(const std::string& path) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) return Status::IoError(path + ": cannot open to flush");
@@ -28,8 +30,6 @@ Status sync_file(const std::string& path) {
   ::close(fd);
   return ok ? Status::Ok() : Status::IoError(path + ": flush failed");
 }
-
-}  // namespace
 
 Status write_file_atomic(const std::string& path, const std::string& bytes) {
   const std::string tmp = path + ".tmp";
@@ -63,6 +63,8 @@ Status rename_durable(const std::string& from, const std::string& to) {
   if (fs::is_regular_file(from, ec)) {
     Status s = sync_file(from);
     if (!s.ok()) return s;
+  } else if (fs::is_directory(from, ec)) {
+    sync_dir(from);  // its entries; the files inside were flushed when written
   }
   fs::rename(from, to, ec);
   if (ec) return Status::IoError(to + ": rename failed: " + ec.message());

@@ -13,8 +13,12 @@ namespace phri::server {
 // folder entry. IoError naming the file on any failure (the temporary file is removed).
 Status write_file_atomic(const std::string& path, const std::string& bytes);
 
-// Flushes an existing file to disk, renames it to `to` and flushes the target folder.
+// Flushes an existing file (or folder) to disk, renames it to `to` and flushes the folder that
+// now holds it.
 Status rename_durable(const std::string& from, const std::string& to);
+
+// Flushes a file's data to disk. IoError when it cannot be opened or flushed.
+Status sync_file(const std::string& path);
 
 // The whole file. NotFound when it does not exist, IoError when it cannot be read.
 Result<std::string> read_file(const std::string& path);
