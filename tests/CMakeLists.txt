@@ -29,3 +29,8 @@ foreach(src ${PHRI_SERVER_TESTS})
   phri_test_labels(${src} labels server)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${labels}")
 endforeach()
+
+# scripts/reproduce.sh end to end on the smoke preset (about 35 s on two cores).
+add_test(NAME reproduce_smoke
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/reproduce_test.sh $<TARGET_FILE:phri>)
+set_tests_properties(reproduce_smoke PROPERTIES LABELS slow TIMEOUT 180)

@@ -1,0 +1,41 @@
+// Where the report was made: the git commit of the working tree and the machine.
+import { execFileSync } from 'node:child_process';
+import { readFileSync } from 'node:fs';
+import os from 'node:os';
+
+function git(args) {
+  try {
+    return execFileSync('git', args, { encoding: 'utf8', stdio: ['ignore', 'pipe', 'ignore'] }).trim();
+  } catch {
+    return null;
+  }
+}
+
+// {commit, subject, dirty}: dirty lists whether tracked files differ from the commit.
+export function gitInfo() {
+  const commit = git(['rev-parse', 'HEAD']);
+  const subject = git(['log', '-1', '--format=%s']);
+  const dirty = git(['status', '--porcelain', '--untracked-files=no']);
+  return { commit: commit || 'unknown', subject: subject || '', dirty: Boolean(dirty) };
+}
+
+// {cpu, cores, memoryGiB, kernel} from /proc/cpuinfo and /proc/meminfo.
+export function machineInfo() {
+  let cpu = 'unknown';
+  let cores = os.availableParallelism();
+  try {
+    const info = readFileSync('/proc/cpuinfo', 'utf8');
+    cpu = info.match(/^model name\s*:\s*(.+)$/m)?.[1] ?? cpu;
+    cores = (info.match(/^processor\s*:/gm) || []).length || cores;
+  } catch {
+    // not Linux: keep os's answers
+  }
+  let memoryGiB = os.totalmem() / 2 ** 30;
+  try {
+    const kb = Number(readFileSync('/proc/meminfo', 'utf8').match(/^MemTotal:\s*(\d+)/m)?.[1]);
+    if (kb) memoryGiB = kb / 2 ** 20;
+  } catch {
+    // keep os.totalmem()
+  }
+  return { cpu, cores, memoryGiB, kernel: `${os.type()} ${os.release()} ${os.arch()}` };
+}

@@ -1,0 +1,106 @@
+#!/usr/bin/env node
+// Creates (or finds again) the simulated dataset, submits the 8-condition sweep and follows it
+// until every job has finished, printing one progress line whenever the count of finished jobs
+// or the whole percentage changes. Prints the sweep id on stdout.
+// Exit status: 0 all jobs succeeded, 3 the sweep finished with failed or cancelled jobs (named
+// on stderr), 1 anything else (server unreachable, refused request).
+//
+//   node scripts/report/run-sweep.mjs --url URL --name NAME --preset quick [--seeds N] [--epochs E]
+import { parseArgs } from 'node:util';
+import { isDeepStrictEqual } from 'node:util';
+import { apiClient, ApiError } from './api.mjs';
+
+// SPEC §7 default simulator: 8 conditions × 11/3/3 trajectories of 900 steps = 136.
+const SIMULATOR = { seed: 1, per_condition: [11, 3, 3], steps: 900 };
+const POLL_MS = 2000;
+const FINISHED = new Set(['succeeded', 'failed', 'cancelled']);
+
+const log = (line) => process.stderr.write(`${line}\n`);
+const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
+
+// The dataset named `name` with the default simulator settings, created if there is none, so a
+// rerun against the same data folder reuses it (and its sweep, see submitSweep).
+async function ensureDataset(api, name) {
+  const existing = (await api.list('/datasets')).find(
+    (d) => d.name === name && d.source === 'simulator' && isDeepStrictEqual(d.simulator, SIMULATOR),
+  );
+  if (existing) {
+    log(`dataset ${existing.id} (${existing.trajectories} trajectories) reused`);
+    return existing;
+  }
+  log(`simulating dataset "${name}" (seed ${SIMULATOR.seed}, ${SIMULATOR.per_condition.join('/')} per condition, ${SIMULATOR.steps} steps)`);
+  const created = await api.post('/datasets', { name, simulator: SIMULATOR });
+  log(`dataset ${created.id}: ${created.trajectories} trajectories (train ${created.splits.train}, val ${created.splits.val}, test ${created.splits.test})`);
+  return created;
+}
+
+// The sweep body; the Idempotency-Key makes a rerun after an interruption follow the same sweep.
+async function submitSweep(api, opts, datasetId) {
+  const body = { name: opts.name, dataset_id: datasetId, preset: opts.preset };
+  if (opts.seeds !== undefined) body.num_seeds = Number(opts.seeds);
+  if (opts.epochs !== undefined) body.config = { epochs: Number(opts.epochs) };
+  const key = `reproduce/${opts.name}/${opts.preset}/${opts.seeds ?? '-'}/${opts.epochs ?? '-'}/${datasetId}`;
+  const sweep = await api.post('/sweeps', body, { 'Idempotency-Key': key });
+  log(`sweep ${sweep.id}: preset ${sweep.preset}, ${sweep.conditions.length} conditions × ${sweep.seeds.length} seeds = ${sweep.jobs.length} jobs, ${sweep.config.epochs} epochs, n_rc ${sweep.config.n_rc}, hidden ${sweep.config.hidden}`);
+  return sweep;
+}
+
+function formatDuration(seconds) {
+  if (seconds === null || seconds === undefined || !Number.isFinite(seconds)) return '?';
+  const s = Math.round(seconds);
+  const h = Math.floor(s / 3600);
+  const m = Math.floor((s % 3600) / 60);
+  return h > 0 ? `${h}h${String(m).padStart(2, '0')}m` : `${m}m${String(s % 60).padStart(2, '0')}s`;
+}
+
+// Polls the sweep until it has finished; returns its last state.
+async function follow(api, id) {
+  let last = '';
+  for (;;) {
+    const sweep = await api.get(`/sweeps/${id}`);
+    const c = sweep.counts;
+    const done = c.succeeded + c.failed + c.cancelled;
+    const key = `${done}/${Math.floor(100 * sweep.progress)}`;
+    if (key !== last || FINISHED.has(sweep.state)) {
+      const failed = c.failed ? `, ${c.failed} failed` : '';
+      log(`${done}/${c.total} jobs done${failed}, ${(100 * sweep.progress).toFixed(0)}%, ETA ${formatDuration(sweep.eta_seconds)}`);
+      last = key;
+    }
+    if (FINISHED.has(sweep.state)) return sweep;
+    await sleep(POLL_MS);
+  }
+}
+
+async function main() {
+  const { values: opts } = parseArgs({
+    options: {
+      url: { type: 'string' },
+      name: { type: 'string' },
+      preset: { type: 'string', default: 'quick' },
+      seeds: { type: 'string' },
+      epochs: { type: 'string' },
+    },
+  });
+  if (!opts.url || !opts.name) throw new ApiError('run-sweep: --url and --name are required');
+  const api = apiClient(opts.url);
+  await api.get('/health');
+  const dataset = await ensureDataset(api, 'rope');
+  const sweep = await submitSweep(api, opts, dataset.id);
+  process.stdout.write(`${sweep.id}\n`);
+  const end = await follow(api, sweep.id);
+  if (end.state === 'succeeded') return 0;
+  for (const job of await api.list(`/jobs?sweep_id=${sweep.id}`)) {
+    if (job.state === 'failed' || job.state === 'cancelled') {
+      log(`job ${job.id} (${job.condition}, seed ${job.seed}) ${job.state}${job.error ? `: ${job.error}` : ''}`);
+    }
+  }
+  return 3;
+}
+
+main().then(
+  (code) => process.exit(code),
+  (err) => {
+    log(err instanceof ApiError ? err.message : err.stack);
+    process.exit(1);
+  },
+);

@@ -1,0 +1,107 @@
+// The report's tables and their numbers, built from API answers (README "API").
+import { mannWhitneyP } from './stats.mjs';
+
+export const REFERENCE = '+D+A+C';
+const NAMES = { '-D-A-C': '-D-A-C (conventional)', '+D+A+C': '+D+A+C (proposed)' };
+export const conditionName = (c) => NAMES[c] || c;
+
+export function fmt(x, digits = 4) {
+  if (x === null || x === undefined || !Number.isFinite(x)) return '–';
+  return Number(x).toPrecision(digits);
+}
+
+export function fmtP(p) {
+  if (p === null || p === undefined) return '–';
+  return p < 1e-3 ? p.toExponential(1) : p.toPrecision(2);
+}
+
+export function fmtSeconds(s) {
+  if (!Number.isFinite(s)) return '–';
+  if (s < 120) return `${s.toFixed(1)} s`;
+  if (s < 7200) return `${(s / 60).toFixed(1)} min`;
+  return `${(s / 3600).toFixed(2)} h`;
+}
+
+// Marks the smallest value(s) of a column; ties within a relative 1e-12 are all best.
+function bestOf(values) {
+  const finite = values.filter(Number.isFinite);
+  const min = Math.min(...finite);
+  return values.map((v) => Number.isFinite(v) && Math.abs(v - min) <= 1e-12 * Math.max(1, Math.abs(min)));
+}
+
+// Per condition, the succeeded jobs' test values of one metric.
+export function testValues(jobs, condition, metric) {
+  return jobs.filter((j) => j.state === 'succeeded' && j.condition === condition && j.test).map((j) => j.test[metric]);
+}
+
+// Table exp_test (GET /sweeps/{id}/table): mean / median / std of the test action, policy and
+// observation MSEs, best mean and median in bold, Mann-Whitney p against +D+A+C. The table
+// route gives p for action and observation; p for policy_mse is computed here from the jobs'
+// test metrics with the same test.
+export function resultTable(table, jobs) {
+  const metrics = ['action_mse', 'policy_mse', 'obs_mse'];
+  const reference = Object.fromEntries(metrics.map((m) => [m, testValues(jobs, REFERENCE, m)]));
+  const rows = table.rows.map((r) => ({
+    ...r,
+    p_policy: r.condition === REFERENCE ? null : mannWhitneyP(testValues(jobs, r.condition, 'policy_mse'), reference.policy_mse),
+  }));
+  const bold = {};
+  for (const m of metrics) {
+    for (const s of ['mean', 'median']) bold[`${m}.${s}`] = bestOf(rows.map((r) => r[m]?.[s]));
+  }
+  const cells = (r, i, m) => ['mean', 'median', 'std'].map((s) => ({ text: fmt(r[m]?.[s]), bold: s !== 'std' && bold[`${m}.${s}`][i] }));
+  const head = ['Condition', 'n',
+    'action mean', 'action median', 'action std',
+    'policy mean', 'policy median', 'policy std',
+    'obs mean', 'obs median', 'obs std',
+    'p action', 'p policy', 'p obs'];
+  const body = rows.map((r, i) => [
+    conditionName(r.condition), String(r.n),
+    ...cells(r, i, 'action_mse'), ...cells(r, i, 'policy_mse'), ...cells(r, i, 'obs_mse'),
+    fmtP(r.p_action), fmtP(r.p_policy), fmtP(r.p_obs),
+  ]);
+  return { head, rows: body, data: rows };
+}
+
+// Separability (GET /sweeps/{id}/separability): silhouette by the 8 labels, k-NN accuracy per factor.
+export function separabilityTable(sep) {
+  const rows = sep.conditions;
+  const pm = (v) => (v && v.n ? `${fmt(v.mean, 3)} ± ${fmt(v.std, 2)}` : '–');
+  const keys = [(r) => r.silhouette, (r) => r.knn_accuracy.motion, (r) => r.knn_accuracy.arm, (r) => r.knn_accuracy.speed];
+  // Larger is better for all four.
+  const best = keys.map((k) => bestOf(rows.map((r) => -(k(r)?.mean ?? NaN))));
+  return {
+    head: ['Condition', 'n', 'silhouette (8 labels)', `k-NN motion (k=${sep.k})`, 'k-NN arm', 'k-NN speed'],
+    rows: rows.map((r, i) => [conditionName(r.condition), String(r.n), ...keys.map((k, c) => ({ text: pm(k(r)), bold: best[c][i] }))]),
+  };
+}
+
+const seconds = (a, b) => (a && b ? (Date.parse(b) - Date.parse(a)) / 1000 : NaN);
+
+// Run times per job: wall time from start to finish and the summed epoch times it reported.
+export function timesTable(jobs, metricsById) {
+  const rows = jobs.map((j) => {
+    const epochs = metricsById[j.id]?.epochs || [];
+    const train = epochs.reduce((a, e) => a + (e.seconds || 0), 0);
+    return [String(j.id), j.condition, String(j.seed), j.state, String(epochs.length),
+      fmtSeconds(seconds(j.started_at, j.finished_at)), fmtSeconds(train), fmtSeconds(epochs.length ? train / epochs.length : NaN)];
+  });
+  const wall = jobs.reduce((a, j) => a + (seconds(j.started_at, j.finished_at) || 0), 0);
+  return {
+    head: ['job', 'condition', 'seed', 'state', 'epochs', 'wall', 'epoch time (sum)', 'per epoch'],
+    rows,
+    jobWallSum: wall,
+  };
+}
+
+export const sweepWall = (sweep) => seconds(sweep.started_at, sweep.finished_at);
+
+// The succeeded job of a condition whose test observation MSE is closest to the condition's
+// median (the paper draws a seed "with similar accuracy to the mean and median").
+export function representativeJob(jobs, condition) {
+  const done = jobs.filter((j) => j.state === 'succeeded' && j.condition === condition && j.test);
+  if (done.length === 0) return null;
+  const sorted = done.map((j) => j.test.obs_mse).sort((a, b) => a - b);
+  const med = sorted[Math.floor((sorted.length - 1) / 2)];
+  return done.reduce((best, j) => (Math.abs(j.test.obs_mse - med) < Math.abs(best.test.obs_mse - med) ? j : best));
+}
