@@ -7,9 +7,11 @@
 #include <sys/resource.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <chrono>
+#include <cstdio>
 #include <vector>
 
 #include "phri/dataset.h"
@@ -25,15 +27,14 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 constexpr int kObsDim = 60, kActDim = 3;
-constexpr int kSteps = 400;        // per trajectory; epochs repeat until the time is up
-constexpr long kWarmupSteps = 20;  // not timed
+constexpr long kWarmupSteps = 20;  // not timed; epochs repeat until the time is up
 
 double seconds_since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
 // One batch of random trajectories: standard normal observations and actions.
-Dataset random_dataset(int batch, uint64_t seed) {
+Dataset random_dataset(int batch, int steps, uint64_t seed) {
   Dataset d;
   d.name = "bench";
   d.obs_dim = kObsDim;
@@ -43,8 +44,8 @@ Dataset random_dataset(int batch, uint64_t seed) {
     Trajectory t;
     t.file = "traj_" + std::to_string(i) + ".csv";
     t.split = "train";
-    t.obs = MatrixD(kSteps, kObsDim);
-    t.act = MatrixD(kSteps, kActDim);
+    t.obs = MatrixD(steps, kObsDim);
+    t.act = MatrixD(steps, kActDim);
     for (Index k = 0; k < t.obs.size(); ++k) t.obs.data()[k] = rng.normal();
     for (Index k = 0; k < t.act.size(); ++k) t.act.data()[k] = rng.normal();
     d.trajectories.push_back(std::move(t));
@@ -89,6 +90,18 @@ double peak_rss_mb() {
   return static_cast<double>(usage.ru_maxrss) / 1024.0;  // KiB on Linux
 }
 
+// Resident memory now (second field of /proc/self/statm, in pages); 0 where unavailable.
+double current_rss_mb() {
+  std::FILE* f = std::fopen("/proc/self/statm", "r");
+  if (f == nullptr) return 0;
+  long size = 0, resident = 0;
+  const int read = std::fscanf(f, "%ld %ld", &size, &resident);
+  std::fclose(f);
+  if (read != 2) return 0;
+  return static_cast<double>(resident) * static_cast<double>(::sysconf(_SC_PAGESIZE)) /
+         (1024.0 * 1024.0);
+}
+
 }  // namespace
 
 double flop_per_sample_step(const TrainConfig& c, int obs_dim, int act_dim, bool complex_rc,
@@ -128,11 +141,15 @@ Result<BenchResult> run_bench(const BenchOptions& options) {
   if (!(options.seconds > 0) || options.seconds > 3600) {
     return Status::InvalidArgument("--seconds must be in (0, 3600]").with_field("seconds");
   }
+  if (options.steps < 2 || options.steps > 100000) {
+    return Status::InvalidArgument("--steps must be in [2, 100000]").with_field("steps");
+  }
   Result<TrainConfig> preset = preset_config(options.preset);
   if (!preset.ok()) return preset.status();
   TrainConfig config = *preset;
   config.epochs = 100000;  // stopped by time, not by epochs
-  const Dataset data = random_dataset(config.batch, options.seed);
+  const Dataset data = random_dataset(config.batch, options.steps, options.seed);
+  const double data_rss_mb = current_rss_mb();
 
   std::atomic<bool> stop{false};
   long measured = 0;
@@ -182,6 +199,8 @@ Result<BenchResult> run_bench(const BenchOptions& options) {
   r.gemm_gflops = measure_gemm_gflops(config.batch, config.n_rc, config.hidden, options.threads);
   r.efficiency = r.achieved_gflops / r.gemm_gflops;
   r.peak_rss_mb = peak_rss_mb();
+  r.data_rss_mb = data_rss_mb;
+  r.trajectory_steps = options.steps;
   return r;
 }
 
@@ -200,7 +219,9 @@ nlohmann::json to_json(const BenchResult& r) {
           {"achieved_gflops", r.achieved_gflops},
           {"gemm_gflops", r.gemm_gflops},
           {"efficiency", r.efficiency},
-          {"peak_rss_mb", r.peak_rss_mb}};
+          {"peak_rss_mb", r.peak_rss_mb},
+          {"data_rss_mb", r.data_rss_mb},
+          {"trajectory_steps", r.trajectory_steps}};
 }
 
 }  // namespace phri

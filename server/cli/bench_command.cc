@@ -14,6 +14,8 @@ struct BenchArgs {
   std::string preset = "paper";
   int threads = 1;
   double seconds = 5;
+  int steps = 400;
+  uint64_t seed = 1;
   std::string flags = "+D+A+C";
 };
 
@@ -24,6 +26,8 @@ int run_bench_command(const BenchArgs& a) {
   options.preset = a.preset;
   options.threads = a.threads;
   options.seconds = a.seconds;
+  options.steps = a.steps;
+  options.seed = a.seed;
   options.flags = *flags;
   Result<BenchResult> result = run_bench(options);
   if (!result.ok()) return exit_code_for(result.status());
@@ -41,6 +45,10 @@ void register_bench(CLI::App& app, int* exit_code) {
   cmd->add_option("--preset", args->preset, "paper | quick")->capture_default_str();
   cmd->add_option("--threads", args->threads, "Worker threads")->capture_default_str();
   cmd->add_option("--seconds", args->seconds, "Timed seconds after warm-up")->capture_default_str();
+  cmd->add_option("--steps", args->steps, "Time steps per random trajectory")
+      ->capture_default_str();
+  cmd->add_option("--seed", args->seed, "Seed of the model and the random data")
+      ->capture_default_str();
   cmd->add_option("--flags", args->flags, "Ablation condition, e.g. +D+A+C")->capture_default_str();
   cmd->callback([args, exit_code] { *exit_code = run_bench_command(*args); });
 }

@@ -203,5 +203,18 @@ TEST(BenchCli, PrintsOneJsonLine) {
   EXPECT_EQ(run_phri({"bench", "--seconds", "-1"}).exit_code, 2);
 }
 
+TEST(BenchCli, StepsSetsTheTrajectoryLength) {
+  RunResult r = run_phri({"bench", "--preset", "smoke", "--seconds", "0.2", "--steps", "50"});
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const nlohmann::json j = nlohmann::json::parse(r.output);
+  EXPECT_EQ(j["trajectory_steps"].get<int>(), 50);
+  EXPECT_GT(j["data_rss_mb"].get<double>(), 0);
+  for (const char* bad : {"0", "1", "-5", "100001", "many"}) {
+    RunResult refused = run_phri({"bench", "--preset", "smoke", "--steps", bad});
+    EXPECT_EQ(refused.exit_code, 2) << bad;
+    EXPECT_NE(refused.output.find("--steps"), std::string::npos) << refused.output;
+  }
+}
+
 }  // namespace
 }  // namespace phri

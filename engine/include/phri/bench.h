@@ -16,6 +16,7 @@ struct BenchOptions {
   std::string preset = "paper";  // paper | quick (smoke allowed for tests)
   int threads = 1;
   double seconds = 5;  // measured time after warm-up
+  int steps = 400;     // time steps per random trajectory
   Flags flags;
   uint64_t seed = 1;
 };
@@ -36,6 +37,8 @@ struct BenchResult {
   double gemm_gflops = 0;           // Eigen GEMM [B, N]·[N, H], `threads` at once
   double efficiency = 0;            // achieved / gemm
   double peak_rss_mb = 0;           // of the process
+  double data_rss_mb = 0;           // resident before training: binary, libraries, the data
+  int trajectory_steps = 0;         // T of the random trajectories
 };
 
 // Floating-point operations of one trajectory's time step: forward and backward (weight and,
@@ -45,7 +48,8 @@ struct BenchResult {
 double flop_per_sample_step(const TrainConfig& config, int obs_dim, int act_dim, bool complex_rc,
                             double nnz_in, double nnz_rc);
 
-// Runs the benchmark. InvalidArgument for an unknown preset, threads < 1 or seconds <= 0.
+// Runs the benchmark. InvalidArgument for an unknown preset, threads < 1, seconds <= 0 or
+// steps outside [2, 100000].
 Result<BenchResult> run_bench(const BenchOptions& options);
 
 // The one-line JSON of phri bench.

@@ -1,0 +1,337 @@
+#!/usr/bin/env bash
+# Measures phri's performance and writes the figures into docs/performance.md (between the
+# "bench:begin" and "bench:end" markers; the rest of the file is kept as it is).
+#
+# Usage: scripts/bench.sh [--seconds S] [--no-build] [--no-serve] [--report-only] [--out FILE]
+#   builds the release tree in $PHRI_BENCH_BUILD (default build-bench, the flags of
+#   scripts/build.sh release), then runs in order: the microbenchmarks, phri bench at the quick
+#   and paper presets, benchmarks/torch_reference.py right after at the same sizes, two
+#   single-thread processes of each at once (the whole 2-core machine), the 2-slot scaling of
+#   the real server executor (phri serve --jobs 1 against --jobs 2 on one small sweep), and
+#   peak RSS against trajectory length (phri bench --steps T and 2T). The raw results stay in
+#   $PHRI_BENCH_BUILD/bench-results; --report-only rewrites the report from them.
+# Every single-thread process gets one BLAS/OpenMP thread (OPENBLAS_NUM_THREADS and
+# OMP_NUM_THREADS = 1), so the PyTorch side is single-threaded too.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=$PWD
+
+seconds=10
+build=1
+serve=1
+report_only=0
+out=docs/performance.md
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --seconds) seconds=$2; shift 2 ;;
+    --no-build) build=0; shift ;;
+    --no-serve) serve=0; shift ;;
+    --report-only) report_only=1; build=0; shift ;;
+    --out) out=$2; shift 2 ;;
+    *) echo "usage: scripts/bench.sh [--seconds S] [--no-build] [--no-serve] [--report-only]" \
+         "[--out FILE]" >&2
+       exit 2 ;;
+  esac
+done
+
+dir=${PHRI_BENCH_BUILD:-build-bench}
+if [ "$build" = 1 ]; then
+  export CCACHE_BASEDIR="$root"
+  if [ ! -f "$dir/build.ninja" ]; then
+    cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+  fi
+  cmake --build "$dir" -j "${PHRI_BUILD_JOBS:-$(nproc)}" \
+    --target phri fcn_bench optimizer_bench reservoir_bench >/dev/null
+fi
+phri=$root/$dir/phri
+python=/usr/bin/python3
+export OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
+
+# Raw results (one JSON file per run) stay in the build tree for a look afterwards.
+work=$root/$dir/bench-results
+if [ "$report_only" = 0 ]; then
+  rm -rf "$work"
+  mkdir -p "$work"
+fi
+server_pid=
+cleanup() {
+  if [ -n "$server_pid" ]; then kill "$server_pid" 2>/dev/null || true; fi
+}
+trap cleanup EXIT
+
+log() { echo "[bench $(date -u +%H:%M:%S)] $*" >&2; }
+
+if [ "$report_only" = 0 ]; then
+uptime >"$work/uptime_start"
+date -u +%Y-%m-%dT%H:%M:%SZ >"$work/date"
+
+# --- microbenchmarks ------------------------------------------------------------------------
+for b in fcn_bench optimizer_bench reservoir_bench; do
+  log "$b"
+  "$root/$dir/benchmarks/$b" --benchmark_min_time=0.5 --benchmark_format=json \
+    >"$work/micro_$b.json" 2>/dev/null
+done
+
+# --- one thread: phri, then PyTorch at the same sizes ---------------------------------------
+for preset in quick paper; do
+  log "phri bench --preset $preset --threads 1"
+  "$phri" bench --preset "$preset" --threads 1 --seconds "$seconds" >"$work/phri_$preset.json"
+  log "torch_reference.py --preset $preset --threads 1"
+  "$python" benchmarks/torch_reference.py --preset "$preset" --threads 1 \
+    --seconds "$seconds" >"$work/torch_$preset.json"
+done
+
+# --- the whole machine: two single-thread processes at once, phri then PyTorch --------------
+log "2 x phri bench --preset paper --threads 1 at once"
+"$phri" bench --preset paper --threads 1 --seconds "$seconds" >"$work/phri_pair_0.json" &
+p0=$!
+"$phri" bench --preset paper --threads 1 --seconds "$seconds" --seed 2 >"$work/phri_pair_1.json" &
+p1=$!
+wait "$p0" "$p1"
+log "2 x torch_reference.py --preset paper --threads 1 at once"
+"$python" benchmarks/torch_reference.py --preset paper --threads 1 --seconds "$seconds" \
+  >"$work/torch_pair_0.json" &
+p0=$!
+"$python" benchmarks/torch_reference.py --preset paper --threads 1 --seconds "$seconds" \
+  --seed 1 >"$work/torch_pair_1.json" &
+p1=$!
+wait "$p0" "$p1"
+
+# --- peak RSS against trajectory length -----------------------------------------------------
+for steps in 400 800; do
+  log "phri bench --preset paper --steps $steps"
+  "$phri" bench --preset paper --threads 1 --seconds 3 --steps "$steps" \
+    >"$work/rss_$steps.json"
+done
+
+# --- 2-slot scaling of the server executor --------------------------------------------------
+# One sweep of 4 quick jobs (2 conditions × 2 seeds, 2 epochs) on a small simulated dataset,
+# timed from submission until every job has succeeded, with 1 and with 2 executor slots.
+serve_sweep() {
+  local slots=$1 data="$work/serve_$1" port
+  mkdir -p "$data"
+  "$phri" serve --data "$data" --port 0 --jobs "$slots" >"$data/log" 2>&1 &
+  server_pid=$!
+  port=
+  for _ in $(seq 1 200); do
+    port=$(grep -o 'http://127.0.0.1:[0-9]*' "$data/log" | head -1 | sed 's/.*://') || true
+    [ -n "$port" ] && break
+    sleep 0.1
+  done
+  [ -n "$port" ] || { echo "phri serve did not start" >&2; cat "$data/log" >&2; exit 1; }
+  local api=http://127.0.0.1:$port/api/v1
+  local ds
+  ds=$(curl -sf -X POST "$api/datasets" -H 'Content-Type: application/json' \
+    -d '{"name":"bench","simulator":{"seed":1,"per_condition":[2,1,1],"steps":600}}' |
+    "$python" -c 'import json,sys; print(json.load(sys.stdin)["id"])')
+  local start sweep state
+  start=$(date +%s.%N)
+  sweep=$(curl -sf -X POST "$api/sweeps" -H 'Content-Type: application/json' \
+    -d "{\"name\":\"scaling\",\"dataset_id\":$ds,\"preset\":\"quick\",\"conditions\":[\"+D+A+C\",\"-D-A-C\"],\"seeds\":[0,1],\"config\":{\"epochs\":2}}" |
+    "$python" -c 'import json,sys; print(json.load(sys.stdin)["id"])')
+  while :; do
+    state=$(curl -sf "$api/sweeps/$sweep" |
+      "$python" -c 'import json,sys; s=json.load(sys.stdin); print(s["state"], s["counts"]["succeeded"], s["counts"]["total"])')
+    set -- $state
+    [ "$2" = "$3" ] && break
+    case "$1" in failed | cancelled) echo "sweep $1" >&2; exit 1 ;; esac
+    sleep 0.2
+  done
+  "$python" -c "import json,sys; e=float(sys.argv[2])-float(sys.argv[1]); print(json.dumps({'slots': $slots, 'jobs': $3, 'seconds': e, 'runs_per_hour': $3*3600/e}))" \
+    "$start" "$(date +%s.%N)" >"$work/serve_$slots.json"
+  kill "$server_pid"
+  wait "$server_pid" 2>/dev/null || true
+  server_pid=
+}
+if [ "$serve" = 1 ]; then
+  for slots in 1 2; do
+    log "phri serve --jobs $slots: one sweep of 4 quick jobs"
+    serve_sweep "$slots"
+  done
+fi
+
+uptime >"$work/uptime_end"
+fi
+
+# --- the report -----------------------------------------------------------------------------
+commit=$(git rev-parse --short HEAD)
+git diff --quiet HEAD -- engine server benchmarks || commit="$commit (with local changes)"
+cpu=$(lscpu | sed -n 's/^Model name: *//p' | head -1)
+cores=$(getconf _NPROCESSORS_ONLN)
+blas=$(readlink -f /etc/alternatives/libblas.so.3-x86_64-linux-gnu 2>/dev/null || echo unknown)
+torch_blas=$("$python" -c 'import torch,re; m=re.search(r"BLAS_INFO=([^,]*)", torch.__config__.show()); print(m.group(1) if m else "unknown")')
+command="scripts/bench.sh --seconds $seconds"
+[ "$serve" = 1 ] || command="$command --no-serve"
+"$python" - "$work" "$out" "$commit" "$cpu" "$cores" "$blas" "$torch_blas" "$command" <<'PY'
+import json, os, sys
+
+work, out, commit, cpu, cores, blas, torch_blas, command = sys.argv[1:9]
+
+
+def load(name):
+    path = os.path.join(work, name)
+    if not os.path.exists(path):
+        return None
+    with open(path) as f:
+        text = f.read().strip()
+    return json.loads(text.splitlines()[-1]) if text else None
+
+
+def read(name):
+    with open(os.path.join(work, name)) as f:
+        return f.read().strip()
+
+
+def fmt(x, digits=0):
+    return f"{x:,.{digits}f}"
+
+
+def mark(ok):
+    return "met" if ok else "**not met**"
+
+
+lines = []
+w = lines.append
+w(f"Measured {read('date')} by `{command}` at commit `{commit}`.")
+w("")
+w(f"- Machine: {cpu}, {cores} cores.")
+w(f"- Load (`uptime`) at the start: `{read('uptime_start')}`")
+w(f"- Load at the end: `{read('uptime_end')}`")
+w("- BLAS: phri multiplies with Eigen's own GEMM kernels (no BLAS library); PyTorch "
+  f"{load('torch_paper.json')['torch']} was built with BLAS_INFO={torch_blas} and its "
+  f"libblas.so.3 resolves to `{blas}`.")
+w("- Single-thread runs have OPENBLAS_NUM_THREADS = OMP_NUM_THREADS = 1; PyTorch runs right "
+  "after phri at the same sizes (obs 60, act 3, state 3, batch 44), one td-AmsGrad step per "
+  "time step.")
+w("")
+
+targets = []
+w("### One thread: phri against PyTorch")
+w("")
+w("| preset | phri sample-steps/s | PyTorch sample-steps/s | ratio | phri ms/step | PyTorch ms/step |")
+w("|---|---:|---:|---:|---:|---:|")
+for preset in ("quick", "paper"):
+    p, t = load(f"phri_{preset}.json"), load(f"torch_{preset}.json")
+    ratio = p["sample_steps_per_s"] / t["sample_steps_per_s"]
+    w(f"| {preset} | {fmt(p['sample_steps_per_s'])} | {fmt(t['sample_steps_per_s'])} | "
+      f"{ratio:.2f}× | {p['ms_per_step']:.3f} | {t['ms_per_step']:.3f} |")
+    if preset == "paper":
+        targets.append(("phri ≥ 6× PyTorch at one thread (paper)", f"{ratio:.2f}×", ratio >= 6))
+w("")
+w("### Efficiency: achieved GFLOP/s over the Eigen GEMM rate at the largest layer")
+w("")
+w("| preset | flop per sample-step | achieved GFLOP/s | GEMM GFLOP/s [B,N]·[N,H] | efficiency |")
+w("|---|---:|---:|---:|---:|")
+for preset in ("quick", "paper"):
+    p = load(f"phri_{preset}.json")
+    w(f"| {preset} | {fmt(p['flop_per_sample_step'])} | {p['achieved_gflops']:.1f} | "
+      f"{p['gemm_gflops']:.1f} | {p['efficiency']:.3f} |")
+    if preset == "paper":
+        targets.append(("efficiency ≥ 0.6 (paper, 1 thread)", f"{p['efficiency']:.3f}",
+                        p["efficiency"] >= 0.6))
+w("")
+w("### The whole 2-core machine: two single-thread processes at once (paper)")
+w("")
+single = load("phri_paper.json")["sample_steps_per_s"]
+pair = [load(f"phri_pair_{i}.json") for i in range(2)]
+tpair = [load(f"torch_pair_{i}.json") for i in range(2)]
+psum = sum(x["sample_steps_per_s"] for x in pair)
+tsum = sum(x["sample_steps_per_s"] for x in tpair)
+w("| | process 1 | process 2 | sum | sum / one process alone |")
+w("|---|---:|---:|---:|---:|")
+w(f"| phri bench --threads 1 | {fmt(pair[0]['sample_steps_per_s'])} | "
+  f"{fmt(pair[1]['sample_steps_per_s'])} | {fmt(psum)} | {psum / single:.2f} |")
+tsingle = load("torch_paper.json")["sample_steps_per_s"]
+w(f"| torch_reference.py --threads 1 | {fmt(tpair[0]['sample_steps_per_s'])} | "
+  f"{fmt(tpair[1]['sample_steps_per_s'])} | {fmt(tsum)} | {tsum / tsingle:.2f} |")
+w("")
+w(f"phri with two processes over PyTorch with two: **{psum / tsum:.2f}×**.")
+targets.append(("2 phri ≥ 6× 2 PyTorch processes (whole machine)", f"{psum / tsum:.2f}×",
+                psum / tsum >= 6))
+targets.append(("2 concurrent phri bench ≥ 1.8× one", f"{psum / single:.2f}×",
+                psum / single >= 1.8))
+w("")
+s1, s2 = load("serve_1.json"), load("serve_2.json")
+if s1 and s2:
+    w("### Sweep throughput of the server executor (phri serve --jobs 1 against --jobs 2)")
+    w("")
+    w("One sweep of 4 jobs (quick preset, 2 epochs, conditions +D+A+C and −D−A−C × seeds 0, "
+      "1) on a simulated dataset of 2/1/1 trajectories per condition × 600 steps, timed from "
+      "the sweep's submission until all its jobs succeeded.")
+    w("")
+    w("| executor slots | jobs | seconds | runs per hour | against 1 slot |")
+    w("|---:|---:|---:|---:|---:|")
+    for s in (s1, s2):
+        w(f"| {s['slots']} | {s['jobs']} | {s['seconds']:.1f} | {s['runs_per_hour']:.0f} | "
+          f"{s['runs_per_hour'] / s1['runs_per_hour']:.2f} |")
+    r = s2["runs_per_hour"] / s1["runs_per_hour"]
+    targets.append(("phri serve --jobs 2 ≥ 1.8× --jobs 1 (runs per hour)", f"{r:.2f}×", r >= 1.8))
+    w("")
+rss = {t: load(f"rss_{t}.json") for t in (400, 800)}
+w("### Memory of one paper-preset job against trajectory length")
+w("")
+w("| T (steps per trajectory) | peak RSS MB | resident before training MB | the data MB | peak − data MB |")
+w("|---:|---:|---:|---:|---:|")
+
+
+def data_mb(r):
+    # 44 trajectories × T × (60 + 3) values: the dataset in double and the trainer's
+    # normalized float32 copy.
+    return r["batch"] * r["trajectory_steps"] * 63 * (8 + 4) / 2**20
+
+
+for t, r in rss.items():
+    w(f"| {t} | {r['peak_rss_mb']:.1f} | {r['data_rss_mb']:.1f} | {data_mb(r):.1f} | "
+      f"{r['peak_rss_mb'] - data_mb(r):.1f} |")
+a, b = rss[400], rss[800]
+change = b["peak_rss_mb"] / a["peak_rss_mb"] - 1
+own = (b["peak_rss_mb"] - data_mb(b)) / (a["peak_rss_mb"] - data_mb(a)) - 1
+w("")
+w(f"Doubling T changes peak RSS by {100 * change:+.1f}%, and peak RSS less the data by "
+  f"{100 * own:+.1f}%: the training state (model, optimizer, step buffers) does not grow with "
+  "T, since gradients never flow through time (no activations are kept per step). The data "
+  "themselves are held in memory and grow with T by nature.")
+targets.append(("peak RSS: doubling T changes it by < 5%", f"{100 * change:+.1f}%",
+                abs(change) < 0.05))
+targets.append(("peak RSS less the data: doubling T changes it by < 5%", f"{100 * own:+.1f}%",
+                abs(own) < 0.05))
+w("")
+w("### Targets")
+w("")
+w("| target | measured | |")
+w("|---|---:|---|")
+for name, value, ok in targets:
+    w(f"| {name} | {value} | {mark(ok)} |")
+w("")
+w("### Microbenchmarks (Google Benchmark, one thread)")
+w("")
+w("| benchmark | time per iteration | rate |")
+w("|---|---:|---|")
+for name in ("fcn_bench", "optimizer_bench", "reservoir_bench"):
+    with open(os.path.join(work, f"micro_{name}.json")) as f:
+        data = json.load(f)
+    for bm in data["benchmarks"]:
+        rate = []
+        if "GFLOPS" in bm:
+            rate.append(f"{bm['GFLOPS']:.1f} GFLOP/s")
+        if "bytes_per_second" in bm:
+            rate.append(f"{bm['bytes_per_second'] / 1e9:.1f} GB/s")
+        if "items_per_second" in bm:
+            rate.append(f"{bm['items_per_second'] / 1e6:.1f} M items/s")
+        w(f"| {bm['name']} | {bm['real_time']:.1f} {bm['time_unit']} | {', '.join(rate)} |")
+
+body = "\n".join(lines) + "\n"
+begin, end = "<!-- bench:begin -->", "<!-- bench:end -->"
+if os.path.exists(out):
+    with open(out) as f:
+        doc = f.read()
+else:
+    doc = "# Performance\n\n" + begin + "\n" + end + "\n"
+if begin not in doc or end not in doc:
+    doc = doc.rstrip("\n") + "\n\n" + begin + "\n" + end + "\n"
+head, rest = doc.split(begin, 1)
+_, tail = rest.split(end, 1)
+with open(out, "w") as f:
+    f.write(head + begin + "\n" + body + end + tail)
+PY
+log "wrote $out"
