@@ -1,8 +1,10 @@
 #include "api.h"
 
+#include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cstring>
-#include <filesystem>
+#include <memory>
 
 #include "clock.h"
 #include "http_reply.h"
@@ -23,6 +25,68 @@ bool same_secret(const std::string& a, const std::string& b) {
     diff |= static_cast<unsigned char>(a[i] ^ (i < b.size() ? b[i] : 0));
   }
   return diff == 0;
+}
+
+// The dashboard needs inline styles (Plotly sets them); nothing else comes from elsewhere.
+constexpr const char* kContentSecurityPolicy =
+    "default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; "
+    "img-src 'self' data: blob:; connect-src 'self'; object-src 'none'; base-uri 'none'; "
+    "frame-ancestors 'none'";
+
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return s;
+}
+
+// A browser names the page's origin in Origin; it is this server's own when its host and port
+// are the Host the request was sent to. Without an Origin (curl, scripts) there is no page.
+bool same_origin(const httplib::Request& req) {
+  if (!req.has_header("Origin")) return true;
+  std::string origin = lower(req.get_header_value("Origin"));
+  for (const char* scheme : {"http://", "https://"}) {
+    const size_t n = std::strlen(scheme);
+    if (origin.compare(0, n, scheme) == 0) {
+      origin = origin.substr(n);
+      const std::string host = lower(req.get_header_value("Host"));
+      return !host.empty() && origin == host;
+    }
+  }
+  return false;  // "null" (a sandboxed or file: page) and anything else
+}
+
+// httplib 0.11 brotli-compresses the body of every text or JSON answer per request at quality
+// 11: about 20 ms for a few hundred bytes, 0.4 MB/s beyond (1.4 s for a 150 kB latent). A body
+// handed over as a content provider of known length goes out as it is.
+void send_uncompressed(httplib::Response& res) {
+  auto body = std::make_shared<std::string>(std::move(res.body));
+  res.body.clear();
+  const std::string type = res.get_header_value("Content-Type");
+  res.headers.erase("Content-Type");
+  res.set_content_provider(body->size(), type,
+                           [body](size_t offset, size_t length, httplib::DataSink& sink) {
+                             return sink.write(body->data() + offset, length);
+                           });
+}
+
+// httplib answers a Range request to a handler with status 200 and, for a provider body, does
+// not check the ranges against the length. A satisfiable set gets 206, any other 416.
+void apply_range_status(const httplib::Request& req, httplib::Response& res) {
+  const auto total = static_cast<long long>(res.content_length_);
+  for (const auto& [first, last] : req.ranges) {
+    const bool ok = first == -1 ? last > 0 : first < total && (last == -1 || first <= last);
+    if (!ok || last >= total) {
+      // Without a body: httplib would cut any body by the same ranges.
+      res.content_provider_ = nullptr;
+      res.content_length_ = 0;
+      res.headers.erase("Content-Type");
+      res.headers.erase("Content-Disposition");
+      res.status = 416;
+      res.set_header("Content-Range", "bytes */" + std::to_string(total));
+      return;
+    }
+  }
+  res.status = 206;
 }
 
 std::vector<std::string> split_path(const std::string& path) {
@@ -88,7 +152,8 @@ Api::Api(Store& store, DatasetLibrary& datasets, Executor& executor, Telemetry& 
       executor_(executor),
       telemetry_(telemetry),
       options_(std::move(options)),
-      started_at_(unix_now()) {}
+      started_at_(unix_now()),
+      static_files_(options_.web_dir) {}
 
 const std::vector<Api::Route>& Api::routes() {
   // Suffixed templates come before the plain ones they would otherwise be taken for.
@@ -160,6 +225,10 @@ Refusal Api::admit(const httplib::Request& req, bool before_body) const {
     }
   }
   if (before_body && length <= drain) return std::nullopt;
+  if (is_mutating(req.method) && !same_origin(req)) {
+    return ApiError{403, "cross_origin", "requests from another site's pages are refused",
+                    "Origin"};
+  }
   if (!options_.token.empty() && is_mutating(req.method)) {
     const std::string header = req.get_header_value("Authorization");
     const std::string prefix = "Bearer ";
@@ -178,8 +247,11 @@ void Api::dispatch(const httplib::Request& req, httplib::Response& res) {
   bool path_known = false;
   const Route* route = match(req.method, req.path, &params, &path_known);
   std::string label = route ? route->path : "unmatched";
+  const bool read = req.method == "GET" || req.method == "HEAD";
   if (Refusal refusal = admit(req, /*before_body=*/false)) {
     write_error(res, *refusal);
+  } else if (route == nullptr && !path_known && read && static_files_.serve(req, res)) {
+    label = "static";
   } else if (route == nullptr && path_known) {
     std::string allow;
     for (const Route& r : routes()) {
@@ -189,8 +261,17 @@ void Api::dispatch(const httplib::Request& req, httplib::Response& res) {
       }
     }
     res.set_header("Allow", allow);
-    write_error(res, {405, "method_not_allowed",
-                      req.method + " is not allowed here (allowed: " + allow + ")", "method"});
+    if (req.method == "OPTIONS") {
+      // A CORS preflight gets no Access-Control-Allow-* header: no other origin is allowed.
+      res.status = 204;
+    } else {
+      write_error(res, {405, "method_not_allowed",
+                        req.method + " is not allowed here (allowed: " + allow + ")", "method"});
+    }
+  } else if (route == nullptr && req.method == "OPTIONS" && static_files_.resolve(req.path)) {
+    res.set_header("Allow", "GET, HEAD");
+    res.status = 204;
+    label = "static";
   } else if (route == nullptr) {
     write_error(res, ApiError::not_found("no route " + req.method + " " + req.path, "path"));
   } else {
@@ -201,6 +282,10 @@ void Api::dispatch(const httplib::Request& req, httplib::Response& res) {
     }
   }
   if (res.status < 0) res.status = 200;
+  if (!res.body.empty() && (req.ranges.empty() || res.status == 200)) send_uncompressed(res);
+  if (!req.ranges.empty() && res.status == 200 && res.content_provider_) {
+    apply_range_status(req, res);
+  }
   const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
   telemetry_.observe_request(label, req.method, res.status, seconds);
 }
@@ -209,10 +294,15 @@ void Api::install(httplib::Server& server) {
   server.set_payload_max_length(std::max(options_.max_upload_bytes, options_.max_json_bytes));
   server.set_read_timeout(30, 0);
   server.set_write_timeout(120, 0);
+  server.set_default_headers({{"Content-Security-Policy", kContentSecurityPolicy},
+                              {"X-Content-Type-Options", "nosniff"},
+                              {"Referrer-Policy", "no-referrer"},
+                              {"X-Frame-Options", "DENY"}});
   server.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
     Refusal refusal = admit(req, /*before_body=*/true);
     if (!refusal) return httplib::Server::HandlerResponse::Unhandled;
     write_error(res, *refusal);
+    send_uncompressed(res);
     // The body is left unread: the connection cannot carry another request.
     res.set_header("Connection", "close");
     Params params;
@@ -225,20 +315,17 @@ void Api::install(httplib::Server& server) {
       httplib::Server::HandlerWithResponse([](const httplib::Request&, httplib::Response& res) {
         // Answers written by a route keep their body; httplib's own (a body over the limit, an
         // unreadable request) get the API's error shape.
-        if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
+        if (!res.body.empty() || res.content_provider_) {
+          return httplib::Server::HandlerResponse::Unhandled;
+        }
         write_error(res, error_for_status(res.status));
+        send_uncompressed(res);
         return httplib::Server::HandlerResponse::Handled;
       }));
   server.set_exception_handler(
       [](const httplib::Request&, httplib::Response& res, std::exception_ptr) {
         write_error(res, {500, "internal", "the server failed to answer", ""});
       });
-  std::error_code ec;
-  if (!options_.web_dir.empty() && std::filesystem::is_directory(options_.web_dir, ec)) {
-    server.set_mount_point("/", options_.web_dir);
-    server.set_file_extension_and_mimetype_mapping("mjs", "text/javascript");
-    server.set_file_extension_and_mimetype_mapping("map", "application/json");
-  }
   const auto handler = [this](const httplib::Request& req, httplib::Response& res) {
     dispatch(req, res);
   };

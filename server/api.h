@@ -4,8 +4,10 @@
 //
 // Every answer to a bad request is a 4xx with {"error": {"code", "message", "field"}}. With a
 // token, POST, PUT, PATCH and DELETE need "Authorization: Bearer <token>"; bodies are limited
-// (JSON and uploads separately) before they are read. Thread-safe: handlers run on the HTTP
-// server's thread pool.
+// (JSON and uploads separately) before they are read. A mutating request whose Origin is not
+// the server's own is refused (403); no answer allows another origin (no CORS headers), and
+// every answer carries the security headers (CSP, nosniff, no referrer, no framing). Thread-safe:
+// handlers run on the HTTP server's thread pool.
 #pragma once
 
 #include <cstddef>
@@ -17,6 +19,7 @@
 #include "executor.h"
 #include "http.h"
 #include "http_errors.h"
+#include "static_files.h"
 #include "store.h"
 #include "telemetry.h"
 
@@ -102,6 +105,7 @@ class Api {
   Telemetry& telemetry_;
   const ApiOptions options_;
   const double started_at_;
+  const StaticFiles static_files_;
 };
 
 }  // namespace phri::server
