@@ -72,6 +72,7 @@ function curveSection(data, figures) {
     figures[file] = learningCurveSvg(data.curves, metric, `Validation ${metric}: ${label}`);
     blocks.push({ figure: { file, svg: figures[file], caption: `Validation ${metric} per epoch: ${label}.` } });
   }
+  blocks.push({ p: 'Validation means at selected epochs (obs: observation MSE, policy: policy MSE):' });
   blocks.push({ table: finalEpochTable(data.curves) });
   return blocks;
 }

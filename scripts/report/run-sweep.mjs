@@ -60,10 +60,11 @@ async function follow(api, id) {
     const sweep = await api.get(`/sweeps/${id}`);
     const c = sweep.counts;
     const done = c.succeeded + c.failed + c.cancelled;
-    const key = `${done}/${Math.floor(100 * sweep.progress)}`;
+    const percent = Math.floor(100 * sweep.progress);
+    const key = `${done}/${percent}`;
     if (key !== last || FINISHED.has(sweep.state)) {
       const failed = c.failed ? `, ${c.failed} failed` : '';
-      log(`${done}/${c.total} jobs done${failed}, ${(100 * sweep.progress).toFixed(0)}%, ETA ${formatDuration(sweep.eta_seconds)}`);
+      log(`${done}/${c.total} jobs done${failed}, ${percent}%, ETA ${formatDuration(sweep.eta_seconds)}`);
       last = key;
     }
     if (FINISHED.has(sweep.state)) return sweep;

@@ -66,7 +66,7 @@ export function resultTable(table, jobs) {
 // Separability (GET /sweeps/{id}/separability): silhouette by the 8 labels, k-NN accuracy per factor.
 export function separabilityTable(sep) {
   const rows = sep.conditions;
-  const pm = (v) => (v && v.n ? `${fmt(v.mean, 3)} ± ${fmt(v.std, 2)}` : '–');
+  const pm = (v) => (v && v.n ? `${v.mean.toFixed(3)} ± ${v.std.toFixed(3)}` : '–');
   const keys = [(r) => r.silhouette, (r) => r.knn_accuracy.motion, (r) => r.knn_accuracy.arm, (r) => r.knn_accuracy.speed];
   // Larger is better for all four.
   const best = keys.map((k) => bestOf(rows.map((r) => -(k(r)?.mean ?? NaN))));
