@@ -138,7 +138,7 @@ function provenanceSection(data, command) {
       `Command: \`${command || '(not given)'}\``,
       `Commit: \`${g.commit}\` ${g.subject}${g.dirty ? ' (tracked files differ from it)' : ''}`,
       `phri ${data.health.version}, schema ${data.health.schema_version}, ${data.health.executor?.slots ?? '?'} job slots`,
-      `Machine: ${m.cpu}, ${m.cores} cores, ${m.memoryGiB.toFixed(1)} GiB memory, ${m.kernel}`,
+      `Machine writing this report (also the server's when scripts/reproduce.sh started it): ${m.cpu}, ${m.cores} cores, ${m.memoryGiB.toFixed(1)} GiB memory, ${m.kernel}`,
       `Report written ${new Date().toISOString()}`,
     ] },
   ];
