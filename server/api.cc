@@ -292,7 +292,7 @@ void Api::dispatch(const httplib::Request& req, httplib::Response& res) {
 
 void Api::install(httplib::Server& server) {
   server.set_payload_max_length(std::max(options_.max_upload_bytes, options_.max_json_bytes));
-  server.set_read_timeout(30, 0);
+  server.set_read_timeout(options_.read_timeout_s, 0);
   server.set_write_timeout(120, 0);
   server.set_default_headers({{"Content-Security-Policy", kContentSecurityPolicy},
                               {"X-Content-Type-Options", "nosniff"},

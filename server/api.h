@@ -31,6 +31,7 @@ struct ApiOptions {
   size_t max_upload_bytes = size_t{1} << 30;  // POST /datasets/import
   std::string web_dir;                        // the dashboard; empty or missing: none
   std::string data_dir;                       // downloads never read outside it
+  int read_timeout_s = 30;                    // per read, while a request is being received
 };
 
 class Api {

@@ -21,6 +21,7 @@ struct ServeArgs {
   std::string token;
   int jobs = 0;
   int64_t max_upload_mb = 1024;
+  int read_timeout_s = 30;
 };
 
 int serve(const ServeArgs& args) {
@@ -33,6 +34,7 @@ int serve(const ServeArgs& args) {
                       ? args.jobs
                       : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   options.max_upload_bytes = static_cast<size_t>(args.max_upload_mb) << 20;
+  options.read_timeout_s = args.read_timeout_s;
 
   // A client that hangs up mid-answer must not end the server.
   signal(SIGPIPE, SIG_IGN);
@@ -84,6 +86,10 @@ void register_serve(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   cmd->add_option("--max-upload-mb", args->max_upload_mb, "largest dataset upload, in MiB")
       ->check(CLI::Range(1, 65536))
+      ->capture_default_str();
+  cmd->add_option("--read-timeout", args->read_timeout_s,
+                  "seconds a client may stay silent while sending a request")
+      ->check(CLI::Range(1, 3600))
       ->capture_default_str();
   cmd->add_flag("--demo", args->options.demo,
                 "on an empty data folder, simulate the default dataset and queue the quick sweep");
