@@ -50,10 +50,16 @@ TdAmsGrad<T>::TdAmsGrad(std::vector<ParameterRef<T>> params, const OptimizerOpti
 
 template <typename T>
 void TdAmsGrad<T>::step() {
-  for (size_t i = 0; i < params_.size(); ++i) step_tensor(params_[i], slots_[i]);
+  for (size_t i = 0; i < params_.size(); ++i) step_tensor<false>(params_[i], slots_[i]);
 }
 
 template <typename T>
+void TdAmsGrad<T>::step_and_zero_grad() {
+  for (size_t i = 0; i < params_.size(); ++i) step_tensor<true>(params_[i], slots_[i]);
+}
+
+template <typename T>
+template <bool kZeroGrad>
 void TdAmsGrad<T>::step_tensor(const ParameterRef<T>& p, Slot& s) {
   const Index d = p.size;
   if (d == 0) return;
@@ -93,6 +99,7 @@ void TdAmsGrad<T>::step_tensor(const ParameterRef<T>& p, Slot& s) {
     else
       vmi = (decay * vmi).max(vi);
     theta.segment(i, len) -= step_size * (mi / (vmi.sqrt() / sqrt_bc2 + eps));
+    if constexpr (kZeroGrad) g.segment(i, len).setZero();
   }
 }
 

@@ -278,10 +278,7 @@ void TrainingJob::draw_noise() {
 }
 
 void TrainingJob::step_optimizers() {
-  auto step = [this](int m) {
-    optimizers_[m].step();
-    optimizers_[m].zero_grad();
-  };
+  auto step = [this](int m) { optimizers_[m].step_and_zero_grad(); };
   if (hooks_.threads > 1) {
     tbb::parallel_for(0, kNumModules, step);
   } else {

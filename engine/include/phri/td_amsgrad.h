@@ -47,6 +47,9 @@ class TdAmsGrad {
   //   v_max ← max(λ·v_max, v); θ ← θ − lr/(1−β1^k)·m/(√v_max/√(1−β2^k) + ε).
   // Adam: βw = β1 and v_max = v. Gradients are left as they are.
   void step();
+  // step() and zero_grad() in one pass: each gradient chunk is zeroed right after its update,
+  // while it is still in cache. The same numbers as step() followed by zero_grad().
+  void step_and_zero_grad();
   // Sets every gradient to zero.
   void zero_grad();
 
@@ -66,6 +69,7 @@ class TdAmsGrad {
     double big_w = 0;
     int64_t k = 0;
   };
+  template <bool kZeroGrad>
   void step_tensor(const ParameterRef<T>& p, Slot& s);
 
   std::vector<ParameterRef<T>> params_;
