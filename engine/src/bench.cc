@@ -12,6 +12,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <vector>
 
 #include "phri/dataset.h"
@@ -31,6 +32,14 @@ constexpr long kWarmupSteps = 20;  // not timed; epochs repeat until the time is
 
 double seconds_since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// CPU time of the process (all threads): unlike wall time, not inflated when other processes
+// share the cores.
+double process_cpu_seconds() {
+  timespec t{};
+  ::clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
 // One batch of random trajectories: standard normal observations and actions.
@@ -154,7 +163,7 @@ Result<BenchResult> run_bench(const BenchOptions& options) {
   std::atomic<bool> stop{false};
   long measured = 0;
   Clock::time_point start;
-  double elapsed = 0;
+  double elapsed = 0, cpu_start = 0, cpu_elapsed = 0;
   TrainHooks hooks;
   hooks.threads = options.threads;
   hooks.cancel = &stop;
@@ -163,9 +172,11 @@ Result<BenchResult> run_bench(const BenchOptions& options) {
     ++done;
     if (done == kWarmupSteps) {
       start = Clock::now();
+      cpu_start = process_cpu_seconds();
     } else if (done > kWarmupSteps) {
       measured = done - kWarmupSteps;
       elapsed = seconds_since(start);
+      cpu_elapsed = process_cpu_seconds() - cpu_start;
       if (elapsed >= options.seconds) stop = true;
     }
   };
@@ -191,6 +202,7 @@ Result<BenchResult> run_bench(const BenchOptions& options) {
   const double steps_per_s = static_cast<double>(measured) / elapsed;
   r.sample_steps_per_s = steps_per_s * config.batch;
   r.ms_per_step = 1000.0 / steps_per_s;
+  r.cpu_ms_per_step = 1000.0 * cpu_elapsed / static_cast<double>(measured);
   r.flop_per_sample_step =
       flop_per_sample_step(config, kObsDim, kActDim, options.flags.complex_rc,
                            static_cast<double>(rc_s.w_in().size() + rc_a.w_in().size()),
@@ -215,6 +227,7 @@ nlohmann::json to_json(const BenchResult& r) {
           {"seconds", r.seconds},
           {"sample_steps_per_s", r.sample_steps_per_s},
           {"ms_per_step", r.ms_per_step},
+          {"cpu_ms_per_step", r.cpu_ms_per_step},
           {"flop_per_sample_step", r.flop_per_sample_step},
           {"achieved_gflops", r.achieved_gflops},
           {"gemm_gflops", r.gemm_gflops},

@@ -32,6 +32,7 @@ struct BenchResult {
   double seconds = 0;               // their wall time
   double sample_steps_per_s = 0;    // trajectories × time steps per second
   double ms_per_step = 0;           // one optimizer step (the whole batch)
+  double cpu_ms_per_step = 0;       // CPU time of the process per step (all its threads)
   double flop_per_sample_step = 0;  // from the layer shapes, see flop_per_sample_step()
   double achieved_gflops = 0;       // flop_per_sample_step × sample_steps_per_s
   double gemm_gflops = 0;           // Eigen GEMM [B, N]·[N, H], `threads` at once
