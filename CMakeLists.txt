@@ -33,6 +33,18 @@ if(PHRI_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
+# libFuzzer targets (tests/fuzz, scripts/fuzz.sh): every library gets coverage instrumentation
+# and ASan+UBSan; the targets link libFuzzer's main.
+option(PHRI_FUZZ "Build the libFuzzer targets under tests/fuzz (clang only)" OFF)
+if(PHRI_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "PHRI_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++)")
+  endif()
+  # GCC-only pragmas (-Wmaybe-uninitialized) are not errors here.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined -Wno-unknown-warning-option)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(TBB REQUIRED)

@@ -18,6 +18,8 @@ foreach(src ${PHRI_ENGINE_TESTS})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${labels}")
 endforeach()
 
+add_subdirectory(fuzz)
+
 file(GLOB PHRI_SERVER_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/server/*_test.cc)
 foreach(src ${PHRI_SERVER_TESTS})
   get_filename_component(name ${src} NAME_WE)
