@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <type_traits>
 #include <utility>
 
 namespace phri {
@@ -289,6 +290,27 @@ void compress_by_target(int cols, const std::vector<SparseEntry>& entries,
   }
 }
 
+// The value of x as its own rounded float: a product passed through here is not fused into
+// the sum it feeds.
+inline float rounded(float x) {
+  asm("" : "+x"(x));
+  return x;
+}
+
+// How many leading terms of a target's sum of `count` terms are summed as rounded products;
+// the rest are fused multiply-adds. This is the arithmetic of the scalar row loop as the
+// release build compiled it (GCC 12, -O3 -march=native: its vectorized path, taken for blocks
+// of 16 and then 8 terms, rounds every product; its scalar path fuses), kept so that every
+// number stays bit-identical.
+inline int32_t unfused_terms(int32_t count) {
+  int32_t blocks = count >= 16 ? count / 16 * 16 : 0;
+  if (count - blocks >= 8) blocks += 8;
+  return blocks;
+}
+
+// Largest N whose rows are gathered in pairs (two rows' pre-activations on the stack).
+constexpr int kPairedRowsMaxN = 4096;
+
 }  // namespace
 
 void ReservoirState::reset(Index batch, Index n) {
@@ -416,7 +438,9 @@ void Reservoir::step(const MatrixF& u, ReservoirState& state) const {
 // One row at a time: the row of h (8 KB at N = 1000) stays in L1 while ≈2 sources per target
 // are gathered from it; tanh runs vectorized over the whole row (Eigen's float tanh). h is read
 // as interleaved floats (std::complex<float> is layout-compatible with float[2]); every complex
-// product is written out in real arithmetic.
+// product is written out in real arithmetic. The gather runs over two rows at once (one pass
+// over the sparse indices, two independent sums), which halves its index loads and branch
+// mispredictions; the activation and leak then run row by row.
 template <bool kComplex>
 void Reservoir::step_rows(const MatrixF& u, ReservoirState& state) const {
   const int n = n_;
@@ -424,26 +448,86 @@ void Reservoir::step_rows(const MatrixF& u, ReservoirState& state) const {
   float* pre_im = pre_re + n;
   float* mag = pre_im + n;
   float* act = mag + n;
-  for (Index r = 0; r < state.h.rows(); ++r) {
-    float* h = reinterpret_cast<float*>(state.h.row(r).data());
-    const float* ur = u.row(r).data();
+  // The second row's pre-activations wait here while the first row is activated.
+  alignas(64) float next_re[kPairedRowsMaxN], next_im[kPairedRowsMaxN];
+  const bool paired = n <= kPairedRowsMaxN;
+  // Pre-activations w_inᵀu + w_rcᵀh + b of rows r0 … r0+R−1 into re[i], im[i]. Each sum
+  // takes its terms in the order of the entries, products fused into the running sum, except
+  // the first unfused_terms(count) terms of a target, whose products are rounded first.
+  auto gather = [&](auto rows, Index r0, float* const* re, float* const* im) {
+    constexpr int R = decltype(rows)::value;
+    const float* h[R];
+    const float* ur[R];
+    for (int i = 0; i < R; ++i) {
+      h[i] = reinterpret_cast<const float*>(state.h.row(r0 + i).data());
+      ur[i] = u.row(r0 + i).data();
+    }
     for (int j = 0; j < n; ++j) {
-      float xr = b_re_[j], xi = b_im_[j];
-      for (int32_t k = in_start_[j]; k < in_start_[j + 1]; ++k) {
-        xr += in_re_[k] * ur[in_src_[k]];
-        if constexpr (kComplex) xi += in_im_[k] * ur[in_src_[k]];
+      float xr[R], xi[R];
+      for (int i = 0; i < R; ++i) {
+        xr[i] = b_re_[j];
+        xi[i] = b_im_[j];
       }
-      for (int32_t k = rc_start_[j]; k < rc_start_[j + 1]; ++k) {
-        const float* v = h + 2 * rc_src_[k];
-        if constexpr (kComplex) {
-          xr += rc_re_[k] * v[0] - rc_im_[k] * v[1];
-          xi += rc_re_[k] * v[1] + rc_im_[k] * v[0];
-        } else {
-          xr += rc_re_[k] * v[0];
+      const int32_t in_begin = in_start_[j], in_end = in_start_[j + 1];
+      const int32_t in_split = in_begin + unfused_terms(in_end - in_begin);
+      for (int32_t k = in_begin; k < in_end; ++k) {
+        const float wr = in_re_[k], wi = in_im_[k];
+        const int32_t src = in_src_[k];
+        for (int i = 0; i < R; ++i) {
+          if (k < in_split) {
+            xr[i] += rounded(wr * ur[i][src]);
+            if constexpr (kComplex) xi[i] += rounded(wi * ur[i][src]);
+          } else {
+            xr[i] = std::fma(wr, ur[i][src], xr[i]);
+            if constexpr (kComplex) xi[i] = std::fma(wi, ur[i][src], xi[i]);
+          }
         }
       }
-      pre_re[j] = xr;
-      pre_im[j] = xi;
+      const int32_t rc_begin = rc_start_[j], rc_end = rc_start_[j + 1];
+      if constexpr (kComplex) {
+        for (int32_t k = rc_begin; k < rc_end; ++k) {
+          const float wr = rc_re_[k], wi = rc_im_[k];
+          const int32_t src = 2 * rc_src_[k];
+          for (int i = 0; i < R; ++i) {
+            const float vr = h[i][src], vi = h[i][src + 1];
+            xr[i] += std::fma(wr, vr, -rounded(wi * vi));
+            xi[i] += std::fma(wr, vi, rounded(wi * vr));
+          }
+        }
+      } else {
+        const int32_t rc_split = rc_begin + unfused_terms(rc_end - rc_begin);
+        for (int32_t k = rc_begin; k < rc_end; ++k) {
+          const float wr = rc_re_[k];
+          const int32_t src = 2 * rc_src_[k];
+          for (int i = 0; i < R; ++i) {
+            if (k < rc_split) {
+              xr[i] += rounded(wr * h[i][src]);
+            } else {
+              xr[i] = std::fma(wr, h[i][src], xr[i]);
+            }
+          }
+        }
+      }
+      for (int i = 0; i < R; ++i) {
+        re[i][j] = xr[i];
+        im[i][j] = xi[i];
+      }
+    }
+  };
+  const Index rows = state.h.rows();
+  for (Index r = 0; r < rows; ++r) {
+    float* h = reinterpret_cast<float*>(state.h.row(r).data());
+    if (paired && r % 2 == 1) {
+      std::copy(next_re, next_re + n, pre_re);
+      std::copy(next_im, next_im + n, pre_im);
+    } else if (paired && r + 1 < rows) {
+      float* const re[2] = {pre_re, next_re};
+      float* const im[2] = {pre_im, next_im};
+      gather(std::integral_constant<int, 2>(), r, re, im);
+    } else {
+      float* const re[1] = {pre_re};
+      float* const im[1] = {pre_im};
+      gather(std::integral_constant<int, 1>(), r, re, im);
     }
     if constexpr (kComplex) {
       for (int j = 0; j < n; ++j) mag[j] = std::sqrt(pre_re[j] * pre_re[j] + pre_im[j] * pre_im[j]);
