@@ -8,7 +8,7 @@ DEBIAN_PACKAGES=(
   build-essential cmake ninja-build ccache pkg-config git clang clang-format libclang-rt-14-dev
   libeigen3-dev libtbb-dev libsqlite3-dev sqlite3 libcpp-httplib-dev nlohmann-json3-dev
   libcli11-dev libfftw3-dev libboost-math-dev libarchive-dev libgtest-dev libgmock-dev
-  libbenchmark-dev chromium curl ca-certificates
+  libbenchmark-dev chromium curl ca-certificates wrk jq
 )
 # Node.js may come from another source (its own npm bundled); Debian's packages only if absent.
 command -v node >/dev/null 2>&1 || DEBIAN_PACKAGES+=(nodejs)

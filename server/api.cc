@@ -293,6 +293,9 @@ void Api::dispatch(const httplib::Request& req, httplib::Response& res) {
 void Api::install(httplib::Server& server) {
   server.set_payload_max_length(std::max(options_.max_upload_bytes, options_.max_json_bytes));
   server.set_read_timeout(options_.read_timeout_s, 0);
+  // httplib sends the headers and the body in separate writes; with Nagle's algorithm the body
+  // then waits for the client's delayed ACK of the headers, 40 ms on Linux.
+  server.set_tcp_nodelay(true);
   server.set_write_timeout(120, 0);
   server.set_default_headers({{"Content-Security-Policy", kContentSecurityPolicy},
                               {"X-Content-Type-Options", "nosniff"},
