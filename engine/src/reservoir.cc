@@ -308,8 +308,10 @@ inline int32_t unfused_terms(int32_t count) {
   return blocks;
 }
 
-// Largest N whose rows are gathered in pairs (two rows' pre-activations on the stack).
-constexpr int kPairedRowsMaxN = 4096;
+// Rows gathered together, and the largest N for which the other rows' pre-activations wait on
+// the stack (48 KiB); larger reservoirs gather row by row.
+constexpr int kGatherRows = 4;
+constexpr int kGroupedMaxN = 2048;
 
 }  // namespace
 
@@ -438,8 +440,8 @@ void Reservoir::step(const MatrixF& u, ReservoirState& state) const {
 // One row at a time: the row of h (8 KB at N = 1000) stays in L1 while ≈2 sources per target
 // are gathered from it; tanh runs vectorized over the whole row (Eigen's float tanh). h is read
 // as interleaved floats (std::complex<float> is layout-compatible with float[2]); every complex
-// product is written out in real arithmetic. The gather runs over two rows at once (one pass
-// over the sparse indices, two independent sums), which halves its index loads and branch
+// product is written out in real arithmetic. The gather runs over four rows at once (one pass
+// over the sparse indices, four independent sums), which quarters its index loads and branch
 // mispredictions; the activation and leak then run row by row.
 template <bool kComplex>
 void Reservoir::step_rows(const MatrixF& u, ReservoirState& state) const {
@@ -448,9 +450,10 @@ void Reservoir::step_rows(const MatrixF& u, ReservoirState& state) const {
   float* pre_im = pre_re + n;
   float* mag = pre_im + n;
   float* act = mag + n;
-  // The second row's pre-activations wait here while the first row is activated.
-  alignas(64) float next_re[kPairedRowsMaxN], next_im[kPairedRowsMaxN];
-  const bool paired = n <= kPairedRowsMaxN;
+  // The other rows' pre-activations of a group wait here while the first row is activated.
+  alignas(64) float next_re[kGatherRows - 1][kGroupedMaxN];
+  alignas(64) float next_im[kGatherRows - 1][kGroupedMaxN];
+  const bool grouped = n <= kGroupedMaxN;
   // Pre-activations w_inᵀu + w_rcᵀh + b of rows r0 … r0+R−1 into re[i], im[i]. Each sum
   // takes its terms in the order of the entries, products fused into the running sum, except
   // the first unfused_terms(count) terms of a target, whose products are rounded first.
@@ -517,17 +520,26 @@ void Reservoir::step_rows(const MatrixF& u, ReservoirState& state) const {
   const Index rows = state.h.rows();
   for (Index r = 0; r < rows; ++r) {
     float* h = reinterpret_cast<float*>(state.h.row(r).data());
-    if (paired && r % 2 == 1) {
-      std::copy(next_re, next_re + n, pre_re);
-      std::copy(next_im, next_im + n, pre_im);
-    } else if (paired && r + 1 < rows) {
-      float* const re[2] = {pre_re, next_re};
-      float* const im[2] = {pre_im, next_im};
-      gather(std::integral_constant<int, 2>(), r, re, im);
+    const Index slot = r % kGatherRows;  // groups start at multiples of kGatherRows
+    if (grouped && slot != 0) {
+      std::copy(next_re[slot - 1], next_re[slot - 1] + n, pre_re);
+      std::copy(next_im[slot - 1], next_im[slot - 1] + n, pre_im);
     } else {
-      float* const re[1] = {pre_re};
-      float* const im[1] = {pre_im};
-      gather(std::integral_constant<int, 1>(), r, re, im);
+      float* const re[kGatherRows] = {pre_re, next_re[0], next_re[1], next_re[2]};
+      float* const im[kGatherRows] = {pre_im, next_im[0], next_im[1], next_im[2]};
+      switch (grouped ? std::min<Index>(kGatherRows, rows - r) : 1) {
+        case 4:
+          gather(std::integral_constant<int, 4>(), r, re, im);
+          break;
+        case 3:
+          gather(std::integral_constant<int, 3>(), r, re, im);
+          break;
+        case 2:
+          gather(std::integral_constant<int, 2>(), r, re, im);
+          break;
+        default:
+          gather(std::integral_constant<int, 1>(), r, re, im);
+      }
     }
     if constexpr (kComplex) {
       for (int j = 0; j < n; ++j) mag[j] = std::sqrt(pre_re[j] * pre_re[j] + pre_im[j] * pre_im[j]);
