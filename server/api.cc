@@ -241,6 +241,17 @@ Refusal Api::admit(const httplib::Request& req, bool before_body) const {
   return std::nullopt;
 }
 
+Refusal Api::queue_full(httplib::Response& res) const {
+  Result<JobCounts> counts = store_.job_counts();
+  if (!counts.ok() || counts->queued < options_.max_queued_jobs) return std::nullopt;
+  // About when a slot will have taken some: one job's time is unknown here, a guess suffices.
+  res.set_header("Retry-After", "30");
+  return ApiError{429, "too_many_queued",
+                  std::to_string(counts->queued) + " jobs are queued (the limit is " +
+                      std::to_string(options_.max_queued_jobs) + "); retry later",
+                  ""};
+}
+
 void Api::dispatch(const httplib::Request& req, httplib::Response& res) {
   const Clock::time_point start = Clock::now();
   Params params;
@@ -274,6 +285,8 @@ void Api::dispatch(const httplib::Request& req, httplib::Response& res) {
     label = "static";
   } else if (route == nullptr) {
     write_error(res, ApiError::not_found("no route " + req.method + " " + req.path, "path"));
+  } else if (Refusal full = route->handler == &Api::create_sweep ? queue_full(res) : std::nullopt) {
+    write_error(res, *full);
   } else {
     try {
       (this->*(route->handler))(req, res, params);

@@ -32,6 +32,7 @@ struct ApiOptions {
   std::string web_dir;                        // the dashboard; empty or missing: none
   std::string data_dir;                       // downloads never read outside it
   int read_timeout_s = 30;                    // per read, while a request is being received
+  int64_t max_queued_jobs = 1000000;          // POST /sweeps gets 429 while this many wait
 };
 
 class Api {
@@ -61,6 +62,8 @@ class Api {
   // tells whether some route has that path under another method.
   const Route* match(const std::string& method, const std::string& path, Params* params,
                      bool* path_known) const;
+  // 429 for POST /sweeps while the queue holds options_.max_queued_jobs jobs.
+  Refusal queue_full(httplib::Response& res) const;
   // Authentication and the body limits. before_body: only what must be refused unread.
   Refusal admit(const httplib::Request& req, bool before_body) const;
   // Bodies up to this many times the JSON limit are read before they are refused.

@@ -87,6 +87,7 @@ Result<std::unique_ptr<Service>> Service::open(const ServiceOptions& options) {
   api.data_dir = options.data_dir;
   api.max_upload_bytes = options.max_upload_bytes;
   api.read_timeout_s = options.read_timeout_s;
+  api.max_queued_jobs = options.max_queued_jobs;
   service->api_ = std::make_unique<Api>(*service->store_, *service->datasets_, *service->executor_,
                                         service->telemetry_, api);
   const int threads = options.http_threads;

@@ -29,7 +29,8 @@ struct ServiceOptions {
   bool demo = false;           // on an empty data folder: the default dataset and the quick sweep
   int http_threads = 16;
   size_t max_upload_bytes = size_t{1} << 30;
-  int read_timeout_s = 30;  // a client silent this long mid-request is cut off
+  int read_timeout_s = 30;            // a client silent this long mid-request is cut off
+  int64_t max_queued_jobs = 1000000;  // POST /sweeps beyond: 429
 };
 
 // True for 127.0.0.0/8, ::1 and "localhost".

@@ -87,6 +87,10 @@ void register_serve(CLI::App& app, int* exit_code) {
   cmd->add_option("--max-upload-mb", args->max_upload_mb, "largest dataset upload, in MiB")
       ->check(CLI::Range(1, 65536))
       ->capture_default_str();
+  cmd->add_option("--max-queued-jobs", args->options.max_queued_jobs,
+                  "POST /sweeps is refused (429) while this many jobs wait")
+      ->check(CLI::Range(int64_t{1}, int64_t{1} << 40))
+      ->capture_default_str();
   cmd->add_option("--read-timeout", args->read_timeout_s,
                   "seconds a client may stay silent while sending a request")
       ->check(CLI::Range(1, 3600))

@@ -265,5 +265,24 @@ TEST_F(SecurityTest, SlowClientIsCutOffOthersAreServed) {
   EXPECT_EQ(slow_ok, 4);
 }
 
+TEST(QueueLimit, SweepsBeyondTheLimitGet429) {
+  TempDir dir("queue-limit");
+  ServerProcess server(dir.path() / "data", {"--jobs", "1", "--max-queued-jobs", "3"});
+  ASSERT_TRUE(server.start()) << server.log();
+  ASSERT_EQ(server.post("/api/v1/datasets", tiny_dataset(20)).status, 201);
+  const json sweep = {{"dataset_id", 1}, {"preset", "smoke"}, {"num_seeds", 1}};
+  Reply first = server.post("/api/v1/sweeps", sweep);  // 8 jobs: the queue is now full
+  ASSERT_EQ(first.status, 201) << first.body;
+  Reply refused = server.post("/api/v1/sweeps", sweep);
+  EXPECT_EQ(refused.status, 429) << refused.body;
+  EXPECT_EQ(refused.parsed()["error"]["code"], "too_many_queued");
+  EXPECT_EQ(refused.header("Retry-After"), "30");
+  EXPECT_EQ(server.get("/api/v1/sweeps").parsed()["total"], 1);
+  // Reads and other writes go on; once the queue drains, sweeps are taken again.
+  EXPECT_EQ(server.post("/api/v1/sweeps/1/cancel", json::object()).status, 200);
+  Reply later = server.post("/api/v1/sweeps", sweep);
+  EXPECT_EQ(later.status, 201) << later.body;
+}
+
 }  // namespace
 }  // namespace phri::testing
