@@ -1,5 +1,7 @@
 #include "phri/reservoir.h"
 
+#include <immintrin.h>
+
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cassert>
@@ -308,6 +310,19 @@ inline int32_t unfused_terms(int32_t count) {
   return blocks;
 }
 
+// x ← √x over n values, correctly rounded in every lane: the same value as std::sqrt, but
+// vectorized (std::sqrt keeps its errno path scalar, and Eigen's packet square root under
+// EIGEN_FAST_MATH is an approximation).
+void sqrt_in_place(float* x, int n) {
+  int i = 0;
+#if defined(__AVX512F__)
+  for (; i + 16 <= n; i += 16) _mm512_storeu_ps(x + i, _mm512_sqrt_ps(_mm512_loadu_ps(x + i)));
+#elif defined(__AVX__)
+  for (; i + 8 <= n; i += 8) _mm256_storeu_ps(x + i, _mm256_sqrt_ps(_mm256_loadu_ps(x + i)));
+#endif
+  for (; i < n; ++i) x[i] = std::sqrt(x[i]);
+}
+
 // Rows gathered together, and the largest N for which the other rows' pre-activations wait on
 // the stack (48 KiB); larger reservoirs gather row by row.
 constexpr int kGatherRows = 4;
@@ -542,7 +557,11 @@ void Reservoir::step_rows(const MatrixF& u, ReservoirState& state) const {
       }
     }
     if constexpr (kComplex) {
-      for (int j = 0; j < n; ++j) mag[j] = std::sqrt(pre_re[j] * pre_re[j] + pre_im[j] * pre_im[j]);
+      // |x|² with the square of the real part fused into the sum (as the scalar loop this
+      // replaces had it), then √ over the row, vectorized (the argument is never negative).
+      for (int j = 0; j < n; ++j) mag[j] = pre_im[j] * pre_im[j];
+      for (int j = 0; j < n; ++j) mag[j] = std::fma(pre_re[j], pre_re[j], mag[j]);
+      sqrt_in_place(mag, n);
       Eigen::Map<Eigen::ArrayXf>(act, n) = Eigen::Map<const Eigen::ArrayXf>(mag, n).tanh();
       for (int j = 0; j < n; ++j) {
         // act = tanh(|x|)·e^{i arg x} = x·tanh(|x|)/|x|, and act(0) = 0.
