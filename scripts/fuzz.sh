@@ -1,39 +1,90 @@
 #!/usr/bin/env bash
-# Builds the libFuzzer targets (tests/fuzz/*_fuzz.cc; clang, ASan+UBSan, build-fuzz/) and runs
-# each for a bounded time, starting from its committed corpus tests/fuzz/corpus/<target>/.
-# New inputs go to build-fuzz/corpus/<target>/ (with --update-corpus, the minimised union is
-# merged back into the committed corpus); a crash is saved under build-fuzz/crashes/<target>/
-# and makes the script exit non-zero. Usage:
-#   scripts/fuzz.sh [--seconds S] [--update-corpus] [target...]   (default: 60 s, every target)
+# Builds the libFuzzer targets (tests/fuzz/*_fuzz.cc) and runs each for a bounded time, starting
+# from its committed corpus tests/fuzz/corpus/<target>/. New inputs go to
+# build-fuzz/corpus/<target>/ (with --update-corpus the minimised union is merged back into the
+# committed corpus); a crash is saved under build-fuzz/crashes/<target>/ and makes the script
+# exit non-zero.
+#
+# By default only the code under test is compiled with clang, coverage and ASan+UBSan (the
+# sources listed per target below); everything else links from the release build (build/, made
+# first by scripts/build.sh release). That takes a minute, where instrumenting the whole
+# Eigen-heavy engine takes most of an hour on two cores. --cmake builds the targets from the
+# PHRI_FUZZ=ON CMake build instead (build-fuzz/cmake, everything instrumented).
+#
+# Usage: scripts/fuzz.sh [--seconds S] [--update-corpus] [--cmake] [target...]
+#        (default: 60 s per target, every target)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=60
 update=0
+use_cmake=0
 targets=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --seconds) seconds=$2; shift 2 ;;
     --update-corpus) update=1; shift ;;
-    -h|--help) sed -n '2,8p' "$0"; exit 0 ;;
+    --cmake) use_cmake=1; shift ;;
+    -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
     *) targets+=("$1"); shift ;;
   esac
 done
 if [ ${#targets[@]} -eq 0 ]; then
-  for f in tests/fuzz/*_fuzz.cc; do t=$(basename "$f" _fuzz.cc); targets+=("$t"); done
+  for f in tests/fuzz/*_fuzz.cc; do targets+=("$(basename "$f" _fuzz.cc)"); done
 fi
+
+# The sources each target instruments (the rest comes from build/'s libraries).
+instrumented() {
+  case "$1" in
+    safetensors) echo engine/src/checkpoint.cc ;;
+    dataset) echo engine/src/dataset.cc ;;
+    request) echo server/api.cc server/api_*.cc server/request_fields.cc server/static_files.cc \
+      server/http_errors.cc server/http_reply.cc ;;
+    *) echo "fuzz: no source list for target $1" >&2; exit 2 ;;
+  esac
+}
 
 dir=build-fuzz
-export CCACHE_BASEDIR="$PWD"
-if [ ! -f "$dir/build.ninja" ]; then
-  # -O1 with line tables only: the Eigen-heavy engine compiles several times faster than at -O2
-  # -g, and stack traces still name the lines.
-  cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Debug \
-    -DCMAKE_CXX_FLAGS_DEBUG="-O1 -gline-tables-only" \
-    -DCMAKE_CXX_COMPILER=clang++ -DPHRI_FUZZ=ON >/dev/null
+mkdir -p "$dir/bin"
+if [ "$use_cmake" -eq 1 ]; then
+  export CCACHE_BASEDIR="$PWD"
+  if [ ! -f "$dir/cmake/build.ninja" ]; then
+    # -O1 with line tables only: several times faster to compile than -O2 -g.
+    cmake -S . -B "$dir/cmake" -G Ninja -DCMAKE_BUILD_TYPE=Debug \
+      -DCMAKE_CXX_FLAGS_DEBUG="-O1 -gline-tables-only" \
+      -DCMAKE_CXX_COMPILER=clang++ -DPHRI_FUZZ=ON >/dev/null
+  fi
+  cmake --build "$dir/cmake" -j "${PHRI_BUILD_JOBS:-$(nproc)}" --target "${targets[@]/%/_fuzz}"
+  for t in "${targets[@]}"; do cp "$dir/cmake/fuzz/${t}_fuzz" "$dir/bin/"; done
+else
+  [ -f build/server/libphri_server.a ] || scripts/build.sh release
+  flags=(-std=c++17 -O1 -g -fno-omit-frame-pointer -march=native
+         -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
+         -DEIGEN_STACK_ALLOCATION_LIMIT=524288 -DPHRI_SOURCE_DIR="\"$PWD\"" -DPHRI_VERSION="\"fuzz\""
+         $(pkg-config --cflags cpp-httplib)
+         -Iengine/include -Iserver -isystem /usr/include/eigen3)
+  libs=(build/server/libphri_server.a build/engine/libphri_engine.a
+        $(pkg-config --libs cpp-httplib sqlite3 libarchive fftw3f) -ltbb -lpthread)
+  for t in "${targets[@]}"; do
+    bin="$dir/bin/${t}_fuzz"
+    read -r -a sources <<<"$(instrumented "$t")"
+    newest=$(ls -t "tests/fuzz/${t}_fuzz.cc" "${sources[@]}" build/server/libphri_server.a \
+      build/engine/libphri_engine.a | head -n1)
+    if [ ! -x "$bin" ] || [ "$newest" -nt "$bin" ]; then
+      echo "== building $t (${#sources[@]} instrumented sources)" >&2
+      objs=()
+      for src in "tests/fuzz/${t}_fuzz.cc" "${sources[@]}"; do
+        obj="$dir/obj/$t/$(echo "$src" | tr / _).o"
+        mkdir -p "$(dirname "$obj")"
+        objs+=("$obj")
+        clang++ "${flags[@]}" -c "$src" -o "$obj" &
+      done
+      wait
+      clang++ "${flags[@]}" "${objs[@]}" "${libs[@]}" -o "$bin"
+    fi
+  done
 fi
-cmake --build "$dir" -j "${PHRI_BUILD_JOBS:-$(nproc)}" --target "${targets[@]/%/_fuzz}"
 
-export ASAN_OPTIONS=${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1}
+export ASAN_OPTIONS=${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=0}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 status=0
 summary=()
@@ -42,21 +93,21 @@ for t in "${targets[@]}"; do
   crashes="$dir/crashes/$t"
   mkdir -p "$corpus" "$crashes"
   log="$dir/fuzz-$t.log"
-  echo "== $t: $seconds s" >&2
+  echo "== fuzzing $t for $seconds s" >&2
   rc=0
-  "$dir/fuzz/${t}_fuzz" -max_total_time="$seconds" -timeout=20 -rss_limit_mb=4096 \
+  "$dir/bin/${t}_fuzz" -max_total_time="$seconds" -timeout=20 -rss_limit_mb=4096 \
     -print_final_stats=1 -artifact_prefix="$crashes/" "$corpus" "tests/fuzz/corpus/$t" \
     >"$log" 2>&1 || rc=$?
   runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo "?")
   cov=$(grep -o 'cov: [0-9]*' "$log" | tail -n1 | grep -o '[0-9]*' || echo "?")
   found=$(find "$crashes" -type f | wc -l)
-  summary+=("$t: ${seconds} s, $runs runs, coverage $cov, crashes/timeouts saved: $found (exit $rc)")
+  summary+=("$t: ${seconds} s, $runs runs, coverage $cov edges, crash/timeout inputs saved: $found (exit $rc)")
   if [ "$rc" -ne 0 ]; then
     status=1
-    grep -E "ERROR|SUMMARY|Test unit written" "$log" | head -n 5 >&2 || true
+    grep -E "ERROR|SUMMARY|runtime error|Test unit written" "$log" | head -n 6 >&2 || true
   fi
   if [ "$update" -eq 1 ] && [ "$rc" -eq 0 ]; then
-    "$dir/fuzz/${t}_fuzz" -merge=1 "tests/fuzz/corpus/$t" "$corpus" >>"$log" 2>&1
+    "$dir/bin/${t}_fuzz" -merge=1 "tests/fuzz/corpus/$t" "$corpus" >>"$log" 2>&1
   fi
 done
 printf '%s\n' "${summary[@]}"

@@ -196,9 +196,11 @@ Result<SafetensorsFile> decode_safetensors(std::string_view bytes) {
       if (!d.is_number_unsigned() || d.get<uint64_t>() > (1ull << 40)) {
         return bad(where + "bad dimension in shape");
       }
-      t.shape.push_back(d.get<int64_t>());
-      count *= d.get<uint64_t>();
-      if (count > (1ull << 40)) return bad(where + "shape too large");
+      // Checked before multiplying: [2^40, 2^24] would wrap to 0 elements.
+      const uint64_t dim = d.get<uint64_t>();
+      if (dim != 0 && count > (1ull << 40) / dim) return bad(where + "shape too large");
+      t.shape.push_back(static_cast<int64_t>(dim));
+      count *= dim;
     }
     const nlohmann::json& off = v["data_offsets"];
     if (!off.is_array() || off.size() != 2 || !off[0].is_number_unsigned() ||
