@@ -64,6 +64,9 @@ log() { echo "[bench $(date -u +%H:%M:%S)] $*" >&2; }
 if [ "$report_only" = 0 ]; then
 uptime >"$work/uptime_start"
 date -u +%Y-%m-%dT%H:%M:%SZ >"$work/date"
+commit=$(git rev-parse --short HEAD)
+git diff --quiet HEAD -- engine server benchmarks || commit="$commit (with local changes)"
+echo "$commit" >"$work/commit"
 
 # --- microbenchmarks ------------------------------------------------------------------------
 for b in fcn_bench optimizer_bench reservoir_bench; do
@@ -154,8 +157,7 @@ uptime >"$work/uptime_end"
 fi
 
 # --- the report -----------------------------------------------------------------------------
-commit=$(git rev-parse --short HEAD)
-git diff --quiet HEAD -- engine server benchmarks || commit="$commit (with local changes)"
+commit=$(cat "$work/commit" 2>/dev/null || git rev-parse --short HEAD)
 cpu=$(lscpu | sed -n 's/^Model name: *//p' | head -1)
 cores=$(getconf _NPROCESSORS_ONLN)
 blas=$(readlink -f /etc/alternatives/libblas.so.3-x86_64-linux-gnu 2>/dev/null || echo unknown)
