@@ -67,6 +67,9 @@ date -u +%Y-%m-%dT%H:%M:%SZ >"$work/date"
 commit=$(git rev-parse --short HEAD)
 git diff --quiet HEAD -- engine server benchmarks || commit="$commit (with local changes)"
 echo "$commit" >"$work/commit"
+command="scripts/bench.sh --seconds $seconds"
+[ "$serve" = 1 ] || command="$command --no-serve"
+echo "$command" >"$work/command"
 
 # --- microbenchmarks ------------------------------------------------------------------------
 for b in fcn_bench optimizer_bench reservoir_bench; do
@@ -162,8 +165,7 @@ cpu=$(lscpu | sed -n 's/^Model name: *//p' | head -1)
 cores=$(getconf _NPROCESSORS_ONLN)
 blas=$(readlink -f /etc/alternatives/libblas.so.3-x86_64-linux-gnu 2>/dev/null || echo unknown)
 torch_blas=$("$python" -c 'import torch,re; m=re.search(r"BLAS_INFO=([^,]*)", torch.__config__.show()); print(m.group(1) if m else "unknown")')
-command="scripts/bench.sh --seconds $seconds"
-[ "$serve" = 1 ] || command="$command --no-serve"
+command=$(cat "$work/command" 2>/dev/null || echo scripts/bench.sh)
 "$python" - "$work" "$out" "$commit" "$cpu" "$cores" "$blas" "$torch_blas" "$command" <<'PY'
 import json, os, sys
 
