@@ -65,22 +65,18 @@ else
   libs=(build/server/libphri_server.a build/engine/libphri_engine.a
         $(pkg-config --libs cpp-httplib sqlite3 libarchive fftw3f) -ltbb -lpthread)
   for t in "${targets[@]}"; do
-    bin="$dir/bin/${t}_fuzz"
     read -r -a sources <<<"$(instrumented "$t")"
-    newest=$(ls -t "tests/fuzz/${t}_fuzz.cc" "${sources[@]}" build/server/libphri_server.a \
-      build/engine/libphri_engine.a | head -n1)
-    if [ ! -x "$bin" ] || [ "$newest" -nt "$bin" ]; then
-      echo "== building $t (${#sources[@]} instrumented sources)" >&2
-      objs=()
-      for src in "tests/fuzz/${t}_fuzz.cc" "${sources[@]}"; do
-        obj="$dir/obj/$t/$(echo "$src" | tr / _).o"
-        mkdir -p "$(dirname "$obj")"
-        objs+=("$obj")
-        clang++ "${flags[@]}" -c "$src" -o "$obj" &
-      done
-      wait
-      clang++ "${flags[@]}" "${objs[@]}" "${libs[@]}" -o "$bin"
-    fi
+    echo "== building $t (${#sources[@]} instrumented sources)" >&2
+    objs=()
+    for src in "tests/fuzz/${t}_fuzz.cc" "${sources[@]}"; do
+      obj="$dir/obj/$t/$(echo "$src" | tr / _).o"
+      mkdir -p "$(dirname "$obj")"
+      objs+=("$obj")
+      # Headers are not tracked: a header change needs rm -rf build-fuzz/obj.
+      if [ ! -f "$obj" ] || [ "$src" -nt "$obj" ]; then clang++ "${flags[@]}" -c "$src" -o "$obj" & fi
+    done
+    wait
+    clang++ "${flags[@]}" "${objs[@]}" "${libs[@]}" -o "$dir/bin/${t}_fuzz"
   done
 fi
 

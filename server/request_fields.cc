@@ -36,6 +36,9 @@ Refusal parse_json_object(const std::string& body, json* out) {
     const size_t at = what.find("] ");
     if (at != std::string::npos) what = what.substr(at + 2);
     return ApiError::bad_request("invalid_json", "the body is not valid JSON: " + what, "body");
+  } catch (const json::out_of_range&) {  // a number beyond double, such as 1e999
+    return ApiError::bad_request("invalid_json",
+                                 "the body is not valid JSON: a number is out of range", "body");
   }
   if (!out->is_object()) {
     return ApiError::bad_request(

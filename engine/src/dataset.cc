@@ -415,6 +415,8 @@ Result<Dataset> read_dataset(const std::string& dir) {
   } catch (const json::parse_error& e) {
     return Status::InvalidArgument(std::string(kManifest) + ": not valid JSON (byte " +
                                    std::to_string(e.byte) + ")");
+  } catch (const json::out_of_range&) {  // a number beyond double, such as 1e999
+    return Status::InvalidArgument(std::string(kManifest) + ": a number is out of range");
   }
   if (!m.is_object()) return Status::InvalidArgument(std::string(kManifest) + ": not an object");
   if (Status s = check_keys(

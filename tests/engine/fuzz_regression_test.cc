@@ -3,9 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <string>
 
 #include "phri/checkpoint.h"
+#include "phri/dataset.h"
 
 namespace phri {
 namespace {
@@ -34,6 +37,21 @@ TEST(FuzzRegression, SafetensorsShapeProductMustNotWrap) {
   Result<SafetensorsFile> zero = decode_safetensors(empty);
   ASSERT_TRUE(zero.ok()) << zero.status().message();
   EXPECT_EQ(zero->tensors[0].numel(), 0);
+}
+
+// A manifest number beyond double (1e999) threw out of read_dataset instead of failing.
+TEST(FuzzRegression, DatasetManifestNumberOverflowIsAnError) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / "phri-fuzz-regression-manifest";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  std::ofstream(dir / "manifest.json")
+      << R"({"name":"x","dt":1e999,"obs_dim":2,"act_dim":1,"trajectories":[]})";
+  Result<Dataset> ds = read_dataset(dir.string());
+  ASSERT_FALSE(ds.ok());
+  EXPECT_EQ(ds.status().code(), Status::Code::kInvalidArgument);
+  EXPECT_NE(ds.status().message().find("out of range"), std::string::npos);
+  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -265,6 +265,17 @@ TEST_F(SecurityTest, SlowClientIsCutOffOthersAreServed) {
   EXPECT_EQ(slow_ok, 4);
 }
 
+// Found by the request fuzz target: a JSON number beyond double made a 500.
+TEST_F(SecurityTest, NumberOverflowInABodyIsInvalidJson) {
+  for (const char* path : {"/api/v1/sweeps", "/api/v1/datasets"}) {
+    for (const char* body : {"999e999cccll}", R"({"name":1e999})", "[-1e400]"}) {
+      Reply r = server_->request("POST", path, body, "application/json", auth());
+      EXPECT_EQ(r.status, 400) << path << " " << body << " " << r.body;
+      EXPECT_EQ(r.parsed()["error"]["code"], "invalid_json") << r.body;
+    }
+  }
+}
+
 TEST(QueueLimit, SweepsBeyondTheLimitGet429) {
   TempDir dir("queue-limit");
   ServerProcess server(dir.path() / "data", {"--jobs", "1", "--max-queued-jobs", "3"});
