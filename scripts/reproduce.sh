@@ -22,6 +22,9 @@ die() {
 
 started_as=$(printf ' %q' "$@")
 command_line="scripts/reproduce.sh${started_as}"
+# A run that yields the CPU says so in its report.
+niceness=$(nice)
+[ "$niceness" = 0 ] || command_line="nice -n $niceness $command_line"
 preset=quick seeds="" epochs="" name="" url=${PHRI_URL:-} jobs="" out="" binary=${PHRI_BINARY:-}
 while [ $# -gt 0 ]; do
   case "$1" in

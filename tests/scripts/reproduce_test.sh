@@ -46,7 +46,7 @@ done
 [ "$(grep -c '<svg' "$out/report.html")" -ge 5 ] || fail "report.html does not inline the figures"
 if grep -Eq '(src|href)=' "$out/report.html"; then fail "report.html refers to outside resources"; fi
 grep -qE "Commit: .[0-9a-f]{40}." "$out/report.md" || fail "report.md does not name the commit"
-grep -q 'Command: `scripts/reproduce.sh --binary' "$out/report.md" || fail "report.md does not give the command"
+grep -qE 'Command: .(nice -n [0-9]+ )?scripts/reproduce.sh --binary' "$out/report.md" || fail "report.md does not give the command"
 grep -q '8/8 jobs done, 100%' "$tmp/stderr" || fail "no final progress line"
 grep -q 'stopping phri serve' "$tmp/stderr" || fail "the server was not stopped"
 echo "reproduce_test: ok"
