@@ -161,7 +161,9 @@ TEST_F(SecurityTest, NoTraversalThroughAnyDownloadRoute) {
            std::string("/index.html%00"), std::string("/js/%2e%2e/%2e%2e/README.md")}) {
     expect_nothing_leaked(raw_get(server_->port(), target), target);
   }
-  std::string nul_line("GET /api/v1/datasets/1/trajectories/0\0../../canary.csv HTTP/1.1\r\n", 67);
+  static const char kNulLine[] =
+      "GET /api/v1/datasets/1/trajectories/0\0../../canary.csv HTTP/1.1\r\n";
+  const std::string nul_line(kNulLine, sizeof kNulLine - 1);
   RawReply nul = raw_request(server_->port(), nul_line + "Host: x\r\nConnection: close\r\n\r\n");
   EXPECT_EQ(nul.body.find(kCanary), std::string::npos);
   // What is there is still served.
