@@ -27,7 +27,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$PWD
 cluster_only=0
-epochs=12
+epochs=40
 timeout_s=300
 bin=build/phri
 keep=0
@@ -347,6 +347,7 @@ long_id=$(submit "$slurm_url" "$long_body")
 long_job=$(get "$slurm_url" "/sweeps/$long_id" | jq -r '.jobs[0]')
 deadline=$(($(date +%s) + timeout_s))
 slurm_job=""
+epoch=0
 # Wait until the job trains and has uploaded at least one epoch, then cancel its Slurm job.
 while :; do
   j=$(get "$slurm_url" "/jobs/$long_job")
@@ -362,9 +363,24 @@ while :; do
 done
 log "cancelling Slurm job $slurm_job (phri job $long_job at epoch $epoch of $epochs)"
 scancel "$slurm_job"
+# The server must notice, put the job back in the queue and submit it again (a new Slurm job
+# with the same name) or count a new attempt.
+resubmitted=""
+while :; do
+  jstate=$(get "$slurm_url" "/jobs/$long_job" | jq -r '.state')
+  case "$jstate" in succeeded | failed | cancelled) break ;; esac
+  for i in $(squeue -h -n "phri-job-$long_job" -o %i); do
+    [ "$i" != "$slurm_job" ] && [ -z "$resubmitted" ] && resubmitted=$i &&
+      log "phri job $long_job is Slurm job $i now"
+  done
+  [ "$(date +%s)" -lt "$deadline" ] || die "job $long_job not final after the cancel"
+  sleep 0.5
+done
 wait_sweep slurm "$slurm_url" "$long_id"
 j=$(get "$slurm_url" "/jobs/$long_job")
-attempts=$(jq -r '.attempts // "?"' <<<"$j")
+attempts=$(jq -r '.attempts // 0' <<<"$j")
+[ -n "$resubmitted" ] || [ "$attempts" -ge 2 ] ||
+  die "job $long_job was not submitted again after scancel (attempts $attempts)"
 results "$slurm_url" "$long_id" "$tmp/slurm.long"
 wait_sweep local "$local_url" "$lid"
 results "$local_url" "$lid" "$tmp/local.long"
