@@ -46,6 +46,12 @@ services:
     depends_on: [slurmctld]
     healthcheck:
       disable: true
+    volumes:
+      - munge-key:/etc/munge
+      # The server passes sbatch --output=<its data folder>/jobs/<id>/slurm-%j.out: the
+      # node needs the folder at the same path (Slurm does not start a job whose output file
+      # it cannot open). The worker itself talks to the server over HTTP only.
+      - phri-slurm-data:/data
 
   phri-slurm:
     <<: *slurm-image
