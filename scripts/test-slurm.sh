@@ -222,18 +222,21 @@ bin=$(cd "$(dirname "$bin")" && pwd)/$(basename "$bin")
 token=$(head -c 16 /dev/urandom | od -An -tx1 | tr -d ' \n')
 auth=(-H "Authorization: Bearer $token")
 
-# start NAME EXTRA...: phri serve on a fresh data folder and a free port; sets url.
+# start NAME EXTRA...: phri serve on a fresh data folder and a free port; sets url. An
+# argument @URL@ becomes the server's own address.
 start() {
-  local name=$1 port p
+  local name=$1 port p a extra
   shift
   for _ in 1 2 3; do
     port=$(free_port)
+    extra=()
+    for a in "$@"; do extra+=("${a//@URL@/http://127.0.0.1:$port}"); done
     : >"$tmp/$name.log"
     # Its own working folder: nothing Slurm or the server writes lands in the repository.
     mkdir -p "$tmp/$name.cwd"
     (cd "$tmp/$name.cwd" && exec "$bin" serve --data "$tmp/$name" --host 127.0.0.1 \
       --port "$port" --token "$token" --web "$root/web" --migrations "$root/migrations" \
-      "$@") 2>>"$tmp/$name.log" &
+      "${extra[@]}") >>"$tmp/$name.log" 2>&1 &
     p=$!
     server_pids+=("$p")
     for _ in $(seq 300); do
@@ -311,7 +314,8 @@ same() {
   fi
 }
 
-slurm_args=(--executor slurm --slurm-poll 1 --slurm-partition debug)
+slurm_args=(--executor slurm --slurm-poll 1 --slurm-partition debug --slurm-url @URL@
+  --slurm-args "--time=30 --nice=0")
 log "starting the Slurm-executor server"
 start slurm --jobs 2 "${slurm_args[@]}"
 slurm_url=$url
@@ -387,6 +391,12 @@ results "$local_url" "$lid" "$tmp/local.long"
 same "$tmp/local.long" "$tmp/slurm.long" "requeued job: Slurm and local metrics differ"
 [ "$(jq '.epochs | length' "$tmp/slurm.long")" -eq "$epochs" ] ||
   die "the requeued job has not one record per epoch"
-log "ok: cancelled Slurm job $slurm_job, phri job $long_job resumed (attempts $attempts) and equals the local run"
+# Where the next attempt started: the first epoch its worker's log (in the job's folder) shows.
+resumed_at="?"
+if [ -n "$resubmitted" ] && [ -f "$tmp/slurm/jobs/$long_job/slurm-$resubmitted.out" ]; then
+  resumed_at=$(grep -m1 -o 'epoch [0-9]*/' "$tmp/slurm/jobs/$long_job/slurm-$resubmitted.out" |
+    tr -dc 0-9) || resumed_at="?"
+fi
+log "ok: cancelled Slurm job $slurm_job, phri job $long_job resumed at epoch ${resumed_at:-?} (attempts $attempts) and equals the local run"
 
-echo "test-slurm: ok in $(($(date +%s) - t_start)) s: single-node Slurm on $host; smoke sweep 4/4 succeeded via sbatch (${smoke_s} s), metrics identical to the local executor; scancel at epoch $epoch/$epochs requeued and resumed (attempts $attempts), metrics identical"
+echo "test-slurm: ok in $(($(date +%s) - t_start)) s: single-node Slurm on $host; smoke sweep 4/4 succeeded via sbatch (${smoke_s} s), metrics identical to the local executor; scancel (job at epoch $epoch/$epochs), requeued, resumed at epoch ${resumed_at:-?} (attempts $attempts), metrics identical"
