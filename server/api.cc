@@ -18,13 +18,8 @@ bool is_mutating(const std::string& method) {
   return method == "POST" || method == "PUT" || method == "PATCH" || method == "DELETE";
 }
 
-// Compares in time independent of where the first difference is.
-bool same_secret(const std::string& a, const std::string& b) {
-  unsigned char diff = a.size() == b.size() ? 0 : 1;
-  for (size_t i = 0; i < a.size(); ++i) {
-    diff |= static_cast<unsigned char>(a[i] ^ (i < b.size() ? b[i] : 0));
-  }
-  return diff == 0;
+bool is_worker_route(const std::string& path) {
+  return path.rfind("/api/v1/worker/", 0) == 0;
 }
 
 // The dashboard needs inline styles (Plotly sets them); nothing else comes from elsewhere.
@@ -145,7 +140,15 @@ ApiError error_for_status(int status) {
 
 }  // namespace
 
-Api::Api(Store& store, DatasetLibrary& datasets, Executor& executor, Telemetry& telemetry,
+bool same_secret(const std::string& a, const std::string& b) {
+  unsigned char diff = a.size() == b.size() ? 0 : 1;
+  for (size_t i = 0; i < a.size(); ++i) {
+    diff |= static_cast<unsigned char>(a[i] ^ (i < b.size() ? b[i] : 0));
+  }
+  return diff == 0;
+}
+
+Api::Api(Store& store, DatasetLibrary& datasets, JobExecutor& executor, Telemetry& telemetry,
          ApiOptions options)
     : store_(store),
       datasets_(datasets),
@@ -185,6 +188,15 @@ const std::vector<Api::Route>& Api::routes() {
       {"GET", "/api/v1/jobs/{id}/latent-meta.tsv", &Api::job_latent_meta_tsv},
       {"GET", "/api/v1/jobs/{id}/checkpoint", &Api::job_checkpoint},
       {"GET", "/api/v1/reservoir/free-response", &Api::free_response},
+      {"POST", "/api/v1/worker/jobs/{id}/start", &Api::worker_start},
+      {"GET", "/api/v1/worker/jobs/{id}/dataset", &Api::worker_dataset},
+      {"GET", "/api/v1/worker/jobs/{id}/state", &Api::worker_get_state},
+      {"PUT", "/api/v1/worker/jobs/{id}/state", &Api::worker_put_state},
+      {"POST", "/api/v1/worker/jobs/{id}/epochs", &Api::worker_epoch},
+      {"POST", "/api/v1/worker/jobs/{id}/progress", &Api::worker_progress},
+      {"PUT", "/api/v1/worker/jobs/{id}/checkpoint", &Api::worker_put_checkpoint},
+      {"POST", "/api/v1/worker/jobs/{id}/finish", &Api::worker_finish},
+      {"POST", "/api/v1/worker/jobs/{id}/fail", &Api::worker_fail},
       {"GET", "/metrics", &Api::prometheus},
   };
   return table;
@@ -208,7 +220,8 @@ const Api::Route* Api::match(const std::string& method, const std::string& path,
 }
 
 Refusal Api::admit(const httplib::Request& req, bool before_body) const {
-  const bool upload = req.path == "/api/v1/datasets/import";
+  const bool worker = is_worker_route(req.path);
+  const bool upload = req.path == "/api/v1/datasets/import" || worker;
   const size_t limit = upload ? options_.max_upload_bytes : options_.max_json_bytes;
   // Before the body is read, only bodies too large to read even to refuse them are turned away
   // (the connection is then closed under a client that may still be sending); smaller ones are
@@ -229,7 +242,7 @@ Refusal Api::admit(const httplib::Request& req, bool before_body) const {
     return ApiError{403, "cross_origin", "requests from another site's pages are refused",
                     "Origin"};
   }
-  if (!options_.token.empty() && is_mutating(req.method)) {
+  if (!options_.token.empty() && is_mutating(req.method) && !worker) {
     const std::string header = req.get_header_value("Authorization");
     const std::string prefix = "Bearer ";
     if (header.compare(0, prefix.size(), prefix) != 0 ||

@@ -4,7 +4,8 @@
 //
 // Every answer to a bad request is a 4xx with {"error": {"code", "message", "field"}}. With a
 // token, POST, PUT, PATCH and DELETE need "Authorization: Bearer <token>"; bodies are limited
-// (JSON and uploads separately) before they are read. A mutating request whose Origin is not
+// (JSON and uploads separately) before they are read. The worker routes take the job's lease
+// token instead of the server's (api_worker.cc). A mutating request whose Origin is not
 // the server's own is refused (403); no answer allows another origin (no CORS headers), and
 // every answer carries the security headers (CSP, nosniff, no referrer, no framing). Thread-safe:
 // handlers run on the HTTP server's thread pool.
@@ -16,14 +17,17 @@
 #include <vector>
 
 #include "dataset_library.h"
-#include "executor.h"
 #include "http.h"
 #include "http_errors.h"
+#include "job_executor.h"
 #include "static_files.h"
 #include "store.h"
 #include "telemetry.h"
 
 namespace phri::server {
+
+// Compares two secrets in time independent of where the first difference is.
+bool same_secret(const std::string& a, const std::string& b);
 
 struct ApiOptions {
   std::string token;                          // empty: no authentication
@@ -47,7 +51,7 @@ class Api {
     Handler handler;
   };
 
-  Api(Store& store, DatasetLibrary& datasets, Executor& executor, Telemetry& telemetry,
+  Api(Store& store, DatasetLibrary& datasets, JobExecutor& executor, Telemetry& telemetry,
       ApiOptions options);
 
   // Registers the routes, the body limits, authentication, the error answers and the static
@@ -97,6 +101,18 @@ class Api {
   void job_latent_tsv(const httplib::Request&, httplib::Response&, const Params&);
   void job_latent_meta_tsv(const httplib::Request&, httplib::Response&, const Params&);
   void job_checkpoint(const httplib::Request&, httplib::Response&, const Params&);
+  // --- /worker (api_worker.cc)
+  // The job of the path's {id} when the request carries its lease token, or a refusal (401).
+  Refusal worker_job(const httplib::Request& req, const Params& p, JobRecord* job) const;
+  void worker_start(const httplib::Request&, httplib::Response&, const Params&);
+  void worker_dataset(const httplib::Request&, httplib::Response&, const Params&);
+  void worker_get_state(const httplib::Request&, httplib::Response&, const Params&);
+  void worker_put_state(const httplib::Request&, httplib::Response&, const Params&);
+  void worker_epoch(const httplib::Request&, httplib::Response&, const Params&);
+  void worker_progress(const httplib::Request&, httplib::Response&, const Params&);
+  void worker_put_checkpoint(const httplib::Request&, httplib::Response&, const Params&);
+  void worker_finish(const httplib::Request&, httplib::Response&, const Params&);
+  void worker_fail(const httplib::Request&, httplib::Response&, const Params&);
   // --- the rest (api_system.cc)
   void health(const httplib::Request&, httplib::Response&, const Params&);
   void openapi(const httplib::Request&, httplib::Response&, const Params&);
@@ -105,7 +121,7 @@ class Api {
 
   Store& store_;
   DatasetLibrary& datasets_;
-  Executor& executor_;
+  JobExecutor& executor_;
   Telemetry& telemetry_;
   const ApiOptions options_;
   const double started_at_;

@@ -8,6 +8,7 @@
 #include "api_json.h"
 #include "file_io.h"
 #include "http_reply.h"
+#include "job_files.h"
 #include "request_fields.h"
 
 namespace phri::server {
@@ -248,7 +249,7 @@ void Api::job_checkpoint(const httplib::Request& req, httplib::Response& res, co
   JobRecord job;
   if (Refusal r = find_job(store_, p, &job)) return write_error(res, *r);
   if (job.state != JobState::kSucceeded) return write_error(res, not_ready(job, "checkpoint"));
-  const std::string path = executor_.checkpoint_path(job.id);
+  const std::string path = checkpoint_path(options_.data_dir, job.id);
   std::error_code ec;
   const auto size = fs::file_size(path, ec);
   if (ec || !is_inside(options_.data_dir, path)) {

@@ -27,7 +27,10 @@ void Api::health(const httplib::Request& req, httplib::Response& res, const Para
               {"uptime_seconds", unix_now() - started_at_},
               {"schema_version", schema->empty() ? 0 : schema->back()},
               {"auth", !options_.token.empty()},
-              {"executor", {{"slots", executor_.slots()}, {"busy", executor_.busy_slots()}}},
+              {"executor",
+               {{"kind", executor_.kind()},
+                {"slots", executor_.slots()},
+                {"busy", executor_.busy_slots()}}},
               {"jobs", to_json(*counts)}});
 }
 

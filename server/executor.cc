@@ -5,19 +5,18 @@
 #include <unistd.h>
 
 #include <chrono>
-#include <filesystem>
 #include <iostream>
 
 #include "clock.h"
 #include "file_io.h"
-#include "latent_separability.h"
+#include "job_files.h"
+#include "job_outcome.h"
 #include "phri/train_config.h"
 #include "phri/trainer.h"
 
 namespace phri::server {
 namespace {
 
-namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 // Training yields the CPU to the HTTP threads (nice 10 weighs about a tenth of nice 0).
@@ -30,23 +29,6 @@ void lower_thread_priority() {
   if (::getpriority(PRIO_PROCESS, static_cast<id_t>(tid)) < kTrainingNice) {
     ::setpriority(PRIO_PROCESS, static_cast<id_t>(tid), kTrainingNice);
   }
-}
-
-Result<TrainConfig> job_config(const JobRecord& job) {
-  Result<TrainConfig> config = preset_config("paper");
-  if (!config.ok()) return config;
-  Status s = apply_json(*config, job.config);
-  if (!s.ok()) return s;
-  return config;
-}
-
-// Σ (T − 1) over the training trajectories: the sample-steps of one epoch.
-double epoch_sample_steps(const Dataset& dataset) {
-  double n = 0;
-  for (const Trajectory& t : dataset.trajectories) {
-    if (t.split == "train" && t.obs.rows() > 1) n += static_cast<double>(t.obs.rows() - 1);
-  }
-  return n;
 }
 
 void log_job(int64_t id, const std::string& what) {
@@ -62,20 +44,18 @@ Executor::~Executor() {
   shutdown();
 }
 
-std::string Executor::job_folder(int64_t job_id) const {
-  return (fs::path(options_.data_dir) / "jobs" / std::to_string(job_id)).string();
-}
-
-std::string Executor::checkpoint_path(int64_t job_id) const {
-  return (fs::path(job_folder(job_id)) / "model.safetensors").string();
-}
-
 int Executor::busy_slots() const {
   std::lock_guard<std::mutex> lock(mu_);
   return busy_;
 }
 
 Status Executor::start() {
+  Result<int64_t> taken_back = store_.drop_active_leases();
+  if (!taken_back.ok()) return taken_back.status();
+  if (*taken_back > 0) {
+    std::cerr << "phri: " << *taken_back
+              << " job(s) handed to Slurm earlier are taken back by this local executor\n";
+  }
   Result<int64_t> requeued = store_.requeue_running();
   if (!requeued.ok()) return requeued.status();
   if (*requeued > 0) {
@@ -139,7 +119,7 @@ void Executor::run(const JobRecord& job, const std::shared_ptr<Running>& running
   Result<TrainOutcome> outcome = Status::Internal("not run");
   try {
     Result<std::shared_ptr<const Dataset>> dataset = datasets_.load(job.dataset_id);
-    Result<TrainConfig> config = job_config(job);
+    Result<TrainConfig> config = job_config(job.config);
     Result<Flags> flags = parse_flags(job.condition);
     if (!dataset.ok()) {
       outcome = dataset.status();
@@ -148,7 +128,7 @@ void Executor::run(const JobRecord& job, const std::shared_ptr<Running>& running
     } else if (!flags.ok()) {
       outcome = flags.status();
     } else {
-      const std::string folder = job_folder(job.id);
+      const std::string folder = job_folder(options_.data_dir, job.id);
       Status s = make_dirs(folder);
       if (!s.ok()) {
         outcome = s;
@@ -159,9 +139,9 @@ void Executor::run(const JobRecord& job, const std::shared_ptr<Running>& running
         double unreported = 0;
         TrainHooks hooks;
         hooks.cancel = &running->cancel;
-        hooks.state_dir = (fs::path(folder) / "state").string();
+        hooks.state_dir = resume_state_dir(options_.data_dir, job.id);
         hooks.resume = true;
-        hooks.checkpoint_path = (fs::path(folder) / "model.safetensors.partial").string();
+        hooks.checkpoint_path = checkpoint_path(options_.data_dir, job.id) + ".partial";
         hooks.threads = 1;
         hooks.on_progress = [&](int epoch, long step, long steps_per_epoch, double) {
           if (steps_per_epoch > 0) unreported += per_epoch / static_cast<double>(steps_per_epoch);
@@ -193,48 +173,33 @@ void Executor::run(const JobRecord& job, const std::shared_ptr<Running>& running
 }
 
 void Executor::settle(int64_t job_id, const Result<TrainOutcome>& outcome, const Running& running) {
+  std::lock_guard<std::mutex> lock(mu_);
+  const double now = unix_now();
   Status s;
-  std::string etag;
-  LatentSeparability separability;
+  std::string what;
   if (outcome.ok()) {
-    separability = score_latents(outcome->latents);
-    const std::string partial = checkpoint_path(job_id) + ".partial";
-    s = rename_durable(partial, checkpoint_path(job_id));
-    if (s.ok()) {
-      Result<std::string> digest = file_digest(checkpoint_path(job_id));
-      if (digest.ok())
-        etag = *digest;
-      else
-        s = digest.status();
+    s = keep_succeeded(store_, options_.data_dir, job_id, *outcome, now);
+    what = "succeeded";
+    if (!s.ok()) {
+      what = "failed: cannot keep the result: " + s.message();
+      s = store_.finish_failed(job_id, "cannot keep the result: " + s.message(), now);
     }
+  } else if (outcome.status().code() == Status::Code::kCancelled && running.requeue) {
+    s = store_.requeue(job_id);
+    what = "stopped; it resumes at the next start";
+  } else if (outcome.status().code() == Status::Code::kCancelled) {
+    s = store_.finish_cancelled(job_id, now);
+    what = "cancelled";
+  } else {
+    s = store_.finish_failed(job_id, outcome.status().message(), now);
+    what = "failed: " + outcome.status().message();
   }
-  {
-    std::lock_guard<std::mutex> lock(mu_);
-    const double now = unix_now();
-    std::string what;
-    if (outcome.ok() && s.ok()) {
-      s = store_.finish_succeeded(job_id, *outcome, separability, etag, now);
-      what = "succeeded";
-    } else if (outcome.ok()) {
-      s = store_.finish_failed(job_id, "cannot keep the checkpoint: " + s.message(), now);
-      what = "failed";
-    } else if (outcome.status().code() == Status::Code::kCancelled && running.requeue) {
-      s = store_.requeue(job_id);
-      what = "stopped; it resumes at the next start";
-    } else if (outcome.status().code() == Status::Code::kCancelled) {
-      s = store_.finish_cancelled(job_id, now);
-      what = "cancelled";
-    } else {
-      s = store_.finish_failed(job_id, outcome.status().message(), now);
-      what = "failed: " + outcome.status().message();
-    }
-    if (!s.ok()) what += " (not recorded: " + s.message() + ")";
-    log_job(job_id, what);
-    running_.erase(job_id);
-    --busy_;
-    // Under the lock: once busy_ is 0 a shutdown may return and the executor go away.
-    cv_.notify_all();
-  }
+  if (!s.ok()) what += " (not recorded: " + s.message() + ")";
+  log_job(job_id, what);
+  running_.erase(job_id);
+  --busy_;
+  // Under the lock: once busy_ is 0 a shutdown may return and the executor go away.
+  cv_.notify_all();
 }
 
 Result<JobState> Executor::cancel(int64_t job_id) {
@@ -249,11 +214,7 @@ Result<JobState> Executor::cancel(int64_t job_id) {
   if (*cancelled) return JobState::kCancelled;
   Result<JobRecord> job = store_.job(job_id);
   if (!job.ok()) return job.status();
-  return Status::FailedPrecondition("job " + std::to_string(job_id) + " has already " +
-                                    (job->state == JobState::kSucceeded ? "succeeded"
-                                     : job->state == JobState::kFailed  ? "failed"
-                                                                        : "been cancelled"))
-      .with_field("id");
+  return already_ended(*job);
 }
 
 Status Executor::retry(int64_t job_id) {
@@ -263,18 +224,8 @@ Status Executor::retry(int64_t job_id) {
       return Status::FailedPrecondition("job " + std::to_string(job_id) + " is running")
           .with_field("id");
     }
-    Result<JobRecord> job = store_.job(job_id);
-    if (!job.ok()) return job.status();
-    if (job->state != JobState::kFailed && job->state != JobState::kCancelled) {
-      return Status::FailedPrecondition("job " + std::to_string(job_id) + " is " +
-                                        to_string(job->state) +
-                                        "; only failed or cancelled jobs can be retried")
-          .with_field("id");
-    }
-    Status s = remove_all(job_folder(job_id));
+    Status s = reset_for_retry(store_, options_.data_dir, job_id);
     if (!s.ok()) return s;
-    Result<bool> reset = store_.reset_for_retry(job_id);
-    if (!reset.ok()) return reset.status();
     wake_ = true;
   }
   cv_.notify_all();

@@ -20,12 +20,13 @@
 #include <thread>
 
 #include "dataset_library.h"
+#include "job_executor.h"
 #include "store.h"
 #include "telemetry.h"
 
 namespace phri::server {
 
-class Executor {
+class Executor final : public JobExecutor {
  public:
   struct Options {
     int slots = 1;         // jobs trained at once
@@ -38,26 +39,19 @@ class Executor {
   Executor(const Executor&) = delete;
   Executor& operator=(const Executor&) = delete;
 
-  // Puts the jobs a previous process left running back in the queue and starts dispatching.
-  Status start();
-  // Wakes the dispatcher: jobs were queued.
-  void notify();
-  // Queued: cancelled at once. Running: asked to stop; it is cancelled within a second.
-  // Returns the job's state after the request (running while it stops). FailedPrecondition for
-  // a job that has already finished; NotFound for an unknown id.
-  Result<JobState> cancel(int64_t job_id);
-  // A failed or cancelled job goes back to the queue from scratch (its results and folder are
-  // dropped). FailedPrecondition in any other state.
-  Status retry(int64_t job_id);
-  // Stops dispatching and interrupts the running jobs, which go back to the queue to resume at
-  // the next start. Blocks until every slot is idle. Idempotent.
-  void shutdown();
+  // Puts the jobs a previous process left running back in the queue (taking back any handed
+  // to a cluster scheduler) and starts dispatching.
+  Status start() override;
+  void notify() override;
+  // A running job is asked to stop; it is cancelled within a second.
+  Result<JobState> cancel(int64_t job_id) override;
+  Status retry(int64_t job_id) override;
+  // Interrupts the running jobs, which go back to the queue to resume at the next start.
+  void shutdown() override;
 
-  int slots() const { return options_.slots; }
-  int busy_slots() const;
-
-  std::string job_folder(int64_t job_id) const;
-  std::string checkpoint_path(int64_t job_id) const;
+  int slots() const override { return options_.slots; }
+  int busy_slots() const override;
+  const char* kind() const override { return "local"; }
 
  private:
   struct Running {

@@ -443,6 +443,81 @@ std::map<std::string, Operation> operations() {
       "OK",
       json_body(ref("FreeResponse")),
       {400}};
+  // The worker routes (api_worker.cc): the job's lease token, not the server's.
+  const json binary = {
+      {"application/octet-stream", {{"schema", {{"type", "string"}, {"format", "binary"}}}}}};
+  const json report = json_body({{"type", "object"}});
+  const std::vector<int> worker_errors = {400, 401, 404, 409, 413};
+  ops["POST /api/v1/worker/jobs/{id}/start"] = {
+      "Worker: begin the leased job (queued → running); its config, condition and seed",
+      json::array({id}),
+      nullptr,
+      200,
+      "OK",
+      json_body(ref("Job")),
+      worker_errors};
+  ops["GET /api/v1/worker/jobs/{id}/dataset"] = {
+      "Worker: the job's dataset folder as a tar archive",
+      json::array({id}),
+      nullptr,
+      200,
+      "OK",
+      {{"application/x-tar", {{"schema", {{"type", "string"}, {"format", "binary"}}}}}},
+      {401, 404}};
+  ops["GET /api/v1/worker/jobs/{id}/state"] = {"Worker: the last resume state sent, if any",
+                                               json::array({id}),
+                                               nullptr,
+                                               200,
+                                               "OK",
+                                               binary,
+                                               {401, 404}};
+  ops["PUT /api/v1/worker/jobs/{id}/state"] = {
+      "Worker: replace the resume state (checked before it is kept)",
+      json::array({id}),
+      binary,
+      204,
+      "Stored",
+      nullptr,
+      worker_errors};
+  ops["POST /api/v1/worker/jobs/{id}/epochs"] = {
+      "Worker: one epoch's record and progress (a repeated epoch replaces itself)",
+      json::array({id}),
+      report,
+      200,
+      "Whether to stop",
+      report,
+      worker_errors};
+  ops["POST /api/v1/worker/jobs/{id}/progress"] = {
+      "Worker: progress and sample-steps trained since the last report",
+      json::array({id}),
+      report,
+      200,
+      "Whether to stop",
+      report,
+      worker_errors};
+  ops["PUT /api/v1/worker/jobs/{id}/checkpoint"] = {
+      "Worker: the final checkpoint (safetensors, checked before it is kept)",
+      json::array({id}),
+      binary,
+      204,
+      "Stored",
+      nullptr,
+      worker_errors};
+  ops["POST /api/v1/worker/jobs/{id}/finish"] = {
+      "Worker: test metrics and latents; the job succeeds (a repeat answers the same)",
+      json::array({id}),
+      report,
+      200,
+      "OK",
+      json_body(ref("Job")),
+      worker_errors};
+  ops["POST /api/v1/worker/jobs/{id}/fail"] = {"Worker: the job failed, with the reason",
+                                               json::array({id}),
+                                               json_body({{"type", "object"}}),
+                                               200,
+                                               "OK",
+                                               json_body(ref("Job")),
+                                               worker_errors};
   ops["GET /metrics"] = {"Prometheus metrics (text format 0.0.4)", none, nullptr, 200, "OK",
                          {{"text/plain", {{"schema", string()}}}}, {}};
   return ops;

@@ -23,6 +23,42 @@ std::string url_host(const std::string& host) {
   return host.find(':') != std::string::npos ? "[" + host + "]" : host;
 }
 
+// The address workers on other machines use: this host's name when listening on every address.
+std::string server_url(const ServiceOptions& options, int port) {
+  std::string host = options.host;
+  if (host == "0.0.0.0" || host == "::" || host.empty()) {
+    char name[256] = {0};
+    host = ::gethostname(name, sizeof name - 1) == 0 ? name : "localhost";
+  }
+  return "http://" + url_host(host) + ":" + std::to_string(port);
+}
+
+Result<std::unique_ptr<JobExecutor>> make_executor(Store& store, DatasetLibrary& datasets,
+                                                   Telemetry& telemetry,
+                                                   const ServiceOptions& options, int port) {
+  if (options.executor == "local") {
+    Executor::Options exec;
+    exec.slots = options.slots;
+    exec.data_dir = options.data_dir;
+    return std::unique_ptr<JobExecutor>(
+        std::make_unique<Executor>(store, datasets, telemetry, exec));
+  }
+  if (options.executor != "slurm") {
+    return Status::InvalidArgument("unknown executor \"" + options.executor +
+                                   "\" (expected local or slurm)")
+        .with_field("executor");
+  }
+  SlurmOptions slurm = options.slurm;
+  slurm.data_dir = options.data_dir;
+  if (slurm.server_url.empty()) slurm.server_url = server_url(options, port);
+  if (slurm.worker_binary.empty()) {
+    std::error_code ec;
+    slurm.worker_binary = fs::read_symlink("/proc/self/exe", ec).string();
+    if (ec) return Status::IoError("cannot tell where this phri binary is: " + ec.message());
+  }
+  return std::unique_ptr<JobExecutor>(std::make_unique<SlurmExecutor>(store, slurm));
+}
+
 }  // namespace
 
 bool is_loopback(const std::string& host) {
@@ -76,11 +112,21 @@ Result<std::unique_ptr<Service>> Service::open(const ServiceOptions& options) {
   service->datasets_ = std::make_unique<DatasetLibrary>(*service->store_, options.data_dir);
   Status s = service->datasets_->clear_temp();
   if (!s.ok()) return s;
-  Executor::Options exec;
-  exec.slots = options.slots;
-  exec.data_dir = options.data_dir;
-  service->executor_ =
-      std::make_unique<Executor>(*service->store_, *service->datasets_, service->telemetry_, exec);
+  if (options.port == 0) {
+    service->port_ = service->http_.bind_to_any_port(options.host);
+  } else if (service->http_.bind_to_port(options.host, options.port)) {
+    service->port_ = options.port;
+  } else {
+    service->port_ = -1;
+  }
+  if (service->port_ <= 0) {
+    return Status::IoError("cannot listen on " + options.host + ":" + std::to_string(options.port) +
+                           " (in use, or not an address here)");
+  }
+  Result<std::unique_ptr<JobExecutor>> executor = make_executor(
+      *service->store_, *service->datasets_, service->telemetry_, options, service->port_);
+  if (!executor.ok()) return executor.status();
+  service->executor_ = std::move(*executor);
   ApiOptions api;
   api.token = options.token;
   api.web_dir = options.web_dir;
@@ -93,17 +139,6 @@ Result<std::unique_ptr<Service>> Service::open(const ServiceOptions& options) {
   const int threads = options.http_threads;
   service->http_.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
   service->api_->install(service->http_);
-  if (options.port == 0) {
-    service->port_ = service->http_.bind_to_any_port(options.host);
-  } else if (service->http_.bind_to_port(options.host, options.port)) {
-    service->port_ = options.port;
-  } else {
-    service->port_ = -1;
-  }
-  if (service->port_ <= 0) {
-    return Status::IoError("cannot listen on " + options.host + ":" + std::to_string(options.port) +
-                           " (in use, or not an address here)");
-  }
   return service;
 }
 
@@ -148,8 +183,8 @@ Status Service::run() {
   }
   if (!stop_requested_) {
     std::cerr << "phri: listening on http://" << url_host(options_.host) << ":" << port_
-              << "/ (data " << options_.data_dir << ", " << options_.slots << " job slot"
-              << (options_.slots == 1 ? "" : "s")
+              << "/ (data " << options_.data_dir << ", " << executor_->kind() << " executor, "
+              << executor_->slots() << " job slot" << (executor_->slots() == 1 ? "" : "s")
               << (options_.token.empty() ? "" : ", token required for changes") << ")" << std::endl;
     http_.listen_after_bind();
   }

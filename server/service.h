@@ -13,6 +13,7 @@
 #include "executor.h"
 #include "http.h"
 #include "migrations.h"
+#include "slurm_executor.h"
 #include "store.h"
 #include "telemetry.h"
 
@@ -31,6 +32,10 @@ struct ServiceOptions {
   size_t max_upload_bytes = size_t{1} << 30;
   int read_timeout_s = 30;            // a client silent this long mid-request is cut off
   int64_t max_queued_jobs = 1000000;  // POST /sweeps beyond: 429
+  std::string executor = "local";     // "local" or "slurm"
+  // For the Slurm executor; data_dir comes from above, an empty server_url becomes this
+  // server's address and an empty worker_binary this very binary.
+  SlurmOptions slurm;
 };
 
 // True for 127.0.0.0/8, ::1 and "localhost".
@@ -61,7 +66,7 @@ class Service {
   std::unique_ptr<Store> store_;
   Telemetry telemetry_;
   std::unique_ptr<DatasetLibrary> datasets_;
-  std::unique_ptr<Executor> executor_;
+  std::unique_ptr<JobExecutor> executor_;
   std::unique_ptr<Api> api_;
   httplib::Server http_;
   int port_ = 0;

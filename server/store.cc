@@ -281,7 +281,8 @@ Status insert_epoch(sqlite3* db, int64_t job_id, const EpochRecord& e) {
 Status delete_results(sqlite3* db, int64_t job_id) {
   for (const char* sql :
        {"DELETE FROM epochs WHERE job_id = ?", "DELETE FROM latents WHERE job_id = ?",
-        "DELETE FROM test_results WHERE job_id = ?", "DELETE FROM separability WHERE job_id = ?"}) {
+        "DELETE FROM test_results WHERE job_id = ?", "DELETE FROM separability WHERE job_id = ?",
+        "DELETE FROM worker_leases WHERE job_id = ?"}) {
     Stmt st(db, sql);
     Status s = st.bind(1, job_id).run();
     if (!s.ok()) return s;
@@ -828,15 +829,22 @@ Status Store::finish_succeeded(int64_t job_id, const TrainOutcome& outcome,
   if (!sep.ok()) return sep;
   Stmt st(writer_,
           "UPDATE jobs SET state = 'succeeded', progress = 1, epoch = ?, error = NULL, "
-          "finished_at = ?, checkpoint_etag = ? WHERE id = ?");
-  Status s = st.bind(1, last_epoch).bind(2, now).bind(3, etag).bind(4, job_id).run();
-  if (!s.ok()) return s;
+          "finished_at = ?, checkpoint_etag = ? WHERE id = ? AND state = 'running'");
+  st.bind(1, last_epoch).bind(2, now).bind(3, etag).bind(4, job_id);
+  Result<bool> changed = update_changed(writer_, st);
+  if (!changed.ok()) return changed.status();
+  if (!*changed) {
+    return Status::FailedPrecondition("job " + std::to_string(job_id) + " is no longer running")
+        .with_field("id");
+  }
   return tx.commit();
 }
 
 Status Store::finish_failed(int64_t job_id, const std::string& error, double now) {
   std::lock_guard<std::mutex> lock(write_mu_);
-  Stmt st(writer_, "UPDATE jobs SET state = 'failed', error = ?, finished_at = ? WHERE id = ?");
+  Stmt st(writer_,
+          "UPDATE jobs SET state = 'failed', error = ?, finished_at = ? "
+          "WHERE id = ? AND state IN ('queued', 'running')");
   return st.bind(1, error).bind(2, now).bind(3, job_id).run();
 }
 
@@ -876,6 +884,152 @@ Result<bool> Store::reset_for_retry(int64_t job_id) {
   s = tx.commit();
   if (!s.ok()) return s;
   return true;
+}
+
+// --- worker leases ----------------------------------------------------------------------------
+
+Result<std::vector<JobRecord>> Store::unleased_queued_jobs(int64_t limit) {
+  auto r = reader();
+  if (!r.ok()) return r.status();
+  const std::string sql = std::string(kJobSelect) +
+                          " WHERE j.state = 'queued' AND j.id NOT IN (SELECT job_id FROM "
+                          "worker_leases) ORDER BY j.sweep_id, j.id LIMIT ?";
+  Stmt st((*r)->db(), sql.c_str());
+  if (!st.prepared()) return st.error();
+  st.bind(1, limit);
+  std::vector<JobRecord> out;
+  int rc;
+  while ((rc = st.step()) == SQLITE_ROW) {
+    Result<JobRecord> j = job_row(st);
+    if (!j.ok()) return j.status();
+    out.push_back(std::move(*j));
+  }
+  if (rc != SQLITE_DONE) return st.error();
+  return out;
+}
+
+Status Store::put_lease(const WorkerLease& lease) {
+  std::lock_guard<std::mutex> lock(write_mu_);
+  Stmt st(writer_,
+          "INSERT OR REPLACE INTO worker_leases(job_id, token, scheduler_id, submitted_at) "
+          "VALUES (?, ?, ?, ?)");
+  return st.bind(1, lease.job_id)
+      .bind(2, lease.token)
+      .bind(3, lease.scheduler_id)
+      .bind(4, lease.submitted_at)
+      .run();
+}
+
+namespace {
+
+constexpr const char* kLeaseColumns = "l.job_id, l.token, l.scheduler_id, l.submitted_at";
+
+WorkerLease lease_row(const Stmt& st) {
+  return {st.i64(0), st.text(1), st.text(2), st.f64(3)};
+}
+
+}  // namespace
+
+Result<std::optional<WorkerLease>> Store::lease(int64_t job_id) {
+  auto r = reader();
+  if (!r.ok()) return r.status();
+  const std::string sql =
+      std::string("SELECT ") + kLeaseColumns + " FROM worker_leases l WHERE l.job_id = ?";
+  Stmt st((*r)->db(), sql.c_str());
+  if (!st.prepared()) return st.error();
+  st.bind(1, job_id);
+  const int rc = st.step();
+  if (rc == SQLITE_DONE) return std::optional<WorkerLease>();
+  if (rc != SQLITE_ROW) return st.error();
+  return std::optional<WorkerLease>(lease_row(st));
+}
+
+Result<std::vector<WorkerLease>> Store::active_leases() {
+  auto r = reader();
+  if (!r.ok()) return r.status();
+  const std::string sql = std::string("SELECT ") + kLeaseColumns +
+                          " FROM worker_leases l JOIN jobs j ON j.id = l.job_id "
+                          "WHERE j.state IN ('queued', 'running') ORDER BY l.job_id";
+  Stmt st((*r)->db(), sql.c_str());
+  if (!st.prepared()) return st.error();
+  std::vector<WorkerLease> out;
+  int rc;
+  while ((rc = st.step()) == SQLITE_ROW) out.push_back(lease_row(st));
+  if (rc != SQLITE_DONE) return st.error();
+  return out;
+}
+
+Result<JobRecord> Store::start_leased_job(int64_t job_id, double now) {
+  {
+    std::lock_guard<std::mutex> lock(write_mu_);
+    Stmt st(writer_,
+            "UPDATE jobs SET state = 'running', attempts = attempts + 1, "
+            "started_at = IFNULL(started_at, ?), finished_at = NULL "
+            "WHERE id = ? AND state = 'queued'");
+    Status s = st.bind(1, now).bind(2, job_id).run();
+    if (!s.ok()) return s;
+  }
+  Result<JobRecord> job = this->job(job_id);
+  if (!job.ok()) return job;
+  if (is_final(job->state)) {
+    return Status::FailedPrecondition("job " + std::to_string(job_id) + " has already ended (" +
+                                      to_string(job->state) + ")")
+        .with_field("id");
+  }
+  return job;
+}
+
+Status Store::drop_lease(int64_t job_id, bool requeue) {
+  std::lock_guard<std::mutex> lock(write_mu_);
+  Transaction tx(writer_);
+  if (!tx.status().ok()) return tx.status();
+  Stmt del(writer_, "DELETE FROM worker_leases WHERE job_id = ?");
+  Status s = del.bind(1, job_id).run();
+  if (!s.ok()) return s;
+  if (requeue) {
+    Stmt st(writer_, "UPDATE jobs SET state = 'queued' WHERE id = ? AND state = 'running'");
+    s = st.bind(1, job_id).run();
+    if (!s.ok()) return s;
+  }
+  return tx.commit();
+}
+
+Result<bool> Store::cancel_leased(int64_t job_id, double now) {
+  std::lock_guard<std::mutex> lock(write_mu_);
+  Transaction tx(writer_);
+  if (!tx.status().ok()) return tx.status();
+  Stmt st(writer_,
+          "UPDATE jobs SET state = 'cancelled', finished_at = ? "
+          "WHERE id = ? AND state IN ('queued', 'running')");
+  st.bind(1, now).bind(2, job_id);
+  Result<bool> changed = update_changed(writer_, st);
+  if (!changed.ok() || !*changed) return changed;
+  Stmt del(writer_, "DELETE FROM worker_leases WHERE job_id = ?");
+  Status s = del.bind(1, job_id).run();
+  if (!s.ok()) return s;
+  s = tx.commit();
+  if (!s.ok()) return s;
+  return true;
+}
+
+Result<int64_t> Store::requeue_unleased_running() {
+  std::lock_guard<std::mutex> lock(write_mu_);
+  Stmt st(writer_,
+          "UPDATE jobs SET state = 'queued' WHERE state = 'running' AND id NOT IN "
+          "(SELECT job_id FROM worker_leases)");
+  Status s = st.run();
+  if (!s.ok()) return s;
+  return static_cast<int64_t>(sqlite3_changes(writer_));
+}
+
+Result<int64_t> Store::drop_active_leases() {
+  std::lock_guard<std::mutex> lock(write_mu_);
+  Stmt st(writer_,
+          "DELETE FROM worker_leases WHERE job_id IN "
+          "(SELECT id FROM jobs WHERE state IN ('queued', 'running'))");
+  Status s = st.run();
+  if (!s.ok()) return s;
+  return static_cast<int64_t>(sqlite3_changes(writer_));
 }
 
 // --- results ----------------------------------------------------------------------------------

@@ -106,6 +106,14 @@ struct CreatedSweep {
   bool replayed = false;  // the idempotency key was seen before with the same request
 };
 
+// A job handed to a cluster scheduler (see migrations/0004_worker_leases.sql).
+struct WorkerLease {
+  int64_t job_id = 0;
+  std::string token;         // the worker's bearer token
+  std::string scheduler_id;  // the scheduler's id for the job; empty until submitted
+  double submitted_at = 0;
+};
+
 struct Page {
   int64_t limit = 50;
   int64_t offset = 0;
@@ -180,11 +188,12 @@ class Store {
   // Stores one epoch's record (replacing a record of the same epoch) and the job's progress.
   Status record_epoch(int64_t job_id, const EpochRecord& record, double progress);
   // Running → succeeded with every epoch record, the test metrics, the latents, their
-  // separability and the checkpoint's ETag, in one transaction.
+  // separability and the checkpoint's ETag, in one transaction. FailedPrecondition (nothing
+  // changed) when the job is no longer running.
   Status finish_succeeded(int64_t job_id, const TrainOutcome& outcome,
                           const LatentSeparability& separability, const std::string& etag,
                           double now);
-  // Running → failed with the reason.
+  // Queued or running → failed with the reason (a final job stays as it is).
   Status finish_failed(int64_t job_id, const std::string& error, double now);
   // Running → cancelled.
   Status finish_cancelled(int64_t job_id, double now);
@@ -195,6 +204,31 @@ class Store {
   // Failed or cancelled → queued, dropping its epochs, test results, latents and separability.
   // False when the job is in another state.
   Result<bool> reset_for_retry(int64_t job_id);
+
+  // --- worker leases (the Slurm executor's) --------------------------------------------------
+  // Queued jobs without a lease by (sweep id, job id), at most limit.
+  Result<std::vector<JobRecord>> unleased_queued_jobs(int64_t limit);
+  // Adds or replaces the job's lease.
+  Status put_lease(const WorkerLease& lease);
+  // The job's lease; nullopt when it has none.
+  Result<std::optional<WorkerLease>> lease(int64_t job_id);
+  // The leases of jobs that are queued or running.
+  Result<std::vector<WorkerLease>> active_leases();
+  // The worker of a leased job begins: queued → running with one more attempt. A running job
+  // stays as it is (a worker's repeated start). FailedPrecondition for a final job.
+  Result<JobRecord> start_leased_job(int64_t job_id, double now);
+  // Drops the job's lease and, when requeue is set, puts a running job back in the queue (it
+  // resumes from its last stored epoch), in one transaction.
+  Status drop_lease(int64_t job_id, bool requeue);
+  // Queued or running → cancelled, dropping its lease, in one transaction. False when the job
+  // had already ended.
+  Result<bool> cancel_leased(int64_t job_id, double now);
+  // Running jobs without a lease back to queued (at start of the Slurm executor). Returns how
+  // many.
+  Result<int64_t> requeue_unleased_running();
+  // Drops the leases of every job that is not final (at start of the local executor, which
+  // then owns them all). Returns how many.
+  Result<int64_t> drop_active_leases();
 
   // --- results --------------------------------------------------------------------------------
   Result<std::vector<EpochRecord>> epochs(int64_t job_id);

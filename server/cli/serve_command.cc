@@ -7,7 +7,10 @@
 #include <cstdlib>
 #include <iostream>
 #include <memory>
+#include <sstream>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "cli/commands.h"
 #include "cli/exit_code.h"
@@ -16,13 +19,23 @@
 namespace phri::cli {
 namespace {
 
+using server::SlurmOptions;
+
 struct ServeArgs {
   server::ServiceOptions options;
   std::string token;
   int jobs = 0;
   int64_t max_upload_mb = 1024;
   int read_timeout_s = 30;
+  std::string slurm_args;  // one string, split on blanks
 };
+
+std::vector<std::string> split_words(const std::string& text) {
+  std::vector<std::string> words;
+  std::istringstream in(text);
+  for (std::string w; in >> w;) words.push_back(w);
+  return words;
+}
 
 int serve(const ServeArgs& args) {
   server::ServiceOptions options = args.options;
@@ -33,6 +46,8 @@ int serve(const ServeArgs& args) {
   options.slots = args.jobs > 0
                       ? args.jobs
                       : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  if (args.jobs > 0) options.slurm.max_submitted = args.jobs;
+  options.slurm.args = split_words(args.slurm_args);
   options.max_upload_bytes = static_cast<size_t>(args.max_upload_mb) << 20;
   options.read_timeout_s = args.read_timeout_s;
 
@@ -77,7 +92,9 @@ void register_serve(CLI::App& app, int* exit_code) {
   cmd->add_option("--port", args->options.port, "port (0: any free port)")
       ->check(CLI::Range(0, 65535))
       ->capture_default_str();
-  cmd->add_option("--jobs", args->jobs, "jobs trained at once (default: hardware threads)")
+  cmd->add_option("--jobs", args->jobs,
+                  "jobs trained at once (default: hardware threads; with --executor slurm: jobs "
+                  "handed to Slurm at once, default 100)")
       ->check(CLI::Range(1, 1024));
   cmd->add_option("--token", args->token,
                   "bearer token required by mutating requests (default: $PHRI_TOKEN)");
@@ -95,6 +112,36 @@ void register_serve(CLI::App& app, int* exit_code) {
                   "seconds a client may stay silent while sending a request")
       ->check(CLI::Range(1, 3600))
       ->capture_default_str();
+  cmd->add_option("--executor", args->options.executor,
+                  "where jobs train: local (threads of this process) or slurm (one sbatch job "
+                  "each, running phri worker)")
+      ->check(CLI::IsMember({"local", "slurm"}))
+      ->capture_default_str();
+  SlurmOptions& slurm = args->options.slurm;
+  cmd->add_option("--slurm-partition", slurm.partition,
+                  "sbatch --partition (default: the "
+                  "cluster's default partition)");
+  cmd->add_option("--slurm-args", args->slurm_args,
+                  "more sbatch arguments, blank-separated (e.g. \"--time=2:00:00 --mem=2G\")");
+  cmd->add_option("--slurm-url", slurm.server_url,
+                  "the URL workers reach this server at (default: http://<host>:<port>, the "
+                  "machine's name when listening on 0.0.0.0)");
+  cmd->add_option("--slurm-poll", slurm.poll_seconds, "seconds between squeue reconciliations")
+      ->check(CLI::Range(1, 3600))
+      ->capture_default_str();
+  cmd->add_option("--slurm-max-losses", slurm.max_losses,
+                  "Slurm jobs of one phri job that may end without a result before it fails")
+      ->check(CLI::Range(1, 100))
+      ->capture_default_str();
+  cmd->add_option("--slurm-threads", slurm.worker_threads,
+                  "CPUs per Slurm job (--cpus-per-task) and training threads of its worker")
+      ->check(CLI::Range(1, 1024))
+      ->capture_default_str();
+  cmd->add_option("--slurm-bin", slurm.bin_dir,
+                  "folder holding sbatch, squeue, scancel and sacct (default: from PATH)");
+  cmd->add_option("--slurm-worker", slurm.worker_binary,
+                  "the phri binary the workers run (default: this one; it must exist at the "
+                  "same path on the compute nodes)");
   cmd->add_flag("--demo", args->options.demo,
                 "on an empty data folder, simulate the default dataset and queue the quick sweep");
   cmd->callback([args, exit_code] { *exit_code = serve(*args); });

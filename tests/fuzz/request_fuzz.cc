@@ -17,6 +17,7 @@
 #include <string>
 
 #include "api.h"
+#include "executor.h"
 #include "migrations.h"
 
 namespace {

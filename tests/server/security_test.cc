@@ -87,6 +87,11 @@ TEST_F(SecurityTest, EveryMutatingRouteNeedsTheToken) {
       EXPECT_EQ(r.parsed()["error"]["code"], "unauthorized") << path;
     }
     Reply ok = server_->request(route.method, path, body, "application/json", auth());
+    if (path.rfind("/api/v1/worker/", 0) == 0) {
+      // A worker route takes only the job's lease token, never the server's.
+      EXPECT_EQ(ok.status, 401) << route.method << " " << path << " " << ok.body;
+      continue;
+    }
     EXPECT_NE(ok.status, 401) << route.method << " " << path << " " << ok.body;
     EXPECT_GT(ok.status, 0) << path;
     EXPECT_LT(ok.status, 500) << route.method << " " << path << " " << ok.body;

@@ -1,0 +1,58 @@
+#include "job_outcome.h"
+
+#include "file_io.h"
+#include "job_files.h"
+#include "latent_separability.h"
+
+namespace phri::server {
+
+Result<TrainConfig> job_config(const nlohmann::json& sweep_config) {
+  Result<TrainConfig> config = preset_config("paper");
+  if (!config.ok()) return config;
+  Status s = apply_json(*config, sweep_config);
+  if (!s.ok()) return s;
+  return config;
+}
+
+double epoch_sample_steps(const Dataset& dataset) {
+  double n = 0;
+  for (const Trajectory& t : dataset.trajectories) {
+    if (t.split == "train" && t.obs.rows() > 1) n += static_cast<double>(t.obs.rows() - 1);
+  }
+  return n;
+}
+
+Status keep_succeeded(Store& store, const std::string& data_dir, int64_t job_id,
+                      const TrainOutcome& outcome, double now) {
+  const std::string path = checkpoint_path(data_dir, job_id);
+  Status s = rename_durable(path + ".partial", path);
+  if (!s.ok()) return s;
+  Result<std::string> etag = file_digest(path);
+  if (!etag.ok()) return etag.status();
+  return store.finish_succeeded(job_id, outcome, score_latents(outcome.latents), *etag, now);
+}
+
+Status already_ended(const JobRecord& job) {
+  return Status::FailedPrecondition("job " + std::to_string(job.id) + " has already " +
+                                    (job.state == JobState::kSucceeded ? "succeeded"
+                                     : job.state == JobState::kFailed  ? "failed"
+                                                                       : "been cancelled"))
+      .with_field("id");
+}
+
+Status reset_for_retry(Store& store, const std::string& data_dir, int64_t job_id) {
+  Result<JobRecord> job = store.job(job_id);
+  if (!job.ok()) return job.status();
+  if (job->state != JobState::kFailed && job->state != JobState::kCancelled) {
+    return Status::FailedPrecondition("job " + std::to_string(job_id) + " is " +
+                                      to_string(job->state) +
+                                      "; only failed or cancelled jobs can be retried")
+        .with_field("id");
+  }
+  Status s = remove_all(job_folder(data_dir, job_id));
+  if (!s.ok()) return s;
+  Result<bool> reset = store.reset_for_retry(job_id);
+  return reset.ok() ? Status::Ok() : reset.status();
+}
+
+}  // namespace phri::server

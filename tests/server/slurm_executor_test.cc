@@ -1,0 +1,299 @@
+// The Slurm executor and the worker protocol with the real binary on both ends: `phri serve
+// --executor slurm` hands jobs to a stand-in for sbatch/squeue/scancel (tests/server/fake_slurm:
+// background processes instead of cluster jobs) whose jobs run the real `phri worker`, which
+// trains and reports over HTTP. The real Slurm daemons are exercised by scripts/test-slurm.sh.
+#include <gtest/gtest.h>
+#include <signal.h>
+
+#include <fstream>
+#include <regex>
+
+#include "server_harness.h"
+
+namespace phri::testing {
+namespace {
+
+const std::string kFakeSlurm = PHRI_SOURCE_DIR "/tests/server/fake_slurm";
+
+json sweep_body(int64_t dataset, const json& conditions, const json& seeds, const json& config) {
+  return {{"dataset_id", dataset},
+          {"preset", "smoke"},
+          {"conditions", conditions},
+          {"seeds", seeds},
+          {"config", config}};
+}
+
+json numbers(json metrics) {
+  for (json& e : metrics["epochs"]) e.erase("seconds");
+  return {{"epochs", metrics["epochs"]}, {"test", metrics["test"]}};
+}
+
+std::string job_path(int64_t id) {
+  return "/api/v1/jobs/" + std::to_string(id);
+}
+
+// A Slurm-executor server on its own data folder with its own fake scheduler state.
+class SlurmServer {
+ public:
+  explicit SlurmServer(const std::string& stem)
+      : dir_(stem),
+        slurm_dir_(dir_.path() / "slurm"),
+        server_(dir_.path() / "data",
+                {"--executor", "slurm", "--slurm-bin", kFakeSlurm, "--slurm-poll", "1"},
+                {"FAKE_SLURM_DIR=" + slurm_dir_.string()}) {
+    fs::create_directories(slurm_dir_);
+  }
+  ~SlurmServer() {
+    server_.kill9();
+    for (pid_t pid : jobs()) ::kill(pid, SIGKILL);
+  }
+  ServerProcess& server() { return server_; }
+  const fs::path& data() const { return data_; }
+  void flag(const std::string& name, bool on) {
+    if (on)
+      std::ofstream(slurm_dir_ / name) << "1";
+    else
+      fs::remove(slurm_dir_ / name);
+  }
+  // The fake scheduler's job ids (the processes' ids), oldest first.
+  std::vector<pid_t> jobs() const {
+    std::vector<pid_t> out;
+    std::ifstream in(slurm_dir_ / "jobs");
+    for (pid_t pid; in >> pid;) out.push_back(pid);
+    return out;
+  }
+  // The lease token written into a job's batch script.
+  std::string token(int64_t job) const {
+    std::ifstream in(dir_.path() / "data" / "jobs" / std::to_string(job) / "worker.sbatch");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    std::smatch m;
+    const std::string text = ss.str();
+    return std::regex_search(text, m, std::regex("PHRI_WORKER_TOKEN='([0-9a-f]+)'")) ? m[1].str()
+                                                                                     : "";
+  }
+
+ private:
+  TempDir dir_;
+  fs::path slurm_dir_;
+  fs::path data_ = dir_.path() / "data";
+  ServerProcess server_;
+};
+
+int64_t make_dataset(ServerProcess& s, int steps = 60) {
+  Reply d = s.post("/api/v1/datasets", tiny_dataset(steps));
+  EXPECT_EQ(d.status, 201) << d.body;
+  return d.parsed()["id"].get<int64_t>();
+}
+
+std::vector<int64_t> make_sweep(ServerProcess& s, const json& body) {
+  Reply r = s.post("/api/v1/sweeps", body);
+  EXPECT_EQ(r.status, 201) << r.body;
+  return r.parsed()["jobs"].get<std::vector<int64_t>>();
+}
+
+void expect_all_succeed(ServerProcess& s, const std::vector<int64_t>& jobs, double timeout_s) {
+  for (int64_t id : jobs) {
+    ASSERT_TRUE(s.wait_for(
+        job_path(id), [](const json& j) { return is_final_state(j["state"]); }, timeout_s))
+        << s.get(job_path(id)).body << "\n"
+        << s.log();
+    EXPECT_EQ(s.get(job_path(id)).parsed()["state"], "succeeded")
+        << s.get(job_path(id)).body << "\n"
+        << s.log();
+  }
+}
+
+TEST(SlurmExecutor, WorkersGiveTheLocalExecutorsNumbers) {
+  SlurmServer slurm("slurm-same");
+  ASSERT_TRUE(slurm.server().start()) << slurm.server().log();
+  TempDir local_dir("slurm-same-local");
+  ServerProcess local(local_dir.path() / "data", {"--jobs", "2"});
+  ASSERT_TRUE(local.start()) << local.log();
+  const json body =
+      sweep_body(make_dataset(slurm.server()), {"+D+A+C", "-D-A-C"}, {0, 1}, {{"epochs", 2}});
+  ASSERT_EQ(make_dataset(local), 1);
+  const std::vector<int64_t> jobs = make_sweep(slurm.server(), body);
+  ASSERT_EQ(make_sweep(local, body), jobs);
+  expect_all_succeed(slurm.server(), jobs, 120);
+  expect_all_succeed(local, jobs, 120);
+  EXPECT_EQ(slurm.jobs().size(), jobs.size());
+  for (int64_t id : jobs) {
+    const std::string p = job_path(id);
+    EXPECT_EQ(numbers(slurm.server().get(p + "/metrics").parsed()),
+              numbers(local.get(p + "/metrics").parsed()))
+        << id;
+    EXPECT_EQ(slurm.server().get(p + "/latent?split=all").body,
+              local.get(p + "/latent?split=all").body)
+        << id;
+    EXPECT_EQ(slurm.server().get(p + "/checkpoint").body, local.get(p + "/checkpoint").body) << id;
+    EXPECT_EQ(slurm.server().get(p).parsed()["attempts"], 1);
+  }
+  EXPECT_EQ(slurm.server().get("/api/v1/sweeps/1/separability").body,
+            local.get("/api/v1/sweeps/1/separability").body);
+  EXPECT_EQ(slurm.server().get("/api/v1/health").parsed()["executor"]["kind"], "slurm");
+}
+
+TEST(SlurmExecutor, LostSlurmJobResumesFromItsLastEpoch) {
+  SlurmServer slurm("slurm-lost");
+  ASSERT_TRUE(slurm.server().start()) << slurm.server().log();
+  ServerProcess& s = slurm.server();
+  const json body = sweep_body(make_dataset(s, 200), {"+D+A+C"}, {3}, {{"epochs", 60}});
+  const int64_t job = make_sweep(s, body)[0];
+  ASSERT_TRUE(s.wait_for(job_path(job), [](const json& j) { return j["epoch"] >= 2; })) << s.log();
+  ASSERT_EQ(s.get(job_path(job)).parsed()["state"], "running");
+  // The scheduler loses the job (as a node failure or a time limit would).
+  ::kill(slurm.jobs().back(), SIGKILL);
+  const int64_t again = make_sweep(s, body)[0];  // the same job, undisturbed
+  expect_all_succeed(s, {job, again}, 300);
+  EXPECT_NE(s.log().find("without a result; back to the queue"), std::string::npos) << s.log();
+  EXPECT_EQ(s.get(job_path(job)).parsed()["attempts"], 2);
+  EXPECT_EQ(numbers(s.get(job_path(job) + "/metrics").parsed()),
+            numbers(s.get(job_path(again) + "/metrics").parsed()));
+  EXPECT_EQ(s.get(job_path(job) + "/checkpoint").body, s.get(job_path(again) + "/checkpoint").body);
+}
+
+TEST(SlurmExecutor, CancelEndsTheSlurmJobAndRetryRunsItAgain) {
+  SlurmServer slurm("slurm-cancel");
+  ASSERT_TRUE(slurm.server().start()) << slurm.server().log();
+  ServerProcess& s = slurm.server();
+  const int64_t job =
+      make_sweep(s, sweep_body(make_dataset(s, 200), {"-D+A+C"}, {0}, {{"epochs", 200}}))[0];
+  ASSERT_TRUE(s.wait_for(job_path(job), [](const json& j) { return j["epoch"] >= 1; })) << s.log();
+  const pid_t worker = slurm.jobs().back();
+  Reply c = s.post(job_path(job) + "/cancel", json::object());
+  ASSERT_EQ(c.status, 200) << c.body;
+  EXPECT_EQ(c.parsed()["state"], "cancelled");
+  // scancel ended the worker.
+  bool gone = false;
+  for (int i = 0; i < 200 && !gone; ++i) {
+    gone = ::kill(worker, 0) != 0 ||
+           std::ifstream("/proc/" + std::to_string(worker) + "/stat").good() == false;
+    if (!gone) {
+      std::ifstream stat("/proc/" + std::to_string(worker) + "/stat");
+      std::string pid, comm, state;
+      stat >> pid >> comm >> state;
+      gone = state == "Z";
+    }
+    if (!gone) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_TRUE(gone);
+  EXPECT_EQ(s.post(job_path(job) + "/cancel", json::object()).status, 409);
+  Reply r = s.post(job_path(job) + "/retry", json::object());
+  ASSERT_EQ(r.status, 200) << r.body;
+  ASSERT_TRUE(s.wait_for(job_path(job), [](const json& j) { return j["state"] == "running"; }))
+      << s.log();
+  EXPECT_EQ(slurm.jobs().size(), 2u);
+}
+
+TEST(SlurmExecutor, SubmissionRefusedKeepsTheJobQueued) {
+  SlurmServer slurm("slurm-refused");
+  slurm.flag("refuse", true);
+  ASSERT_TRUE(slurm.server().start()) << slurm.server().log();
+  ServerProcess& s = slurm.server();
+  const int64_t job =
+      make_sweep(s, sweep_body(make_dataset(s), {"+D+A+C"}, {0}, {{"epochs", 1}}))[0];
+  std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+  EXPECT_EQ(s.get(job_path(job)).parsed()["state"], "queued");
+  EXPECT_NE(s.log().find("controller unreachable (fake)"), std::string::npos) << s.log();
+  slurm.flag("refuse", false);
+  expect_all_succeed(s, {job}, 120);
+}
+
+TEST(WorkerRoutes, NeedTheLeaseAndTakeRepeatedReportsOnce) {
+  SlurmServer slurm("slurm-routes");
+  slurm.flag("hold", true);  // the Slurm job never runs: this test is the worker
+  ASSERT_TRUE(slurm.server().start()) << slurm.server().log();
+  ServerProcess& s = slurm.server();
+  const int64_t job =
+      make_sweep(s, sweep_body(make_dataset(s), {"+D+A+C"}, {0}, {{"epochs", 2}}))[0];
+  ASSERT_TRUE(s.wait_for(job_path(job), [&](const json&) { return !slurm.token(job).empty(); }));
+  const std::string token = slurm.token(job);
+  const std::string base = "/api/v1/worker/jobs/" + std::to_string(job);
+  const httplib::Headers lease = {{"Authorization", "Bearer " + token}};
+
+  for (const httplib::Headers& wrong :
+       {httplib::Headers{}, httplib::Headers{{"Authorization", "Bearer " + token + "0"}}}) {
+    EXPECT_EQ(s.request("POST", base + "/start", "{}", "application/json", wrong).status, 401);
+    EXPECT_EQ(s.get(base + "/dataset", wrong).status, 401);
+  }
+  // Another job's path with this job's token.
+  EXPECT_EQ(
+      s.request("POST", "/api/v1/worker/jobs/999/start", "{}", "application/json", lease).status,
+      401);
+  // Nothing is accepted before the worker starts the job.
+  const json epoch = {{"record",
+                       {{"epoch", 1},
+                        {"loss", 0.5},
+                        {"val", {{"obs_mse", 1}, {"action_mse", 2}, {"policy_mse", 3}}},
+                        {"seconds", 0.1}}},
+                      {"progress", 0.5}};
+  EXPECT_EQ(s.request("POST", base + "/epochs", epoch.dump(), "application/json", lease).status,
+            409);
+  Reply start = s.request("POST", base + "/start", "{}", "application/json", lease);
+  ASSERT_EQ(start.status, 200) << start.body;
+  EXPECT_EQ(start.parsed()["state"], "running");
+  EXPECT_EQ(start.parsed()["config"]["epochs"], 2);
+  EXPECT_EQ(s.request("POST", base + "/start", "{}", "application/json", lease).status, 200);
+  EXPECT_EQ(s.get(job_path(job)).parsed()["attempts"], 1);  // a repeated start is one attempt
+  Reply tar = s.get(base + "/dataset", lease);
+  ASSERT_EQ(tar.status, 200);
+  EXPECT_EQ(tar.header("Content-Type"), "application/x-tar");
+  EXPECT_EQ(s.get(base + "/state", lease).status, 404);
+
+  // The same epoch twice is one record.
+  for (int i = 0; i < 2; ++i) {
+    Reply e = s.request("POST", base + "/epochs", epoch.dump(), "application/json", lease);
+    ASSERT_EQ(e.status, 200) << e.body;
+    EXPECT_EQ(e.parsed()["cancel"], false);
+  }
+  EXPECT_EQ(s.get(job_path(job) + "/metrics").parsed()["epochs"].size(), 1u);
+  // Bad reports are refused by field and change nothing.
+  json bad = epoch;
+  bad["progress"] = 2;
+  Reply b = s.request("POST", base + "/epochs", bad.dump(), "application/json", lease);
+  EXPECT_EQ(b.status, 400);
+  EXPECT_EQ(b.parsed()["error"]["field"], "progress");
+  Reply p = s.request("POST", base + "/progress", R"({"progress":0.5,"extra":1})",
+                      "application/json", lease);
+  EXPECT_EQ(p.status, 400);
+  EXPECT_EQ(p.parsed()["error"]["field"], "extra");
+  for (const char* what : {"/state", "/checkpoint"}) {
+    Reply g =
+        s.request("PUT", base + what, "not a safetensors file", "application/octet-stream", lease);
+    EXPECT_EQ(g.status, 400) << what << " " << g.body;
+  }
+  EXPECT_EQ(s.get(base + "/state", lease).status, 404);
+  Reply early = s.request("POST", base + "/finish", R"({"test":{"obs_mse":1,"action_mse":1,
+      "policy_mse":1},"latents":[]})",
+                          "application/json", lease);
+  EXPECT_EQ(early.status, 409);
+  EXPECT_EQ(early.parsed()["error"]["field"], "checkpoint");
+
+  // The real worker with that lease trains the job to the end (from epoch 1: no state was sent).
+  TempDir work("slurm-routes-work");
+  const std::string command =
+      std::string(PHRI_BINARY) + " worker --server http://127.0.0.1:" + std::to_string(s.port()) +
+      " --job " + std::to_string(job) + " --token " + token + " --work-dir " +
+      (work.path() / "w").string() + " > " + (work.path() / "log").string() + " 2>&1";
+  ASSERT_EQ(std::system(command.c_str()), 0);
+  const json done = s.get(job_path(job)).parsed();
+  EXPECT_EQ(done["state"], "succeeded");
+  EXPECT_EQ(s.get(job_path(job) + "/metrics").parsed()["epochs"].size(), 2u);
+  EXPECT_FALSE(fs::exists(work.path() / "w"));  // the scratch folder is gone
+  // A repeated finish answers as the first; a late failure report is refused.
+  Reply again = s.request("POST", base + "/finish", "{}", "application/json", lease);
+  EXPECT_EQ(again.status, 200);
+  EXPECT_EQ(again.parsed()["state"], "succeeded");
+  EXPECT_EQ(
+      s.request("POST", base + "/fail", R"({"error":"late"})", "application/json", lease).status,
+      409);
+  EXPECT_EQ(s.get(job_path(job)).parsed()["state"], "succeeded");
+  // A worker without a token is told so.
+  const std::string no_token = std::string("env -u PHRI_WORKER_TOKEN ") + PHRI_BINARY +
+                               " worker --server http://127.0.0.1:1 --job 1 > /dev/null 2>&1";
+  EXPECT_EQ(WEXITSTATUS(std::system(no_token.c_str())), 2);
+}
+
+}  // namespace
+}  // namespace phri::testing
