@@ -53,6 +53,10 @@ void log_job(int64_t id, const std::string& what) {
   std::cerr << "phri: job " << id << " " << what << "\n";
 }
 
+// How often the end of a job is tried again when the store cannot record it (a full disk),
+// one second apart, before the job is left running in the store for the next start to requeue.
+constexpr int kRecordAttempts = 60;
+
 }  // namespace
 
 Executor::Executor(Store& store, DatasetLibrary& datasets, Telemetry& telemetry, Options options)
@@ -193,31 +197,32 @@ void Executor::run(const JobRecord& job, const std::shared_ptr<Running>& running
 }
 
 void Executor::settle(int64_t job_id, const Result<TrainOutcome>& outcome, const Running& running) {
-  Status s;
+  Status kept;
   std::string etag;
   LatentSeparability separability;
   if (outcome.ok()) {
     separability = score_latents(outcome->latents);
     const std::string partial = checkpoint_path(job_id) + ".partial";
-    s = rename_durable(partial, checkpoint_path(job_id));
-    if (s.ok()) {
+    kept = rename_durable(partial, checkpoint_path(job_id));
+    if (kept.ok()) {
       Result<std::string> digest = file_digest(checkpoint_path(job_id));
       if (digest.ok())
         etag = *digest;
       else
-        s = digest.status();
+        kept = digest.status();
     }
   }
-  {
-    std::lock_guard<std::mutex> lock(mu_);
+  std::unique_lock<std::mutex> lock(mu_);
+  for (int attempt = 1;; ++attempt) {
+    Status s;
     const double now = unix_now();
     std::string what;
-    if (outcome.ok() && s.ok()) {
+    if (outcome.ok() && kept.ok()) {
       s = store_.finish_succeeded(job_id, *outcome, separability, etag, now);
       what = "succeeded";
     } else if (outcome.ok()) {
-      s = store_.finish_failed(job_id, "cannot keep the checkpoint: " + s.message(), now);
-      what = "failed";
+      s = store_.finish_failed(job_id, "cannot keep the checkpoint: " + kept.message(), now);
+      what = "failed: cannot keep the checkpoint: " + kept.message();
     } else if (outcome.status().code() == Status::Code::kCancelled && running.requeue) {
       s = store_.requeue(job_id);
       what = "stopped; it resumes at the next start";
@@ -228,13 +233,29 @@ void Executor::settle(int64_t job_id, const Result<TrainOutcome>& outcome, const
       s = store_.finish_failed(job_id, outcome.status().message(), now);
       what = "failed: " + outcome.status().message();
     }
-    if (!s.ok()) what += " (not recorded: " + s.message() + ")";
+    // A store that cannot write (a full disk) is tried again: the job's end is not lost, and
+    // its slot stays taken, since no other job could record anything either.
+    if (!s.ok() && !stopping_ && attempt < kRecordAttempts) {
+      if (attempt == 1) {
+        log_job(job_id,
+                what + " (cannot record it yet: " + s.message() + "; trying again every second)");
+      }
+      cv_.wait_for(lock, std::chrono::seconds(1), [this] { return stopping_; });
+      continue;
+    }
+    if (!s.ok()) {
+      what += " (not recorded: " + s.message() +
+              "; it stays running in the store and goes back to the queue at the next start)";
+    } else if (attempt > 1) {
+      what += " (recorded after " + std::to_string(attempt) + " tries)";
+    }
     log_job(job_id, what);
-    running_.erase(job_id);
-    --busy_;
-    // Under the lock: once busy_ is 0 a shutdown may return and the executor go away.
-    cv_.notify_all();
+    break;
   }
+  running_.erase(job_id);
+  --busy_;
+  // Under the lock: once busy_ is 0 a shutdown may return and the executor go away.
+  cv_.notify_all();
 }
 
 Result<JobState> Executor::cancel(int64_t job_id) {

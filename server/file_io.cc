@@ -3,7 +3,9 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -34,25 +36,29 @@ Status sync_file(const std::string& path) {
 Status write_file_atomic(const std::string& path, const std::string& bytes) {
   const std::string tmp = path + ".tmp";
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) return Status::IoError(tmp + ": cannot open for writing");
+  if (fd < 0) return Status::IoError(tmp + ": cannot open for writing: " + std::strerror(errno));
   size_t done = 0;
   while (done < bytes.size()) {
     const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
     if (n < 0) {
+      if (errno == EINTR) continue;
+      const std::string why = std::strerror(errno);
       ::close(fd);
       ::unlink(tmp.c_str());
-      return Status::IoError(tmp + ": write failed");
+      return Status::IoError(tmp + ": write failed: " + why);
     }
     done += static_cast<size_t>(n);
   }
   const bool synced = ::fsync(fd) == 0;
+  const std::string why = synced ? "" : std::strerror(errno);
   if (::close(fd) != 0 || !synced) {
     ::unlink(tmp.c_str());
-    return Status::IoError(tmp + ": flush failed");
+    return Status::IoError(tmp + ": flush failed: " + (why.empty() ? std::strerror(errno) : why));
   }
   if (::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string err = std::strerror(errno);
     ::unlink(tmp.c_str());
-    return Status::IoError(path + ": rename failed");
+    return Status::IoError(path + ": rename failed: " + err);
   }
   sync_dir(fs::path(path).parent_path());
   return Status::Ok();

@@ -25,11 +25,25 @@ ApiError ApiError::unauthorized() {
           "Authorization"};
 }
 
+bool is_storage_full(const std::string& message) {
+  // strerror(ENOSPC), (EDQUOT), (EFBIG: ulimit -f) and SQLite's SQLITE_FULL.
+  for (const char* sign : {"No space left on device", "Disk quota exceeded", "File too large",
+                           "database or disk is full"}) {
+    if (message.find(sign) != std::string::npos) return true;
+  }
+  return false;
+}
+
 ApiError ApiError::from(const Status& status) {
   switch (status.code()) {
     case Status::Code::kOk:
     case Status::Code::kInternal:
     case Status::Code::kIoError:
+      if (is_storage_full(status.message())) {
+        return {507, "insufficient_storage",
+                "the server's disk is full, nothing was stored: " + status.message(),
+                status.field()};
+      }
       return {500, "internal", status.message(), status.field()};
     case Status::Code::kInvalidArgument:
       return {400, "invalid_argument", status.message(), status.field()};

@@ -25,7 +25,8 @@ struct ApiError {
   static ApiError payload_too_large(size_t limit);
   static ApiError unauthorized();
   // From an engine or store Status: InvalidArgument 400, NotFound 404, FailedPrecondition and
-  // Cancelled 409; IoError and Internal are the server's faults, 500.
+  // Cancelled 409; IoError and Internal are the server's faults, 500, or 507
+  // insufficient_storage when the message says the disk is full (is_storage_full).
   static ApiError from(const Status& status);
 };
 
@@ -33,5 +34,8 @@ struct ApiError {
 using Refusal = std::optional<ApiError>;
 
 nlohmann::json to_json(const ApiError& error);
+
+// True when an I/O error's message says the disk (or quota, or file size limit) is full.
+bool is_storage_full(const std::string& message);
 
 }  // namespace phri::server

@@ -287,7 +287,7 @@ std::map<std::string, Operation> operations() {
                                   201,
                                   "Created",
                                   json_body(ref("Dataset")),
-                                  {400, 401, 413}};
+                                  {400, 401, 413, 507}};
   ops["POST /api/v1/datasets/import"] = {
       "Import a SPEC §7 folder sent as a .tar.gz body",
       json::array({query_param("name", string(), "the dataset's name (default: the manifest's)")}),
@@ -295,7 +295,7 @@ std::map<std::string, Operation> operations() {
       201,
       "Created",
       json_body(ref("Dataset")),
-      {400, 401, 413, 415}};
+      {400, 401, 413, 415, 507}};
   ops["GET /api/v1/datasets/{id}"] = {"One dataset", json::array({id}),        nullptr, 200,
                                       "OK",          json_body(ref("Dataset"))};
   json with_paging = paging();
@@ -468,7 +468,8 @@ json openapi_document(const std::vector<std::pair<std::string, std::string>>& ro
           {404, "unknown id or route"},
           {409, "not allowed in the resource's state"},
           {413, "body over the size limit"},
-          {415, "unsupported Content-Type"}};
+          {415, "unsupported Content-Type"},
+          {507, "the server's disk is full (insufficient_storage); nothing was stored"}};
       o["responses"][std::to_string(e)] = error_answer(why.at(e));
     }
     std::string lower = method;

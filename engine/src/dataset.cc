@@ -4,9 +4,11 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -308,18 +310,27 @@ void append_number(double x, std::string* out) {
 Status write_file_atomically(const fs::path& path, const std::string& data) {
   const fs::path tmp = path.string() + ".tmp";
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) return Status::IoError(tmp.string() + ": cannot open for writing");
+  if (fd < 0) {
+    return Status::IoError(tmp.string() + ": cannot open for writing: " + std::strerror(errno));
+  }
   size_t done = 0;
   while (done < data.size()) {
     const ssize_t n = ::write(fd, data.data() + done, data.size() - done);
     if (n < 0) {
+      if (errno == EINTR) continue;
+      const std::string why = std::strerror(errno);  // e.g. "No space left on device"
       ::close(fd);
-      return Status::IoError(tmp.string() + ": write failed");
+      ::unlink(tmp.c_str());
+      return Status::IoError(tmp.string() + ": write failed: " + why);
     }
     done += static_cast<size_t>(n);
   }
   const bool synced = ::fsync(fd) == 0;
-  if (::close(fd) != 0 || !synced) return Status::IoError(tmp.string() + ": flush failed");
+  const std::string why = synced ? "" : std::strerror(errno);
+  if (::close(fd) != 0 || !synced) {
+    ::unlink(tmp.c_str());
+    return Status::IoError(tmp.string() + ": flush failed: " + (why.empty() ? "close" : why));
+  }
   std::error_code ec;
   fs::rename(tmp, path, ec);
   if (ec) return Status::IoError(path.string() + ": rename failed: " + ec.message());

@@ -38,6 +38,9 @@ int serve(const ServeArgs& args) {
 
   // A client that hangs up mid-answer must not end the server.
   signal(SIGPIPE, SIG_IGN);
+  // Beyond a file size limit (ulimit -f) a write fails with EFBIG, an error like a full disk,
+  // instead of the signal ending the process.
+  signal(SIGXFSZ, SIG_IGN);
   // Signals go to one watcher thread: block them before any other thread exists.
   sigset_t stop_signals;
   sigemptyset(&stop_signals);

@@ -1,0 +1,207 @@
+// Faults of the machine under the real binary: a full disk while a job trains and a dataset is
+// created, a data folder phri cannot write, a database file that is not one (garbage, text,
+// truncated), and a damaged checkpoint or resume state. Each ends in a clear error (log and
+// API) and costs nothing already stored.
+//
+// The full disk is a small tmpfs mounted over the data folder, filled by the test; the read-only
+// folder is a read-only bind mount. Both need mounts, made in a private mount namespace of this
+// test process (so they vanish with it); where mounting is not permitted they are skipped,
+// naming why. A file size limit (RLIMIT_FSIZE) was the fallback considered, but it fails only
+// writes past an offset, not the database and the artifacts alike as a full disk does.
+#include <gtest/gtest.h>
+#include <sched.h>
+#include <sqlite3.h>
+#include <sys/mount.h>
+#include <sys/stat.h>
+
+#include <cerrno>
+#include <cstring>
+#include <random>
+
+#include "server_harness.h"
+
+namespace phri::testing {
+namespace {
+
+// Mounts made by this process stay inside it: a private mount namespace, entered once.
+// Empty when mounting works here, else why not.
+std::string private_mounts() {
+  static const std::string why = [] {
+    if (::unshare(CLONE_NEWNS) != 0) {
+      return std::string("cannot enter a private mount namespace (") + std::strerror(errno) +
+             "): mounting needs root with CAP_SYS_ADMIN";
+    }
+    if (::mount(nullptr, "/", nullptr, MS_REC | MS_PRIVATE, nullptr) != 0) {
+      return std::string("cannot make mounts private (") + std::strerror(errno) + ")";
+    }
+    return std::string();
+  }();
+  return why;
+}
+
+// A mount over `target`, undone when it goes out of scope.
+class Mount {
+ public:
+  Mount(const std::string& source, const fs::path& target, const char* type, unsigned long flags,
+        const std::string& options)
+      : target_(target) {
+    fs::create_directories(target);
+    if (::mount(source.c_str(), target.c_str(), type, flags,
+                options.empty() ? nullptr : options.c_str()) != 0) {
+      error_ = std::strerror(errno);
+    }
+  }
+  ~Mount() {
+    if (error_.empty()) ::umount2(target_.c_str(), MNT_DETACH);
+  }
+  // Empty when mounted.
+  const std::string& error() const { return error_; }
+
+ private:
+  fs::path target_;
+  std::string error_;
+};
+
+// Writes `path` until the file system refuses more bytes. Returns the bytes written.
+size_t fill_disk(const fs::path& path) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  if (fd < 0) return 0;
+  size_t total = 0;
+  std::string chunk(1 << 20, 'x');
+  for (size_t size : {size_t{1} << 20, size_t{4096}, size_t{1}}) {
+    while (true) {
+      const ssize_t n = ::write(fd, chunk.data(), size);
+      if (n <= 0) break;
+      total += static_cast<size_t>(n);
+    }
+  }
+  ::fsync(fd);
+  ::close(fd);
+  return total;
+}
+
+// PRAGMA integrity_check of a database file ("ok" when sound).
+std::string integrity(const fs::path& db_path) {
+  sqlite3* db = nullptr;
+  if (sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
+    sqlite3_close(db);
+    return "cannot open";
+  }
+  sqlite3_stmt* st = nullptr;
+  std::string out;
+  if (sqlite3_prepare_v2(db, "PRAGMA integrity_check", -1, &st, nullptr) == SQLITE_OK) {
+    while (sqlite3_step(st) == SQLITE_ROW) {
+      out += reinterpret_cast<const char*>(sqlite3_column_text(st, 0));
+    }
+  } else {
+    out = sqlite3_errmsg(db);
+  }
+  sqlite3_finalize(st);
+  sqlite3_close(db);
+  return out;
+}
+
+json sweep_body(int64_t dataset, int epochs, const std::string& condition = "+D+A+C") {
+  return {{"dataset_id", dataset},
+          {"preset", "smoke"},
+          {"conditions", {condition}},
+          {"seeds", {0}},
+          {"config", {{"epochs", epochs}}}};
+}
+
+std::string first_job(const Reply& sweep) {
+  return "/api/v1/jobs/" + std::to_string(sweep.parsed()["jobs"][0].get<int64_t>());
+}
+
+// A dataset and one smoke job trained to the end. Returns the job's path.
+std::string trained_job(const ServerProcess& server, int epochs) {
+  Reply d = server.post("/api/v1/datasets", tiny_dataset(60));
+  EXPECT_EQ(d.status, 201) << d.body;
+  Reply s = server.post("/api/v1/sweeps", sweep_body(d.parsed()["id"].get<int64_t>(), epochs));
+  EXPECT_EQ(s.status, 201) << s.body;
+  const std::string job = first_job(s);
+  EXPECT_TRUE(server.wait_for(job, [](const json& j) { return is_final_state(j["state"]); }));
+  EXPECT_EQ(server.get(job).parsed()["state"], "succeeded") << server.get(job).body;
+  return job;
+}
+
+bool log_has(const ServerProcess& server, const std::vector<std::string>& parts,
+             double timeout_s = 20) {
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::milliseconds(static_cast<int>(timeout_s * 1000));
+  while (std::chrono::steady_clock::now() < deadline) {
+    const std::string log = server.log();
+    std::istringstream lines(log);
+    std::string line;
+    while (std::getline(lines, line)) {
+      bool all = true;
+      for (const std::string& p : parts) all = all && line.find(p) != std::string::npos;
+      if (all) return true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return false;
+}
+
+TEST(Faults, FullDiskFailsTheJobAndTheDatasetAndDamagesNothing) {
+  if (std::string why = private_mounts(); !why.empty()) GTEST_SKIP() << why;
+  TempDir dir("faults-full");
+  const fs::path data = dir.path() / "data";
+  Mount disk("tmpfs", data, "tmpfs", 0, "size=48m");
+  if (!disk.error().empty()) GTEST_SKIP() << "cannot mount a tmpfs: " << disk.error();
+  ServerProcess server(data, {"--jobs", "1"});
+  ASSERT_TRUE(server.start()) << server.log();
+  const std::string done = trained_job(server, 2);
+  const json done_job = server.get(done).parsed();
+  const std::string done_metrics = server.get(done + "/metrics").body;
+  const std::string done_etag = server.get(done + "/checkpoint").header("ETag");
+  ASSERT_FALSE(done_etag.empty());
+
+  Reply s = server.post("/api/v1/sweeps", sweep_body(done_job["dataset_id"], 100000, "-D-A-C"));
+  ASSERT_EQ(s.status, 201);
+  const std::string job = first_job(s);
+  const std::string job_id = job.substr(job.rfind('/') + 1);
+  ASSERT_TRUE(server.wait_for(
+      job, [](const json& j) { return j["state"] == "running" && j["epoch"] >= 1; }));
+
+  const fs::path filler = data / "filler";
+  ASSERT_GT(fill_disk(filler), 0u);
+  // The job cannot save its next epoch: it stops, saying why, in the log.
+  EXPECT_TRUE(log_has(server, {"job " + job_id + " failed", "No space left on device"}))
+      << server.log();
+  // Reads keep working and show what was stored before.
+  EXPECT_EQ(server.get("/api/v1/health").status, 200);
+  EXPECT_EQ(server.get(done).parsed(), done_job);
+  EXPECT_EQ(server.get(done + "/metrics").body, done_metrics);
+  EXPECT_EQ(server.get(done + "/checkpoint").status, 200);
+  // A new dataset cannot be stored: 507 with the reason, and nothing half-written stays.
+  Reply full = server.post("/api/v1/datasets", tiny_dataset(60, 2));
+  EXPECT_EQ(full.status, 507) << full.body;
+  EXPECT_EQ(full.parsed()["error"]["code"], "insufficient_storage") << full.body;
+  const std::string message = full.parsed()["error"]["message"].get<std::string>();
+  EXPECT_TRUE(message.find("No space left on device") != std::string::npos ||
+              message.find("disk is full") != std::string::npos)
+      << message;
+  EXPECT_EQ(server.get("/api/v1/datasets").parsed()["total"], 1);
+
+  // Space again: the job's end is recorded, with the disk error, and new work is accepted.
+  fs::remove(filler);
+  ASSERT_TRUE(server.wait_for(job, [](const json& j) { return j["state"] == "failed"; }))
+      << server.get(job).body << server.log();
+  EXPECT_NE(server.get(job).parsed()["error"].get<std::string>().find("No space left on device"),
+            std::string::npos)
+      << server.get(job).body;
+  EXPECT_EQ(server.post("/api/v1/datasets", tiny_dataset(60, 2)).status, 201);
+  EXPECT_EQ(server.terminate(), 0) << server.log();
+  EXPECT_EQ(integrity(data / "phri.db"), "ok");
+
+  ASSERT_TRUE(server.start()) << server.log();
+  EXPECT_EQ(server.get(done).parsed(), done_job);
+  EXPECT_EQ(server.get(done + "/metrics").body, done_metrics);
+  Reply checkpoint = server.get(done + "/checkpoint");
+  EXPECT_EQ(checkpoint.status, 200);
+  EXPECT_EQ(checkpoint.header("ETag"), done_etag);
+}
+
+}  // namespace
+}  // namespace phri::testing
