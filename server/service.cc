@@ -4,7 +4,9 @@
 #include <sys/file.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <filesystem>
 #include <iostream>
 #include <thread>
@@ -21,6 +23,27 @@ namespace fs = std::filesystem;
 
 std::string url_host(const std::string& host) {
   return host.find(':') != std::string::npos ? "[" + host + "]" : host;
+}
+
+// A data folder phri cannot write is refused at start rather than served half-working: every
+// job, dataset and request log needs to write there. A file is created and removed in each
+// folder phri writes to (as root, permissions alone would not tell).
+Status check_writable(const std::string& data_dir) {
+  for (const char* sub : {"", "datasets", "jobs", "tmp"}) {
+    const fs::path dir = fs::path(data_dir) / sub;
+    const std::string probe = (dir / (".phri-write-check-" + std::to_string(::getpid()))).string();
+    const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+    if (fd < 0) {
+      return Status::FailedPrecondition(
+          "the data folder " + data_dir + " is not writable (" + dir.string() + ": " +
+          std::strerror(errno) +
+          "): phri serve keeps its database, datasets and jobs there; give --data a writable "
+          "folder, or fix its permissions or mount");
+    }
+    ::close(fd);
+    ::unlink(probe.c_str());
+  }
+  return Status::Ok();
 }
 
 }  // namespace
@@ -60,9 +83,13 @@ Result<std::unique_ptr<Service>> Service::open(const ServiceOptions& options) {
     Status s = make_dirs((fs::path(options.data_dir) / sub).string());
     if (!s.ok()) return s;
   }
+  Status writable = check_writable(options.data_dir);
+  if (!writable.ok()) return writable;
   const std::string lock = (fs::path(options.data_dir) / "phri.lock").string();
   service->lock_fd_ = ::open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (service->lock_fd_ < 0) return Status::IoError(lock + ": cannot open");
+  if (service->lock_fd_ < 0) {
+    return Status::IoError(lock + ": cannot open: " + std::strerror(errno));
+  }
   if (::flock(service->lock_fd_, LOCK_EX | LOCK_NB) != 0) {
     return Status::FailedPrecondition("another phri serve is using the data folder " +
                                       options.data_dir);

@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 
 namespace phri::server {
 namespace {
@@ -143,6 +145,60 @@ Result<sqlite3*> open_connection(const std::string& path, int flags) {
     return s;
   }
   return db;
+}
+
+// Why a database file is refused at start, with what to do about it.
+Status unusable_database(const std::string& path, const std::string& why) {
+  return Status::FailedPrecondition(
+      path + " is not a usable phri database (" + why +
+      "); it was left unchanged: restore it from a backup, or move it aside to start with an "
+      "empty database");
+}
+
+// Cheap checks of the bytes on disk before SQLite opens the file for writing: the SQLite header
+// and whole pages. A missing or empty file is a new database.
+Status check_database_file(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return Status::Ok();
+  const auto size = std::filesystem::file_size(path, ec);
+  if (ec) return Status::IoError(path + ": cannot read its size: " + ec.message());
+  if (size == 0) return Status::Ok();
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status::IoError(path + ": cannot open for reading");
+  unsigned char header[100] = {};
+  in.read(reinterpret_cast<char*>(header), sizeof header);
+  if (in.gcount() < static_cast<std::streamsize>(sizeof header) ||
+      std::memcmp(header, "SQLite format 3", 16) != 0) {
+    return unusable_database(path, "not an SQLite database file");
+  }
+  // Bytes 16-17: the page size, big-endian; 1 means 65536.
+  uint32_t page = (uint32_t{header[16]} << 8) | header[17];
+  if (page == 1) page = 65536;
+  if (page < 512 || (page & (page - 1)) != 0) {
+    return unusable_database(path, "its header is damaged");
+  }
+  if (size % page != 0) {
+    return unusable_database(path, "it ends inside a page: the file was truncated");
+  }
+  return Status::Ok();
+}
+
+// Every page read and its structure checked (PRAGMA quick_check), before any write.
+Status check_database_pages(sqlite3* db, const std::string& path) {
+  Stmt st(db, "PRAGMA quick_check");
+  if (!st.prepared()) return unusable_database(path, sqlite3_errmsg(db));
+  std::string problems;
+  int rc;
+  while ((rc = st.step()) == SQLITE_ROW) {
+    const std::string line = st.text(0);
+    if (line == "ok") continue;
+    if (!problems.empty()) problems += "; ";
+    problems += line;
+    if (problems.size() > 200) break;
+  }
+  if (rc != SQLITE_DONE && rc != SQLITE_ROW) return unusable_database(path, sqlite3_errmsg(db));
+  if (!problems.empty()) return unusable_database(path, "damaged: " + problems);
+  return Status::Ok();
 }
 
 // --- rows -----------------------------------------------------------------------------------
@@ -356,10 +412,21 @@ Store::~Store() {
 
 Result<std::unique_ptr<Store>> Store::open(const std::string& path,
                                            const std::vector<Migration>& migrations) {
+  Status s = check_database_file(path);
+  if (!s.ok()) return s;
   Result<sqlite3*> db = open_connection(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
   if (!db.ok()) return db.status();
   std::unique_ptr<Store> store(new Store(*db, path));
-  Status s = exec(*db, "PRAGMA journal_mode = WAL");
+  // SQLite opens a file it may not write read-only without saying so; every write would fail.
+  if (sqlite3_db_readonly(*db, "main") == 1) {
+    return Status::FailedPrecondition(path +
+                                      ": the database file is read-only; phri serve writes to it "
+                                      "(fix its permissions or give a writable --data)");
+  }
+  // Read before anything is written: a damaged file is refused as it is, never rewritten.
+  s = check_database_pages(*db, path);
+  if (!s.ok()) return s;
+  s = exec(*db, "PRAGMA journal_mode = WAL");
   if (s.ok()) s = exec(*db, "PRAGMA synchronous = NORMAL");
   if (!s.ok()) return s;
   Result<std::vector<int>> applied = apply_migrations(*db, migrations);

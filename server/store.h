@@ -127,6 +127,8 @@ struct JobEpochs {
 class Store {
  public:
   // Opens or creates the database file, switches it to WAL and applies the migrations.
+  // FailedPrecondition, naming the file and leaving its bytes as they were, when it is not an
+  // SQLite database, is truncated or damaged (PRAGMA quick_check), or is read-only.
   static Result<std::unique_ptr<Store>> open(const std::string& path,
                                              const std::vector<Migration>& migrations);
   ~Store();

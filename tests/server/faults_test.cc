@@ -23,6 +23,18 @@
 namespace phri::testing {
 namespace {
 
+std::string read_bytes(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void write_bytes(const fs::path& path, const std::string& bytes) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out << bytes;
+}
+
 // Mounts made by this process stay inside it: a private mount namespace, entered once.
 // Empty when mounting works here, else why not.
 std::string private_mounts() {
@@ -201,6 +213,97 @@ TEST(Faults, FullDiskFailsTheJobAndTheDatasetAndDamagesNothing) {
   Reply checkpoint = server.get(done + "/checkpoint");
   EXPECT_EQ(checkpoint.status, 200);
   EXPECT_EQ(checkpoint.header("ETag"), done_etag);
+}
+
+TEST(Faults, ReadOnlyDataFolderIsRefusedAtStart) {
+  TempDir dir("faults-readonly");
+  const fs::path data = dir.path() / "data";
+  {
+    ServerProcess first(data);
+    ASSERT_TRUE(first.start()) << first.log();
+    ASSERT_EQ(first.post("/api/v1/datasets", tiny_dataset(60)).status, 201);
+    ASSERT_EQ(first.terminate(), 0);
+  }
+  const std::string before = read_bytes(data / "phri.db");
+  std::unique_ptr<Mount> read_only;
+  if (::geteuid() != 0) {
+    // Permissions bind a user other than root.
+    for (const auto& entry : fs::recursive_directory_iterator(data)) {
+      fs::permissions(entry.path(),
+                      fs::perms::owner_write | fs::perms::group_write | fs::perms::others_write,
+                      fs::perm_options::remove);
+    }
+    fs::permissions(data, fs::perms::owner_write | fs::perms::group_write | fs::perms::others_write,
+                    fs::perm_options::remove);
+  } else {
+    // Root writes through permissions: a read-only bind mount of the folder instead.
+    if (std::string why = private_mounts(); !why.empty()) {
+      GTEST_SKIP() << "as root only a read-only mount makes the folder unwritable: " << why;
+    }
+    read_only = std::make_unique<Mount>(data.string(), data, nullptr, MS_BIND, "");
+    if (!read_only->error().empty()) GTEST_SKIP() << "bind mount: " << read_only->error();
+    if (::mount(nullptr, data.c_str(), nullptr, MS_REMOUNT | MS_BIND | MS_RDONLY, nullptr) != 0) {
+      GTEST_SKIP() << "cannot remount read-only: " << std::strerror(errno);
+    }
+  }
+  ServerProcess server(data);
+  EXPECT_FALSE(server.start());
+  EXPECT_EQ(server.wait_exit(), 1) << server.log();
+  const std::string log = server.log();
+  EXPECT_NE(log.find("phri: the data folder " + data.string() + " is not writable"),
+            std::string::npos)
+      << log;
+  EXPECT_EQ(std::count(log.begin(), log.end(), '\n'), 1) << log;  // one line
+  read_only.reset();
+  if (::geteuid() != 0) {
+    fs::permissions(data, fs::perms::owner_write, fs::perm_options::add);
+    for (const auto& entry : fs::recursive_directory_iterator(data)) {
+      fs::permissions(entry.path(), fs::perms::owner_write, fs::perm_options::add);
+    }
+  }
+  EXPECT_EQ(read_bytes(data / "phri.db"), before);
+}
+
+TEST(Faults, CorruptDatabaseIsRefusedAndLeftUnchanged) {
+  TempDir dir("faults-corrupt-db");
+  const fs::path good_data = dir.path() / "good";
+  {
+    ServerProcess first(good_data, {"--jobs", "1"});
+    ASSERT_TRUE(first.start()) << first.log();
+    trained_job(first, 1);
+    ASSERT_EQ(first.terminate(), 0);
+  }
+  const std::string good = read_bytes(good_data / "phri.db");
+  ASSERT_GT(good.size(), 4u * 4096);
+  std::string garbage(8192, '\0');
+  std::mt19937 rng(7);
+  for (char& c : garbage) c = static_cast<char>(rng());
+  std::string text;
+  for (int i = 0; i < 100; ++i) text += "this is not a database\n";
+  const size_t half = good.size() / 2 / 4096 * 4096;
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"garbage", garbage},
+      {"text", text},
+      {"truncated inside a page", good.substr(0, half + 1000)},
+      {"truncated at a page", good.substr(0, half)},
+      {"damaged pages", good.substr(0, 4096) + std::string(good.size() - 4096, '\x5a')},
+  };
+  for (size_t i = 0; i < cases.size(); ++i) {
+    const auto& [name, bytes] = cases[i];
+    SCOPED_TRACE(name);
+    const fs::path data = dir.path() / ("data-" + std::to_string(i));
+    fs::create_directories(data);
+    write_bytes(data / "phri.db", bytes);
+    ServerProcess server(data);
+    EXPECT_FALSE(server.start());
+    EXPECT_EQ(server.wait_exit(), 1) << server.log();
+    const std::string log = server.log();
+    EXPECT_NE(log.find("phri: " + (data / "phri.db").string() + " is not a usable phri database"),
+              std::string::npos)
+        << log;
+    EXPECT_NE(log.find("left unchanged"), std::string::npos) << log;
+    EXPECT_EQ(read_bytes(data / "phri.db"), bytes);
+  }
 }
 
 }  // namespace
