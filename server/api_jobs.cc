@@ -2,6 +2,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <set>
 
 #include "api.h"
@@ -255,6 +256,23 @@ void Api::job_checkpoint(const httplib::Request& req, httplib::Response& res, co
     return write_error(res, ApiError::not_found("job " + std::to_string(job.id) +
                                                     " has no checkpoint file in the data folder",
                                                 "id"));
+  }
+  // Never serve bytes other than those the job wrote: a truncated or overwritten file is
+  // refused (500 corrupt_file) rather than handed out under the stored ETag.
+  if (!job.checkpoint_etag.empty()) {
+    Result<std::string> digest = file_digest(path);
+    if (!digest.ok() || *digest != job.checkpoint_etag) {
+      const std::string id = std::to_string(job.id);
+      const std::string message =
+          "job " + id + "'s checkpoint jobs/" + id +
+          "/model.safetensors no longer matches the digest recorded when the job finished (" +
+          job.checkpoint_etag + ", the file now " +
+          (digest.ok() ? *digest : digest.status().message()) +
+          "): it was damaged or truncated on disk and is not served; restore it from a backup "
+          "or train the job again in a new sweep";
+      std::cerr << "phri: " << message << "\n";
+      return write_error(res, ApiError::corrupt_file(message));
+    }
   }
   const std::string etag = "\"" + job.checkpoint_etag + "\"";
   res.set_header("ETag", etag);

@@ -11,6 +11,7 @@
 #include "clock.h"
 #include "file_io.h"
 #include "latent_separability.h"
+#include "phri/resume_state.h"
 #include "phri/train_config.h"
 #include "phri/trainer.h"
 
@@ -56,6 +57,23 @@ void log_job(int64_t id, const std::string& what) {
 // How often the end of a job is tried again when the store cannot record it (a full disk),
 // one second apart, before the job is left running in the store for the next start to requeue.
 constexpr int kRecordAttempts = 60;
+
+// A resume state that cannot be read (truncated, overwritten) is set aside and the job starts
+// over from epoch 0, ending with the numbers of a fresh run, rather than failing at every start.
+void discard_unusable_resume_state(Store& store, int64_t job_id, const std::string& state_dir) {
+  const std::string path = (fs::path(state_dir) / kResumeStateFile).string();
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return;
+  Result<ResumeState> state = read_resume_state(path);
+  if (state.ok() || state.status().code() == Status::Code::kNotFound) return;
+  const std::string aside = path + ".unusable";
+  fs::rename(path, aside, ec);
+  if (ec) fs::remove(path, ec);
+  Status s = store.restart_job(job_id);
+  log_job(job_id, "cannot resume: " + state.status().message() +
+                      "; it starts over from epoch 0 (the file is kept as " + aside + ")" +
+                      (s.ok() ? "" : " (its old epochs not dropped: " + s.message() + ")"));
+}
 
 }  // namespace
 
@@ -164,6 +182,7 @@ void Executor::run(const JobRecord& job, const std::shared_ptr<Running>& running
         TrainHooks hooks;
         hooks.cancel = &running->cancel;
         hooks.state_dir = (fs::path(folder) / "state").string();
+        discard_unusable_resume_state(store_, job.id, hooks.state_dir);
         hooks.resume = true;
         hooks.checkpoint_path = (fs::path(folder) / "model.safetensors.partial").string();
         hooks.threads = 1;

@@ -20,6 +20,10 @@ ApiError ApiError::payload_too_large(size_t limit) {
           "body"};
 }
 
+ApiError ApiError::corrupt_file(std::string message, std::string field) {
+  return {500, "corrupt_file", std::move(message), std::move(field)};
+}
+
 ApiError ApiError::unauthorized() {
   return {401, "unauthorized", "this request needs the header Authorization: Bearer <token>",
           "Authorization"};

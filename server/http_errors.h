@@ -28,6 +28,8 @@ struct ApiError {
   // Cancelled 409; IoError and Internal are the server's faults, 500, or 507
   // insufficient_storage when the message says the disk is full (is_storage_full).
   static ApiError from(const Status& status);
+  // A 500 for a stored file that no longer matches the digest recorded when it was written.
+  static ApiError corrupt_file(std::string message, std::string field = "id");
 };
 
 // An answer that may be an error: nullopt means go on.

@@ -422,7 +422,7 @@ std::map<std::string, Operation> operations() {
       200,
       "OK",
       {{"application/octet-stream", {{"schema", {{"type", "string"}, {"format", "binary"}}}}}},
-      {404, 409}};
+      {404, 409, 500}};
   ops["GET /api/v1/reservoir/free-response"] = {
       "Reservoir free response (SPEC §1)",
       json::array(
@@ -469,6 +469,9 @@ json openapi_document(const std::vector<std::pair<std::string, std::string>>& ro
           {409, "not allowed in the resource's state"},
           {413, "body over the size limit"},
           {415, "unsupported Content-Type"},
+          {500,
+           "a stored file no longer matches the digest recorded when it was written "
+           "(corrupt_file), or another fault of the server"},
           {507, "the server's disk is full (insufficient_storage); nothing was stored"}};
       o["responses"][std::to_string(e)] = error_answer(why.at(e));
     }

@@ -927,6 +927,17 @@ Result<bool> Store::cancel_if_queued(int64_t job_id, double now) {
   return update_changed(writer_, st);
 }
 
+Status Store::restart_job(int64_t job_id) {
+  std::lock_guard<std::mutex> lock(write_mu_);
+  Transaction tx(writer_);
+  if (!tx.status().ok()) return tx.status();
+  Stmt st(writer_, "UPDATE jobs SET progress = 0, epoch = 0 WHERE id = ? AND state = 'running'");
+  Status s = st.bind(1, job_id).run();
+  if (s.ok()) s = delete_results(writer_, job_id);
+  if (!s.ok()) return s;
+  return tx.commit();
+}
+
 Result<bool> Store::reset_for_retry(int64_t job_id) {
   std::lock_guard<std::mutex> lock(write_mu_);
   Transaction tx(writer_);

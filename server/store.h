@@ -190,6 +190,9 @@ class Store {
   Status finish_failed(int64_t job_id, const std::string& error, double now);
   // Running → cancelled.
   Status finish_cancelled(int64_t job_id, double now);
+  // A running job starts over from epoch 0 (its resume state was unusable): its epoch records
+  // are dropped and its progress reset.
+  Status restart_job(int64_t job_id);
   // Running → queued (stopped by a shutdown; it resumes from its last epoch).
   Status requeue(int64_t job_id);
   // Queued → cancelled. False when the job was not queued.

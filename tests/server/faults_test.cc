@@ -306,5 +306,89 @@ TEST(Faults, CorruptDatabaseIsRefusedAndLeftUnchanged) {
   }
 }
 
+TEST(Faults, DamagedCheckpointIsNotServed) {
+  TempDir dir("faults-checkpoint");
+  const fs::path data = dir.path() / "data";
+  ServerProcess server(data, {"--jobs", "1"});
+  ASSERT_TRUE(server.start()) << server.log();
+  const std::string job = trained_job(server, 2);
+  const std::string id = job.substr(job.rfind('/') + 1);
+  Reply good = server.get(job + "/checkpoint");
+  ASSERT_EQ(good.status, 200);
+  const fs::path file = data / "jobs" / id / "model.safetensors";
+  const std::string bytes = read_bytes(file);
+  ASSERT_EQ(bytes, good.body);
+
+  std::string flipped = bytes;
+  flipped[flipped.size() / 2] ^= 0x01;
+  for (const std::string& damaged : {bytes.substr(0, bytes.size() / 2), flipped}) {
+    write_bytes(file, damaged);
+    Reply r = server.get(job + "/checkpoint");
+    EXPECT_EQ(r.status, 500) << r.body;
+    EXPECT_EQ(r.parsed()["error"]["code"], "corrupt_file") << r.body;
+    EXPECT_NE(r.body.find("job " + id + "'s checkpoint"), std::string::npos) << r.body;
+    EXPECT_EQ(server.get(job + "/checkpoint", {{"If-None-Match", good.header("ETag")}}).status,
+              500);
+    // Everything else about the job still reads.
+    EXPECT_EQ(server.get(job).status, 200);
+    EXPECT_EQ(server.get(job + "/metrics").status, 200);
+    EXPECT_EQ(server.get(job + "/latent").status, 200);
+  }
+  EXPECT_TRUE(log_has(server, {"job " + id + "'s checkpoint", "no longer matches"}, 1));
+  write_bytes(file, bytes);
+  Reply again = server.get(job + "/checkpoint");
+  EXPECT_EQ(again.status, 200);
+  EXPECT_EQ(again.header("ETag"), good.header("ETag"));
+  EXPECT_EQ(again.body, bytes);
+}
+
+// The numbers of a job's metrics without the wall times.
+json numbers(json metrics) {
+  for (json& e : metrics["epochs"]) e.erase("seconds");
+  return {{"epochs", metrics["epochs"]}, {"test", metrics["test"]}};
+}
+
+TEST(Faults, CorruptResumeStateStartsTheJobOverFromEpochZero) {
+  TempDir dir("faults-resume");
+  const fs::path data = dir.path() / "data";
+  ServerProcess server(data, {"--jobs", "1"});
+  ASSERT_TRUE(server.start()) << server.log();
+  Reply d = server.post("/api/v1/datasets", tiny_dataset(60));
+  ASSERT_EQ(d.status, 201);
+  const int64_t dataset = d.parsed()["id"].get<int64_t>();
+  const int epochs = 6;
+  Reply s = server.post("/api/v1/sweeps", sweep_body(dataset, epochs));
+  ASSERT_EQ(s.status, 201);
+  const std::string job = first_job(s);
+  const std::string id = job.substr(job.rfind('/') + 1);
+  ASSERT_TRUE(server.wait_for(
+      job, [](const json& j) { return j["state"] == "running" && j["epoch"] >= 2; }));
+  server.kill9();
+  const fs::path state = data / "jobs" / id / "state" / "resume-state.safetensors";
+  const std::string bytes = read_bytes(state);
+  ASSERT_FALSE(bytes.empty());
+  write_bytes(state, bytes.substr(0, bytes.size() / 2));
+
+  ASSERT_TRUE(server.start()) << server.log();
+  ASSERT_TRUE(server.wait_for(job, [](const json& j) { return is_final_state(j["state"]); }))
+      << server.get(job).body;
+  EXPECT_TRUE(log_has(server, {"job " + id + " cannot resume", "starts over from epoch 0"}, 1))
+      << server.log();
+  EXPECT_TRUE(fs::exists(state.string() + ".unusable"));
+  const json again = server.get(job).parsed();
+  EXPECT_EQ(again["state"], "succeeded") << again;
+  EXPECT_EQ(again["attempts"], 2);
+  // A fresh run of the same job: started over, it ends with the very same numbers.
+  Reply f = server.post("/api/v1/sweeps", sweep_body(dataset, epochs));
+  ASSERT_EQ(f.status, 201);
+  const std::string fresh = first_job(f);
+  ASSERT_TRUE(server.wait_for(fresh, [](const json& j) { return j["state"] == "succeeded"; }));
+  const json m1 = server.get(job + "/metrics").parsed();
+  ASSERT_EQ(m1["epochs"].size(), static_cast<size_t>(epochs));
+  EXPECT_EQ(numbers(m1), numbers(server.get(fresh + "/metrics").parsed()));
+  EXPECT_EQ(server.get(job + "/checkpoint").header("ETag"),
+            server.get(fresh + "/checkpoint").header("ETag"));
+}
+
 }  // namespace
 }  // namespace phri::testing
