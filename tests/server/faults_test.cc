@@ -140,7 +140,7 @@ std::string trained_job(const ServerProcess& server, int epochs) {
 bool log_has(const ServerProcess& server, const std::vector<std::string>& parts,
              double timeout_s = 20) {
   const auto deadline = std::chrono::steady_clock::now() +
-                        std::chrono::milliseconds(static_cast<int>(timeout_s * 1000));
+                        std::chrono::milliseconds(static_cast<int>(timeout_s * 1000 * slowdown()));
   while (std::chrono::steady_clock::now() < deadline) {
     const std::string log = server.log();
     std::istringstream lines(log);
