@@ -5,18 +5,22 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <filesystem>
 #include <iostream>
 
 #include "clock.h"
 #include "file_io.h"
 #include "job_files.h"
 #include "job_outcome.h"
+#include "latent_separability.h"
+#include "phri/resume_state.h"
 #include "phri/train_config.h"
 #include "phri/trainer.h"
 
 namespace phri::server {
 namespace {
 
+namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 // Training yields the CPU to the HTTP threads (nice 10 weighs about a tenth of nice 0).
@@ -33,6 +37,27 @@ void lower_thread_priority() {
 
 void log_job(int64_t id, const std::string& what) {
   std::cerr << "phri: job " << id << " " << what << "\n";
+}
+
+// How often the end of a job is tried again when the store cannot record it (a full disk),
+// one second apart, before the job is left running in the store for the next start to requeue.
+constexpr int kRecordAttempts = 60;
+
+// A resume state that cannot be read (truncated, overwritten) is set aside and the job starts
+// over from epoch 0, ending with the numbers of a fresh run, rather than failing at every start.
+void discard_unusable_resume_state(Store& store, int64_t job_id, const std::string& state_dir) {
+  const std::string path = (fs::path(state_dir) / kResumeStateFile).string();
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return;
+  Result<ResumeState> state = read_resume_state(path);
+  if (state.ok() || state.status().code() == Status::Code::kNotFound) return;
+  const std::string aside = path + ".unusable";
+  fs::rename(path, aside, ec);
+  if (ec) fs::remove(path, ec);
+  Status s = store.restart_job(job_id);
+  log_job(job_id, "cannot resume: " + state.status().message() +
+                      "; it starts over from epoch 0 (the file is kept as " + aside + ")" +
+                      (s.ok() ? "" : " (its old epochs not dropped: " + s.message() + ")"));
 }
 
 }  // namespace
@@ -140,6 +165,7 @@ void Executor::run(const JobRecord& job, const std::shared_ptr<Running>& running
         TrainHooks hooks;
         hooks.cancel = &running->cancel;
         hooks.state_dir = resume_state_dir(options_.data_dir, job.id);
+        discard_unusable_resume_state(store_, job.id, hooks.state_dir);
         hooks.resume = true;
         hooks.checkpoint_path = checkpoint_path(options_.data_dir, job.id) + ".partial";
         hooks.threads = 1;
@@ -173,29 +199,57 @@ void Executor::run(const JobRecord& job, const std::shared_ptr<Running>& running
 }
 
 void Executor::settle(int64_t job_id, const Result<TrainOutcome>& outcome, const Running& running) {
-  std::lock_guard<std::mutex> lock(mu_);
-  const double now = unix_now();
-  Status s;
-  std::string what;
+  Status kept;
+  std::string etag;
+  LatentSeparability separability;
   if (outcome.ok()) {
-    s = keep_succeeded(store_, options_.data_dir, job_id, *outcome, now);
-    what = "succeeded";
-    if (!s.ok()) {
-      what = "failed: cannot keep the result: " + s.message();
-      s = store_.finish_failed(job_id, "cannot keep the result: " + s.message(), now);
-    }
-  } else if (outcome.status().code() == Status::Code::kCancelled && running.requeue) {
-    s = store_.requeue(job_id);
-    what = "stopped; it resumes at the next start";
-  } else if (outcome.status().code() == Status::Code::kCancelled) {
-    s = store_.finish_cancelled(job_id, now);
-    what = "cancelled";
-  } else {
-    s = store_.finish_failed(job_id, outcome.status().message(), now);
-    what = "failed: " + outcome.status().message();
+    separability = score_latents(outcome->latents);
+    Result<std::string> digest = keep_checkpoint(options_.data_dir, job_id);
+    if (digest.ok())
+      etag = *digest;
+    else
+      kept = digest.status();
   }
-  if (!s.ok()) what += " (not recorded: " + s.message() + ")";
-  log_job(job_id, what);
+  std::unique_lock<std::mutex> lock(mu_);
+  for (int attempt = 1;; ++attempt) {
+    Status s;
+    const double now = unix_now();
+    std::string what;
+    if (outcome.ok() && kept.ok()) {
+      s = store_.finish_succeeded(job_id, *outcome, separability, etag, now);
+      what = "succeeded";
+    } else if (outcome.ok()) {
+      s = store_.finish_failed(job_id, "cannot keep the checkpoint: " + kept.message(), now);
+      what = "failed: cannot keep the checkpoint: " + kept.message();
+    } else if (outcome.status().code() == Status::Code::kCancelled && running.requeue) {
+      s = store_.requeue(job_id);
+      what = "stopped; it resumes at the next start";
+    } else if (outcome.status().code() == Status::Code::kCancelled) {
+      s = store_.finish_cancelled(job_id, now);
+      what = "cancelled";
+    } else {
+      s = store_.finish_failed(job_id, outcome.status().message(), now);
+      what = "failed: " + outcome.status().message();
+    }
+    // A store that cannot write (a full disk) is tried again: the job's end is not lost, and
+    // its slot stays taken, since no other job could record anything either.
+    if (!s.ok() && !stopping_ && attempt < kRecordAttempts) {
+      if (attempt == 1) {
+        log_job(job_id,
+                what + " (cannot record it yet: " + s.message() + "; trying again every second)");
+      }
+      cv_.wait_for(lock, std::chrono::seconds(1), [this] { return stopping_; });
+      continue;
+    }
+    if (!s.ok()) {
+      what += " (not recorded: " + s.message() +
+              "; it stays running in the store and goes back to the queue at the next start)";
+    } else if (attempt > 1) {
+      what += " (recorded after " + std::to_string(attempt) + " tries)";
+    }
+    log_job(job_id, what);
+    break;
+  }
   running_.erase(job_id);
   --busy_;
   // Under the lock: once busy_ is 0 a shutdown may return and the executor go away.

@@ -1,5 +1,7 @@
 #include "job_outcome.h"
 
+#include <filesystem>
+
 #include "file_io.h"
 #include "job_files.h"
 #include "latent_separability.h"
@@ -22,12 +24,19 @@ double epoch_sample_steps(const Dataset& dataset) {
   return n;
 }
 
+Result<std::string> keep_checkpoint(const std::string& data_dir, int64_t job_id) {
+  const std::string path = checkpoint_path(data_dir, job_id);
+  std::error_code ec;
+  if (std::filesystem::exists(path + ".partial", ec)) {
+    Status s = rename_durable(path + ".partial", path);
+    if (!s.ok()) return s;
+  }
+  return file_digest(path);
+}
+
 Status keep_succeeded(Store& store, const std::string& data_dir, int64_t job_id,
                       const TrainOutcome& outcome, double now) {
-  const std::string path = checkpoint_path(data_dir, job_id);
-  Status s = rename_durable(path + ".partial", path);
-  if (!s.ok()) return s;
-  Result<std::string> etag = file_digest(path);
+  Result<std::string> etag = keep_checkpoint(data_dir, job_id);
   if (!etag.ok()) return etag.status();
   return store.finish_succeeded(job_id, outcome, score_latents(outcome.latents), *etag, now);
 }

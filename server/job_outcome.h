@@ -20,10 +20,13 @@ Result<TrainConfig> job_config(const nlohmann::json& sweep_config);
 // Σ (T − 1) over the training trajectories: the sample-steps of one epoch.
 double epoch_sample_steps(const Dataset& dataset);
 
-// Moves the checkpoint written at "<checkpoint_path>.partial" into place, takes its digest as
-// the ETag, scores the latents' separability and stores the job as succeeded with all of it.
-// An error from the files leaves the job as it was (the caller decides); an error from the
-// store names the database.
+// Moves the checkpoint written at "<checkpoint_path>.partial" into place (when there is one)
+// and returns its digest, the ETag.
+Result<std::string> keep_checkpoint(const std::string& data_dir, int64_t job_id);
+
+// keep_checkpoint, then the job stored as succeeded with the ETag and its latents'
+// separability. An error from the files leaves the job as it was (the caller decides); an
+// error from the store names the database.
 Status keep_succeeded(Store& store, const std::string& data_dir, int64_t job_id,
                       const TrainOutcome& outcome, double now);
 

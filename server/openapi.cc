@@ -287,7 +287,7 @@ std::map<std::string, Operation> operations() {
                                   201,
                                   "Created",
                                   json_body(ref("Dataset")),
-                                  {400, 401, 413}};
+                                  {400, 401, 413, 507}};
   ops["POST /api/v1/datasets/import"] = {
       "Import a SPEC §7 folder sent as a .tar.gz body",
       json::array({query_param("name", string(), "the dataset's name (default: the manifest's)")}),
@@ -295,7 +295,7 @@ std::map<std::string, Operation> operations() {
       201,
       "Created",
       json_body(ref("Dataset")),
-      {400, 401, 413, 415}};
+      {400, 401, 413, 415, 507}};
   ops["GET /api/v1/datasets/{id}"] = {"One dataset", json::array({id}),        nullptr, 200,
                                       "OK",          json_body(ref("Dataset"))};
   json with_paging = paging();
@@ -422,7 +422,7 @@ std::map<std::string, Operation> operations() {
       200,
       "OK",
       {{"application/octet-stream", {{"schema", {{"type", "string"}, {"format", "binary"}}}}}},
-      {404, 409}};
+      {404, 409, 500}};
   ops["GET /api/v1/reservoir/free-response"] = {
       "Reservoir free response (SPEC §1)",
       json::array(
@@ -543,7 +543,11 @@ json openapi_document(const std::vector<std::pair<std::string, std::string>>& ro
           {404, "unknown id or route"},
           {409, "not allowed in the resource's state"},
           {413, "body over the size limit"},
-          {415, "unsupported Content-Type"}};
+          {415, "unsupported Content-Type"},
+          {500,
+           "a stored file no longer matches the digest recorded when it was written "
+           "(corrupt_file), or another fault of the server"},
+          {507, "the server's disk is full (insufficient_storage); nothing was stored"}};
       o["responses"][std::to_string(e)] = error_answer(why.at(e));
     }
     std::string lower = method;

@@ -135,6 +135,8 @@ struct JobEpochs {
 class Store {
  public:
   // Opens or creates the database file, switches it to WAL and applies the migrations.
+  // FailedPrecondition, naming the file and leaving its bytes as they were, when it is not an
+  // SQLite database, is truncated or damaged (PRAGMA quick_check), or is read-only.
   static Result<std::unique_ptr<Store>> open(const std::string& path,
                                              const std::vector<Migration>& migrations);
   ~Store();
@@ -197,6 +199,9 @@ class Store {
   Status finish_failed(int64_t job_id, const std::string& error, double now);
   // Running → cancelled.
   Status finish_cancelled(int64_t job_id, double now);
+  // A running job starts over from epoch 0 (its resume state was unusable): its epoch records
+  // are dropped and its progress reset.
+  Status restart_job(int64_t job_id);
   // Running → queued (stopped by a shutdown; it resumes from its last epoch).
   Status requeue(int64_t job_id);
   // Queued → cancelled. False when the job was not queued.
