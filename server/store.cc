@@ -320,6 +320,19 @@ Result<JobRecord> job_row(const Stmt& st) {
   return j;
 }
 
+// Every row a job query gives.
+Result<std::vector<JobRecord>> job_rows(Stmt& st) {
+  std::vector<JobRecord> out;
+  int rc;
+  while ((rc = st.step()) == SQLITE_ROW) {
+    Result<JobRecord> j = job_row(st);
+    if (!j.ok()) return j.status();
+    out.push_back(std::move(*j));
+  }
+  if (rc != SQLITE_DONE) return st.error();
+  return out;
+}
+
 Status insert_epoch(sqlite3* db, int64_t job_id, const EpochRecord& e) {
   Stmt st(db,
           "INSERT OR REPLACE INTO epochs(job_id, epoch, loss, val_obs_mse, val_action_mse, "
@@ -337,8 +350,7 @@ Status insert_epoch(sqlite3* db, int64_t job_id, const EpochRecord& e) {
 Status delete_results(sqlite3* db, int64_t job_id) {
   for (const char* sql :
        {"DELETE FROM epochs WHERE job_id = ?", "DELETE FROM latents WHERE job_id = ?",
-        "DELETE FROM test_results WHERE job_id = ?", "DELETE FROM separability WHERE job_id = ?",
-        "DELETE FROM worker_leases WHERE job_id = ?"}) {
+        "DELETE FROM test_results WHERE job_id = ?", "DELETE FROM separability WHERE job_id = ?"}) {
     Stmt st(db, sql);
     Status s = st.bind(1, job_id).run();
     if (!s.ok()) return s;
@@ -683,15 +695,7 @@ Result<std::vector<JobRecord>> Store::sweep_jobs(int64_t sweep_id) {
   Stmt st((*r)->db(), sql.c_str());
   if (!st.prepared()) return st.error();
   st.bind(1, sweep_id);
-  std::vector<JobRecord> out;
-  int rc;
-  while ((rc = st.step()) == SQLITE_ROW) {
-    Result<JobRecord> j = job_row(st);
-    if (!j.ok()) return j.status();
-    out.push_back(std::move(*j));
-  }
-  if (rc != SQLITE_DONE) return st.error();
-  return out;
+  return job_rows(st);
 }
 
 Result<std::vector<JobEpochs>> Store::sweep_epochs(int64_t sweep_id) {
@@ -759,13 +763,9 @@ Result<Listing<JobRecord>> Store::jobs(const std::optional<int64_t>& sweep_id,
       .bind_optional(2, state_text)
       .bind(3, page.limit)
       .bind(4, page.offset);
-  int rc;
-  while ((rc = st.step()) == SQLITE_ROW) {
-    Result<JobRecord> j = job_row(st);
-    if (!j.ok()) return j.status();
-    out.items.push_back(std::move(*j));
-  }
-  if (rc != SQLITE_DONE) return st.error();
+  Result<std::vector<JobRecord>> rows = job_rows(st);
+  if (!rows.ok()) return rows.status();
+  out.items = std::move(*rows);
   return out;
 }
 
@@ -959,6 +959,10 @@ Result<bool> Store::reset_for_retry(int64_t job_id) {
   if (!changed.ok() || !*changed) return changed;
   Status s = delete_results(writer_, job_id);
   if (!s.ok()) return s;
+  // A job queued again from scratch gets a new lease when a scheduler takes it.
+  Stmt lease(writer_, "DELETE FROM worker_leases WHERE job_id = ?");
+  s = lease.bind(1, job_id).run();
+  if (!s.ok()) return s;
   s = tx.commit();
   if (!s.ok()) return s;
   return true;
@@ -975,15 +979,7 @@ Result<std::vector<JobRecord>> Store::unleased_queued_jobs(int64_t limit) {
   Stmt st((*r)->db(), sql.c_str());
   if (!st.prepared()) return st.error();
   st.bind(1, limit);
-  std::vector<JobRecord> out;
-  int rc;
-  while ((rc = st.step()) == SQLITE_ROW) {
-    Result<JobRecord> j = job_row(st);
-    if (!j.ok()) return j.status();
-    out.push_back(std::move(*j));
-  }
-  if (rc != SQLITE_DONE) return st.error();
-  return out;
+  return job_rows(st);
 }
 
 Status Store::put_lease(const WorkerLease& lease) {

@@ -206,7 +206,8 @@ class Store {
   Status requeue(int64_t job_id);
   // Queued → cancelled. False when the job was not queued.
   Result<bool> cancel_if_queued(int64_t job_id, double now);
-  // Failed or cancelled → queued, dropping its epochs, test results, latents and separability.
+  // Failed or cancelled → queued, dropping its epochs, test results, latents, separability and
+  // worker lease.
   // False when the job is in another state.
   Result<bool> reset_for_retry(int64_t job_id);
 
