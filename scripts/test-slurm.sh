@@ -388,15 +388,23 @@ attempts=$(jq -r '.attempts // 0' <<<"$j")
 results "$slurm_url" "$long_id" "$tmp/slurm.long"
 wait_sweep local "$local_url" "$lid"
 results "$local_url" "$lid" "$tmp/local.long"
-same "$tmp/local.long" "$tmp/slurm.long" "requeued job: Slurm and local metrics differ"
-[ "$(jq '.epochs | length' "$tmp/slurm.long")" -eq "$epochs" ] ||
-  die "the requeued job has not one record per epoch"
 # Where the next attempt started: the first epoch its worker's log (in the job's folder) shows.
 resumed_at="?"
 if [ -n "$resubmitted" ] && [ -f "$tmp/slurm/jobs/$long_job/slurm-$resubmitted.out" ]; then
   resumed_at=$(grep -m1 -o 'epoch [0-9]*/' "$tmp/slurm/jobs/$long_job/slurm-$resubmitted.out" |
     tr -dc 0-9) || resumed_at="?"
 fi
+# One record per epoch, 1..N: a record lost between the attempts shows here by its number.
+missing=$(jq -r --argjson n "$epochs" '[range(1; $n + 1)] - [.epochs[].epoch] | map(tostring) |
+  join(" ")' "$tmp/slurm.long")
+repeated=$(jq -r '[.epochs[].epoch] | group_by(.) | map(select(length > 1)[0] | tostring) |
+  join(" ")' "$tmp/slurm.long")
+if [ -n "$missing" ] || [ -n "$repeated" ]; then
+  die "requeued job $long_job: epoch records missing: \
+${missing:-none}; repeated: ${repeated:-none} (resumed at epoch $resumed_at; the cancelled Slurm \
+job's log: $(tail -n 2 "$tmp/slurm/jobs/$long_job/slurm-$slurm_job.out" 2>/dev/null | tr '\n' ' '))"
+fi
+same "$tmp/local.long" "$tmp/slurm.long" "requeued job: Slurm and local metrics differ"
 log "ok: cancelled Slurm job $slurm_job, phri job $long_job resumed at epoch ${resumed_at:-?} (attempts $attempts) and equals the local run"
 
 echo "test-slurm: ok in $(($(date +%s) - t_start)) s: single-node Slurm on $host; smoke sweep 4/4 succeeded via sbatch (${smoke_s} s), metrics identical to the local executor; scancel (job at epoch $epoch/$epochs), requeued, resumed at epoch ${resumed_at:-?} (attempts $attempts), metrics identical"
