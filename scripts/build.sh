@@ -8,7 +8,10 @@ jobs=${PHRI_BUILD_JOBS:-$(nproc)}
 export CCACHE_BASEDIR="$PWD"
 case "$kind" in
   release) dir=build; flags=(-DCMAKE_BUILD_TYPE=Release) ;;
-  asan) dir=build-asan; flags=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DPHRI_SANITIZE=ON) ;;
+  # -O1 with line tables only: what ASan's reports need, at about half the compile time of
+  # RelWithDebInfo's -O2 -g over Eigen's templates.
+  asan) dir=build-asan; flags=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DPHRI_SANITIZE=ON
+                               "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG") ;;
   *) echo "usage: scripts/build.sh [release|asan]" >&2; exit 2 ;;
 esac
 if [ ! -f "$dir/build.ninja" ]; then

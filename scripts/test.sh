@@ -12,6 +12,15 @@ echo "== release build and tests" >&2
 scripts/build.sh release
 ctest --test-dir build --output-on-failure -j "$(nproc)" --timeout 900
 
+# The Slurm executor against a real single-node Slurm (munged, slurmctld, slurmd started and
+# removed by the script; about 30 s). Its daemons run as root.
+if [ "$(id -u)" -eq 0 ]; then
+  echo "== Slurm executor on a throw-away Slurm cluster" >&2
+  scripts/test-slurm.sh
+else
+  echo "== Slurm check skipped: scripts/test-slurm.sh needs root for its Slurm daemons" >&2
+fi
+
 echo "== ASan+UBSan build and tests" >&2
 scripts/build.sh asan
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 PHRI_SANITIZED=1

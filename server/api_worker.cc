@@ -114,12 +114,19 @@ void Api::worker_put_state(const httplib::Request& req, httplib::Response& res, 
   JobRecord job;
   if (Refusal r = worker_job(req, p, &job)) return write_error(res, *r);
   if (job.state != JobState::kRunning) return write_error(res, not_running(job));
+  std::vector<EpochRecord> epochs;
   Refusal r = put_checked_file(resume_state_path(options_.data_dir, job.id), req.body,
-                               [](const std::string& path) {
+                               [&epochs](const std::string& path) {
                                  Result<ResumeState> state = read_resume_state(path);
-                                 return state.ok() ? Status::Ok() : state.status();
+                                 if (!state.ok()) return state.status();
+                                 epochs = state->epochs;
+                                 return Status::Ok();
                                });
   if (r) return write_error(res, *r);
+  // The state holds every epoch's record so far: a worker stopped before it sent the last
+  // record loses nothing when its successor resumes from this state.
+  Status s = store_.record_epochs(job.id, epochs);
+  if (!s.ok()) return write_error(res, ApiError::from(s));
   res.status = 204;
 }
 

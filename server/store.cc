@@ -854,6 +854,22 @@ Status Store::record_epoch(int64_t job_id, const EpochRecord& record, double pro
   return tx.commit();
 }
 
+Status Store::record_epochs(int64_t job_id, const std::vector<EpochRecord>& records) {
+  std::lock_guard<std::mutex> lock(write_mu_);
+  Transaction tx(writer_);
+  if (!tx.status().ok()) return tx.status();
+  int last = 0;
+  for (const EpochRecord& e : records) {
+    Status s = insert_epoch(writer_, job_id, e);
+    if (!s.ok()) return s;
+    last = std::max(last, e.epoch);
+  }
+  Stmt st(writer_, "UPDATE jobs SET epoch = MAX(epoch, ?) WHERE id = ?");
+  Status s = st.bind(1, last).bind(2, job_id).run();
+  if (!s.ok()) return s;
+  return tx.commit();
+}
+
 Status Store::finish_succeeded(int64_t job_id, const TrainOutcome& outcome,
                                const LatentSeparability& separability, const std::string& etag,
                                double now) {

@@ -189,6 +189,8 @@ class Store {
   Status update_progress(int64_t job_id, double progress);
   // Stores one epoch's record (replacing a record of the same epoch) and the job's progress.
   Status record_epoch(int64_t job_id, const EpochRecord& record, double progress);
+  // Stores epoch records (each replacing a record of the same epoch), in one transaction.
+  Status record_epochs(int64_t job_id, const std::vector<EpochRecord>& records);
   // Running → succeeded with every epoch record, the test metrics, the latents, their
   // separability and the checkpoint's ETag, in one transaction. FailedPrecondition (nothing
   // changed) when the job is no longer running.
