@@ -10,17 +10,14 @@
 #include <cstdio>
 #include <ctime>
 
+#include "engine/dense_reference.h"
 #include "phri/reservoir.h"
 
 namespace phri {
 namespace {
 
-double dense_radius(int n, const std::vector<SparseEntry>& entries) {
-  Eigen::MatrixXcd m = Eigen::MatrixXcd::Zero(n, n);
-  for (const auto& e : entries) m(e.row, e.col) = std::complex<double>(e.value);
-  Eigen::ComplexEigenSolver<Eigen::MatrixXcd> solver(m, false);
-  return solver.eigenvalues().cwiseAbs().maxCoeff();
-}
+using testing::dense_radius;
+using testing::random_entries;
 
 TEST(ReservoirSlow, SpectralRadiusIs09AgainstDenseSolveAtN200) {
   for (bool complex : {false, true}) {
@@ -42,15 +39,7 @@ TEST(ReservoirSlow, ComponentRadiusEqualsDenseRadius) {
     // solve itself is off by ~eps^(1/k) on Jordan chains of length k; SpectralRadiusOfSmallCases
     // checks exact zeros instead.)
     const double p = (seed % 4 + 2) * 0.006;
-    std::vector<SparseEntry> entries;
-    for (int i = 0; i < n; ++i) {
-      for (int j = 0; j < n; ++j) {
-        if (rng.uniform() < p) {
-          const float im = seed % 2 ? float(rng.uniform(-1, 1)) : 0.0f;
-          entries.push_back({i, j, cfloat(float(rng.uniform(-1, 1)), im)});
-        }
-      }
-    }
+    const std::vector<SparseEntry> entries = random_entries(rng, n, p, seed % 2 == 1);
     const double expected = dense_radius(n, entries);
     EXPECT_NEAR(spectral_radius(n, entries), expected, 1e-9 * std::max(1.0, expected))
         << "seed " << seed;

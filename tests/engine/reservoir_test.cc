@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "engine/dense_reference.h"
+
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
@@ -13,16 +15,9 @@ namespace {
 
 using cdouble = std::complex<double>;
 
-Eigen::MatrixXcd dense(int rows, int cols, const std::vector<SparseEntry>& entries) {
-  Eigen::MatrixXcd m = Eigen::MatrixXcd::Zero(rows, cols);
-  for (const auto& e : entries) m(e.row, e.col) = cdouble(e.value);
-  return m;
-}
-
-double dense_radius(int n, const std::vector<SparseEntry>& entries) {
-  Eigen::ComplexEigenSolver<Eigen::MatrixXcd> solver(dense(n, n, entries), false);
-  return solver.eigenvalues().cwiseAbs().maxCoeff();
-}
+using testing::dense;
+using testing::dense_radius;
+using testing::random_entries;
 
 bool same_weights(const Reservoir& a, const Reservoir& b) {
   auto same = [](const std::vector<SparseEntry>& x, const std::vector<SparseEntry>& y) {
@@ -151,15 +146,7 @@ TEST(Reservoir, ComponentRadiusEqualsDenseRadius) {
     Rng rng(200 + seed);
     const int n = 60;
     const double p = 3.0 / n;  // mean degree 3: a giant component and small ones
-    std::vector<SparseEntry> entries;
-    for (int i = 0; i < n; ++i) {
-      for (int j = 0; j < n; ++j) {
-        if (rng.uniform() < p) {
-          const float im = seed % 2 ? float(rng.uniform(-1, 1)) : 0.0f;
-          entries.push_back({i, j, cfloat(float(rng.uniform(-1, 1)), im)});
-        }
-      }
-    }
+    const std::vector<SparseEntry> entries = random_entries(rng, n, p, seed % 2 == 1);
     const double expected = dense_radius(n, entries);
     EXPECT_NEAR(spectral_radius(n, entries), expected, 1e-9 * std::max(1.0, expected));
   }
