@@ -111,8 +111,9 @@ for steps in 400 800; do
 done
 
 # --- 2-slot scaling of the server executor --------------------------------------------------
-# One sweep of 4 quick jobs (2 conditions × 2 seeds, 2 epochs) on a small simulated dataset,
-# timed from submission until every job has succeeded, with 1 and with 2 executor slots.
+# One sweep of 4 quick jobs (2 conditions × 2 seeds, 8 epochs: about 10 s each, so that
+# start-up and the last job's tail weigh little) on the default simulated dataset, timed from
+# submission until every job has succeeded, with 1 and with 2 executor slots.
 serve_sweep() {
   local slots=$1 data="$work/serve_$1" port
   mkdir -p "$data"
@@ -128,22 +129,25 @@ serve_sweep() {
   local api=http://127.0.0.1:$port/api/v1
   local ds
   ds=$(curl -sf -X POST "$api/datasets" -H 'Content-Type: application/json' \
-    -d '{"name":"bench","simulator":{"seed":1,"per_condition":[2,1,1],"steps":600}}' |
+    -d '{"name":"bench","simulator":{"seed":1,"per_condition":[11,3,3],"steps":900}}' |
     "$python" -c 'import json,sys; print(json.load(sys.stdin)["id"])')
-  local start sweep state
+  local start sweep state=
   start=$(date +%s.%N)
   sweep=$(curl -sf -X POST "$api/sweeps" -H 'Content-Type: application/json' \
-    -d "{\"name\":\"scaling\",\"dataset_id\":$ds,\"preset\":\"quick\",\"conditions\":[\"+D+A+C\",\"-D-A-C\"],\"seeds\":[0,1],\"config\":{\"epochs\":2}}" |
+    -d "{\"name\":\"scaling\",\"dataset_id\":$ds,\"preset\":\"quick\",\"conditions\":[\"+D+A+C\",\"-D-A-C\"],\"seeds\":[0,1],\"config\":{\"epochs\":8}}" |
     "$python" -c 'import json,sys; print(json.load(sys.stdin)["id"])')
+  # Polled with curl and the shell alone, twice a second: a Python start-up per poll would
+  # take CPU from the training threads (nice 10) once both cores train.
+  local body
   while :; do
-    state=$(curl -sf "$api/sweeps/$sweep" |
-      "$python" -c 'import json,sys; s=json.load(sys.stdin); print(s["state"], s["counts"]["succeeded"], s["counts"]["total"])')
-    set -- $state
-    [ "$2" = "$3" ] && break
-    case "$1" in failed | cancelled) echo "sweep $1" >&2; exit 1 ;; esac
-    sleep 0.2
+    body=$(curl -sf "$api/sweeps/$sweep")
+    [[ $body =~ \"state\":\"([a-z]+)\" ]] && state=${BASH_REMATCH[1]}
+    [ "$state" = succeeded ] && break
+    case "$state" in failed | cancelled) echo "sweep $state" >&2; exit 1 ;; esac
+    sleep 0.5
   done
-  "$python" -c "import json,sys; e=float(sys.argv[2])-float(sys.argv[1]); print(json.dumps({'slots': $slots, 'jobs': $3, 'seconds': e, 'runs_per_hour': $3*3600/e}))" \
+  local jobs=4  # 2 conditions × 2 seeds
+  "$python" -c "import json,sys; e=float(sys.argv[2])-float(sys.argv[1]); print(json.dumps({'slots': $slots, 'jobs': $jobs, 'seconds': e, 'runs_per_hour': $jobs*3600/e}))" \
     "$start" "$(date +%s.%N)" >"$work/serve_$slots.json"
   kill "$server_pid"
   wait "$server_pid" 2>/dev/null || true
@@ -259,9 +263,9 @@ s1, s2 = load("serve_1.json"), load("serve_2.json")
 if s1 and s2:
     w("### Sweep throughput of the server executor (phri serve --jobs 1 against --jobs 2)")
     w("")
-    w("One sweep of 4 jobs (quick preset, 2 epochs, conditions +D+A+C and −D−A−C × seeds 0, "
-      "1) on a simulated dataset of 2/1/1 trajectories per condition × 600 steps, timed from "
-      "the sweep's submission until all its jobs succeeded.")
+    w("One sweep of 4 jobs (quick preset, 8 epochs, conditions +D+A+C and −D−A−C × seeds 0, "
+      "1) on the default simulated dataset (11/3/3 trajectories per condition × 900 steps), "
+      "timed from the sweep's submission until all its jobs succeeded.")
     w("")
     w("| executor slots | jobs | seconds | runs per hour | against 1 slot |")
     w("|---:|---:|---:|---:|---:|")
