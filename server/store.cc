@@ -364,6 +364,14 @@ Status insert_separability(sqlite3* db, int64_t job_id, const LatentSeparability
   return st.bind(1, job_id).bind_optional(2, s.silhouette).bind(3, knn.dump()).run();
 }
 
+// Runs one statement on the writer and says how many rows it changed.
+Result<int64_t> run_counted(sqlite3* db, const char* sql) {
+  Stmt st(db, sql);
+  Status s = st.run();
+  if (!s.ok()) return s;
+  return static_cast<int64_t>(sqlite3_changes(db));
+}
+
 // Runs an UPDATE on the writer and says whether it changed a row.
 Result<bool> update_changed(sqlite3* db, Stmt& st) {
   Status s = st.run();
@@ -806,10 +814,7 @@ Result<JobCounts> Store::job_counts() {
 
 Result<int64_t> Store::requeue_running() {
   std::lock_guard<std::mutex> lock(write_mu_);
-  Stmt st(writer_, "UPDATE jobs SET state = 'queued' WHERE state = 'running'");
-  Status s = st.run();
-  if (!s.ok()) return s;
-  return static_cast<int64_t>(sqlite3_changes(writer_));
+  return run_counted(writer_, "UPDATE jobs SET state = 'queued' WHERE state = 'running'");
 }
 
 Result<std::optional<JobRecord>> Store::claim_next_job(double now) {
@@ -1104,22 +1109,16 @@ Result<bool> Store::cancel_leased(int64_t job_id, double now) {
 
 Result<int64_t> Store::requeue_unleased_running() {
   std::lock_guard<std::mutex> lock(write_mu_);
-  Stmt st(writer_,
-          "UPDATE jobs SET state = 'queued' WHERE state = 'running' AND id NOT IN "
-          "(SELECT job_id FROM worker_leases)");
-  Status s = st.run();
-  if (!s.ok()) return s;
-  return static_cast<int64_t>(sqlite3_changes(writer_));
+  return run_counted(writer_,
+                     "UPDATE jobs SET state = 'queued' WHERE state = 'running' AND id NOT IN "
+                     "(SELECT job_id FROM worker_leases)");
 }
 
 Result<int64_t> Store::drop_active_leases() {
   std::lock_guard<std::mutex> lock(write_mu_);
-  Stmt st(writer_,
-          "DELETE FROM worker_leases WHERE job_id IN "
-          "(SELECT id FROM jobs WHERE state IN ('queued', 'running'))");
-  Status s = st.run();
-  if (!s.ok()) return s;
-  return static_cast<int64_t>(sqlite3_changes(writer_));
+  return run_counted(writer_,
+                     "DELETE FROM worker_leases WHERE job_id IN "
+                     "(SELECT id FROM jobs WHERE state IN ('queued', 'running'))");
 }
 
 // --- results ----------------------------------------------------------------------------------

@@ -342,12 +342,6 @@ TEST(Faults, DamagedCheckpointIsNotServed) {
   EXPECT_EQ(again.body, bytes);
 }
 
-// The numbers of a job's metrics without the wall times.
-json numbers(json metrics) {
-  for (json& e : metrics["epochs"]) e.erase("seconds");
-  return {{"epochs", metrics["epochs"]}, {"test", metrics["test"]}};
-}
-
 TEST(Faults, CorruptResumeStateStartsTheJobOverFromEpochZero) {
   TempDir dir("faults-resume");
   const fs::path data = dir.path() / "data";

@@ -16,12 +16,6 @@ json sweep_body(int64_t dataset, const json& conditions, int epochs) {
           {"config", {{"epochs", epochs}}}};
 }
 
-// The numbers of a job's metrics without the wall times.
-json numbers(json metrics) {
-  for (json& e : metrics["epochs"]) e.erase("seconds");
-  return {{"epochs", metrics["epochs"]}, {"test", metrics["test"]}};
-}
-
 std::string job_path(const json& sweep, int i) {
   return "/api/v1/jobs/" + std::to_string(sweep["jobs"][i].get<int64_t>());
 }

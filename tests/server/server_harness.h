@@ -220,6 +220,13 @@ inline json tiny_dataset(int steps = 60, int seed = 1) {
           {"simulator", {{"seed", seed}, {"per_condition", {1, 1, 1}}, {"steps", steps}}}};
 }
 
+// The numbers of a job's metrics (GET /jobs/ID/metrics) without the wall times: what two runs
+// of the same job must share.
+inline json numbers(json metrics) {
+  for (json& e : metrics["epochs"]) e.erase("seconds");
+  return {{"epochs", metrics["epochs"]}, {"test", metrics["test"]}};
+}
+
 // True when a job state is final.
 inline bool is_final_state(const std::string& s) {
   return s == "succeeded" || s == "failed" || s == "cancelled";

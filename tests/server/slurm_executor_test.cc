@@ -23,11 +23,6 @@ json sweep_body(int64_t dataset, const json& conditions, const json& seeds, cons
           {"config", config}};
 }
 
-json numbers(json metrics) {
-  for (json& e : metrics["epochs"]) e.erase("seconds");
-  return {{"epochs", metrics["epochs"]}, {"test", metrics["test"]}};
-}
-
 std::string job_path(int64_t id) {
   return "/api/v1/jobs/" + std::to_string(id);
 }
