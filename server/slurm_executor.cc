@@ -85,6 +85,7 @@ std::string SlurmExecutor::tool(const std::string& name) const {
 }
 
 void SlurmExecutor::complain(const std::string& message) {
+  std::lock_guard<std::mutex> lock(log_mu_);
   if (message == last_complaint_) return;
   last_complaint_ = message;
   std::cerr << "phri: slurm: " << message << "\n";
@@ -117,8 +118,12 @@ void SlurmExecutor::notify() {
 void SlurmExecutor::loop() {
   std::unique_lock<std::mutex> lock(mu_);
   while (!stopping_) {
+    // The scheduler's commands run unlocked: a cancel never waits for a slow controller.
+    lock.unlock();
     reconcile();
     submit();
+    lock.lock();
+    if (stopping_) break;
     cv_.wait_for(lock, std::chrono::seconds(options_.poll_seconds),
                  [this] { return stopping_ || wake_; });
     wake_ = false;
@@ -189,7 +194,17 @@ Status SlurmExecutor::submit_one(const JobRecord& job) {
   lease.scheduler_id = trim(run->out.substr(0, run->out.find(';')));
   s = store_.put_lease(lease);
   if (!s.ok()) return s;
-  last_complaint_.clear();
+  // Cancelled while sbatch ran: the new Slurm job goes too.
+  Result<JobRecord> now = store_.job(job.id);
+  if (now.ok() && is_final(now->state)) {
+    run_command({tool("scancel"), lease.scheduler_id}, kCommandTimeout);
+    store_.drop_lease(job.id, /*requeue=*/false);
+    return Status::Ok();
+  }
+  {
+    std::lock_guard<std::mutex> lock(log_mu_);
+    last_complaint_.clear();
+  }
   log_job(job.id, "submitted to Slurm as job " + lease.scheduler_id);
   return Status::Ok();
 }
@@ -232,7 +247,11 @@ void SlurmExecutor::lost(const WorkerLease& lease) {
   const std::string log = (fs::path(job_folder(options_.data_dir, lease.job_id)) /
                            ("slurm-" + lease.scheduler_id + ".out"))
                               .string();
-  const int losses = ++losses_[lease.job_id];
+  int losses = 0;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    losses = ++losses_[lease.job_id];
+  }
   std::string why = "Slurm job " + lease.scheduler_id + " ended (" + state + ") without a result";
   const std::string tail = last_line(log);
   if (!tail.empty()) why += "; its log " + log + " ends: " + tail;

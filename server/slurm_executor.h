@@ -74,12 +74,13 @@ class SlurmExecutor final : public JobExecutor {
   Store& store_;
   const SlurmOptions options_;
 
-  std::mutex mu_;
+  std::mutex mu_;  // the flags below and losses_; never held while a Slurm command runs
   std::condition_variable cv_;
   bool started_ = false;
   bool stopping_ = false;
   bool wake_ = false;
   std::map<int64_t, int> losses_;  // by phri job id
+  std::mutex log_mu_;
   std::string last_complaint_;
   std::thread thread_;
 };
