@@ -119,12 +119,19 @@ trap cleanup EXIT
 trap 'exit 130' INT
 trap 'exit 143' TERM
 
-# free_port: a TCP port on 127.0.0.1 that nothing listens on (bash's /dev/tcp connects).
+# free_port: a TCP port that no socket uses, below the kernel's ephemeral range (where an
+# earlier test's connection in TIME_WAIT could still hold it: slurmctld binds without
+# SO_REUSEADDR and would fail with "Address already in use").
 free_port() {
-  local p
+  local p low
+  low=$(cut -f1 /proc/sys/net/ipv4/ip_local_port_range 2>/dev/null || echo 32768)
   for _ in $(seq 200); do
-    p=$((20000 + RANDOM % 20000))
-    (exec 3<>"/dev/tcp/127.0.0.1/$p") 2>/dev/null || { echo "$p"; return 0; }
+    p=$((10000 + RANDOM % (low - 10000)))
+    if command -v ss >/dev/null 2>&1; then
+      [ -z "$(ss -Htan "( sport = :$p )" 2>/dev/null)" ] && { echo "$p"; return 0; }
+    else
+      (exec 3<>"/dev/tcp/127.0.0.1/$p") 2>/dev/null || { echo "$p"; return 0; }
+    fi
   done
   die "no free port"
 }
