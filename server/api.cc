@@ -18,10 +18,6 @@ bool is_mutating(const std::string& method) {
   return method == "POST" || method == "PUT" || method == "PATCH" || method == "DELETE";
 }
 
-bool is_worker_route(const std::string& path) {
-  return path.rfind("/api/v1/worker/", 0) == 0;
-}
-
 // The dashboard needs inline styles (Plotly sets them); nothing else comes from elsewhere.
 constexpr const char* kContentSecurityPolicy =
     "default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; "
@@ -165,7 +161,8 @@ const std::vector<Api::Route>& Api::routes() {
       {"GET", "/api/v1/openapi.json", &Api::openapi},
       {"GET", "/api/v1/datasets", &Api::list_datasets},
       {"POST", "/api/v1/datasets", &Api::create_dataset},
-      {"POST", "/api/v1/datasets/import", &Api::import_dataset},
+      {"POST", "/api/v1/datasets/import", &Api::import_dataset, Access::kServerToken,
+       Body::kUpload},
       {"GET", "/api/v1/datasets/{id}", &Api::get_dataset},
       {"GET", "/api/v1/datasets/{id}/trajectories", &Api::list_trajectories},
       {"GET", "/api/v1/datasets/{id}/trajectories/{index}.csv", &Api::get_trajectory_csv},
@@ -188,15 +185,18 @@ const std::vector<Api::Route>& Api::routes() {
       {"GET", "/api/v1/jobs/{id}/latent-meta.tsv", &Api::job_latent_meta_tsv},
       {"GET", "/api/v1/jobs/{id}/checkpoint", &Api::job_checkpoint},
       {"GET", "/api/v1/reservoir/free-response", &Api::free_response},
-      {"POST", "/api/v1/worker/jobs/{id}/start", &Api::worker_start},
-      {"GET", "/api/v1/worker/jobs/{id}/dataset", &Api::worker_dataset},
-      {"GET", "/api/v1/worker/jobs/{id}/state", &Api::worker_get_state},
-      {"PUT", "/api/v1/worker/jobs/{id}/state", &Api::worker_put_state},
-      {"POST", "/api/v1/worker/jobs/{id}/epochs", &Api::worker_epoch},
-      {"POST", "/api/v1/worker/jobs/{id}/progress", &Api::worker_progress},
-      {"PUT", "/api/v1/worker/jobs/{id}/checkpoint", &Api::worker_put_checkpoint},
-      {"POST", "/api/v1/worker/jobs/{id}/finish", &Api::worker_finish},
-      {"POST", "/api/v1/worker/jobs/{id}/fail", &Api::worker_fail},
+      {"POST", "/api/v1/worker/jobs/{id}/start", &Api::worker_start, Access::kLeaseToken},
+      {"GET", "/api/v1/worker/jobs/{id}/dataset", &Api::worker_dataset, Access::kLeaseToken},
+      {"GET", "/api/v1/worker/jobs/{id}/state", &Api::worker_get_state, Access::kLeaseToken},
+      {"PUT", "/api/v1/worker/jobs/{id}/state", &Api::worker_put_state, Access::kLeaseToken,
+       Body::kUpload},
+      {"POST", "/api/v1/worker/jobs/{id}/epochs", &Api::worker_epoch, Access::kLeaseToken},
+      {"POST", "/api/v1/worker/jobs/{id}/progress", &Api::worker_progress, Access::kLeaseToken},
+      {"PUT", "/api/v1/worker/jobs/{id}/checkpoint", &Api::worker_put_checkpoint,
+       Access::kLeaseToken, Body::kUpload},
+      {"POST", "/api/v1/worker/jobs/{id}/finish", &Api::worker_finish, Access::kLeaseToken,
+       Body::kUpload},
+      {"POST", "/api/v1/worker/jobs/{id}/fail", &Api::worker_fail, Access::kLeaseToken},
       {"GET", "/metrics", &Api::prometheus},
   };
   return table;
@@ -219,9 +219,9 @@ const Api::Route* Api::match(const std::string& method, const std::string& path,
   return nullptr;
 }
 
-Refusal Api::admit(const httplib::Request& req, bool before_body) const {
-  const bool worker = is_worker_route(req.path);
-  const bool upload = req.path == "/api/v1/datasets/import" || worker;
+Refusal Api::admit(const httplib::Request& req, const Route* route, bool before_body) const {
+  const bool upload = route != nullptr && route->body == Body::kUpload;
+  const bool lease = route != nullptr && route->access == Access::kLeaseToken;
   const size_t limit = upload ? options_.max_upload_bytes : options_.max_json_bytes;
   // Before the body is read, only bodies too large to read even to refuse them are turned away
   // (the connection is then closed under a client that may still be sending); smaller ones are
@@ -242,7 +242,7 @@ Refusal Api::admit(const httplib::Request& req, bool before_body) const {
     return ApiError{403, "cross_origin", "requests from another site's pages are refused",
                     "Origin"};
   }
-  if (!options_.token.empty() && is_mutating(req.method) && !worker) {
+  if (!options_.token.empty() && is_mutating(req.method) && !lease) {
     const std::string header = req.get_header_value("Authorization");
     const std::string prefix = "Bearer ";
     if (header.compare(0, prefix.size(), prefix) != 0 ||
@@ -272,7 +272,7 @@ void Api::dispatch(const httplib::Request& req, httplib::Response& res) {
   const Route* route = match(req.method, req.path, &params, &path_known);
   std::string label = route ? route->path : "unmatched";
   const bool read = req.method == "GET" || req.method == "HEAD";
-  if (Refusal refusal = admit(req, /*before_body=*/false)) {
+  if (Refusal refusal = admit(req, route, /*before_body=*/false)) {
     write_error(res, *refusal);
   } else if (route == nullptr && !path_known && read && static_files_.serve(req, res)) {
     label = "static";
@@ -328,15 +328,15 @@ void Api::install(httplib::Server& server) {
                               {"Referrer-Policy", "no-referrer"},
                               {"X-Frame-Options", "DENY"}});
   server.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
-    Refusal refusal = admit(req, /*before_body=*/true);
+    Params params;
+    bool known = false;
+    const Route* route = match(req.method, req.path, &params, &known);
+    Refusal refusal = admit(req, route, /*before_body=*/true);
     if (!refusal) return httplib::Server::HandlerResponse::Unhandled;
     write_error(res, *refusal);
     send_uncompressed(res);
     // The body is left unread: the connection cannot carry another request.
     res.set_header("Connection", "close");
-    Params params;
-    bool known = false;
-    const Route* route = match(req.method, req.path, &params, &known);
     telemetry_.observe_request(route ? route->path : "unmatched", req.method, res.status, 0.0);
     return httplib::Server::HandlerResponse::Handled;
   });

@@ -45,10 +45,18 @@ class Api {
   using Params = std::vector<std::string>;
   using Handler = void (Api::*)(const httplib::Request&, httplib::Response&, const Params&);
 
+  // Who may make a mutating request: whoever holds the server's token (when it has one), or
+  // only the job's worker with its lease token (checked by the handler, api_worker.cc).
+  enum class Access { kServerToken, kLeaseToken };
+  // Which body limit applies: max_json_bytes or max_upload_bytes.
+  enum class Body { kJson, kUpload };
+
   struct Route {
     const char* method;
     const char* path;  // OpenAPI template: "/api/v1/jobs/{id}", a parameter may carry a suffix
     Handler handler;
+    Access access = Access::kServerToken;
+    Body body = Body::kJson;
   };
 
   Api(Store& store, DatasetLibrary& datasets, JobExecutor& executor, Telemetry& telemetry,
@@ -68,8 +76,9 @@ class Api {
                      bool* path_known) const;
   // 429 for POST /sweeps while the queue holds options_.max_queued_jobs jobs.
   Refusal queue_full(httplib::Response& res) const;
-  // Authentication and the body limits. before_body: only what must be refused unread.
-  Refusal admit(const httplib::Request& req, bool before_body) const;
+  // Authentication and the body limits of the matched route (nullptr: none matched, the
+  // defaults apply). before_body: only what must be refused unread.
+  Refusal admit(const httplib::Request& req, const Route* route, bool before_body) const;
   // Bodies up to this many times the JSON limit are read before they are refused.
   static constexpr size_t kDrainFactor = 8;
   void dispatch(const httplib::Request& req, httplib::Response& res);
