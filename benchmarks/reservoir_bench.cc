@@ -21,7 +21,7 @@ void BM_ReservoirStep(benchmark::State& bench, bool complex) {
   reservoir.step(u, state);  // sizes the work space
   for (auto _ : bench) {
     reservoir.step(u, state);
-    benchmark::DoNotOptimize(state.h.data());
+    benchmark::DoNotOptimize(state.re.data());
   }
   bench.SetItemsProcessed(bench.iterations() * batch * n);  // neuron updates
 }

@@ -8,3 +8,7 @@ target_link_libraries(phri_engine
 # Eigen's GEMM packs its operands on the stack up to this size, on the heap above: 512 KiB
 # covers the paper-size layers ([44, 1000]·[1000, 100]), so a training step allocates nothing.
 target_compile_definitions(phri_engine PUBLIC EIGEN_STACK_ALLOCATION_LIMIT=524288)
+# The reservoir update rounds every product and sum as written (std::fma where a fused
+# multiply-add is meant), so that its vector lanes and any scalar remainder agree bit for bit.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/reservoir_step.cc
+  PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

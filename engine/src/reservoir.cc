@@ -1,7 +1,5 @@
 #include "phri/reservoir.h"
 
-#include <immintrin.h>
-
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cassert>
@@ -292,47 +290,7 @@ void compress_by_target(int cols, const std::vector<SparseEntry>& entries,
   }
 }
 
-// The value of x as its own rounded float: a product passed through here is not fused into
-// the sum it feeds.
-inline float rounded(float x) {
-  asm("" : "+x"(x));
-  return x;
-}
-
-// How many leading terms of a target's sum of `count` terms are summed as rounded products;
-// the rest are fused multiply-adds. This is the arithmetic of the scalar row loop as the
-// release build compiled it (GCC 12, -O3 -march=native: its vectorized path, taken for blocks
-// of 16 and then 8 terms, rounds every product; its scalar path fuses), kept so that every
-// number stays bit-identical.
-inline int32_t unfused_terms(int32_t count) {
-  int32_t blocks = count >= 16 ? count / 16 * 16 : 0;
-  if (count - blocks >= 8) blocks += 8;
-  return blocks;
-}
-
-// x ← √x over n values, correctly rounded in every lane: the same value as std::sqrt, but
-// vectorized (std::sqrt keeps its errno path scalar, and Eigen's packet square root under
-// EIGEN_FAST_MATH is an approximation).
-void sqrt_in_place(float* x, int n) {
-  int i = 0;
-#if defined(__AVX512F__)
-  for (; i + 16 <= n; i += 16) _mm512_storeu_ps(x + i, _mm512_sqrt_ps(_mm512_loadu_ps(x + i)));
-#elif defined(__AVX__)
-  for (; i + 8 <= n; i += 8) _mm256_storeu_ps(x + i, _mm256_sqrt_ps(_mm256_loadu_ps(x + i)));
-#endif
-  for (; i < n; ++i) x[i] = std::sqrt(x[i]);
-}
-
-// Rows gathered together, and the largest N for which the other rows' pre-activations wait on
-// the stack (48 KiB); larger reservoirs gather row by row.
-constexpr int kGatherRows = 4;
-constexpr int kGroupedMaxN = 2048;
-
 }  // namespace
-
-void ReservoirState::reset(Index batch, Index n) {
-  h.setZero(batch, n);
-}
 
 cfloat phase_amplitude_tanh(cfloat x) {
   const float m = std::abs(x);
@@ -440,151 +398,6 @@ void Reservoir::build_columns() {
     g_re_[j] = gamma_[j].real();
     g_im_[j] = gamma_[j].imag();
   }
-}
-
-void Reservoir::step(const MatrixF& u, ReservoirState& state) const {
-  assert(u.rows() == state.h.rows() && u.cols() == n_in_ && state.h.cols() == n_);
-  if (state.work.size() != static_cast<size_t>(4 * n_)) state.work.resize(4 * n_);
-  if (complex_) {
-    step_rows<true>(u, state);
-  } else {
-    step_rows<false>(u, state);
-  }
-}
-
-// One row at a time: the row of h (8 KB at N = 1000) stays in L1 while ≈2 sources per target
-// are gathered from it; tanh runs vectorized over the whole row (Eigen's float tanh). h is read
-// as interleaved floats (std::complex<float> is layout-compatible with float[2]); every complex
-// product is written out in real arithmetic. The gather runs over four rows at once (one pass
-// over the sparse indices, four independent sums), which quarters its index loads and branch
-// mispredictions; the activation and leak then run row by row.
-template <bool kComplex>
-void Reservoir::step_rows(const MatrixF& u, ReservoirState& state) const {
-  const int n = n_;
-  float* pre_re = state.work.data();
-  float* pre_im = pre_re + n;
-  float* mag = pre_im + n;
-  float* act = mag + n;
-  // The other rows' pre-activations of a group wait here while the first row is activated.
-  alignas(64) float next_re[kGatherRows - 1][kGroupedMaxN];
-  alignas(64) float next_im[kGatherRows - 1][kGroupedMaxN];
-  const bool grouped = n <= kGroupedMaxN;
-  // Pre-activations w_inᵀu + w_rcᵀh + b of rows r0 … r0+R−1 into re[i], im[i]. Each sum
-  // takes its terms in the order of the entries, products fused into the running sum, except
-  // the first unfused_terms(count) terms of a target, whose products are rounded first.
-  auto gather = [&](auto rows, Index r0, float* const* re, float* const* im) {
-    constexpr int R = decltype(rows)::value;
-    const float* h[R];
-    const float* ur[R];
-    for (int i = 0; i < R; ++i) {
-      h[i] = reinterpret_cast<const float*>(state.h.row(r0 + i).data());
-      ur[i] = u.row(r0 + i).data();
-    }
-    for (int j = 0; j < n; ++j) {
-      float xr[R], xi[R];
-      for (int i = 0; i < R; ++i) {
-        xr[i] = b_re_[j];
-        xi[i] = b_im_[j];
-      }
-      const int32_t in_begin = in_start_[j], in_end = in_start_[j + 1];
-      const int32_t in_split = in_begin + unfused_terms(in_end - in_begin);
-      for (int32_t k = in_begin; k < in_end; ++k) {
-        const float wr = in_re_[k], wi = in_im_[k];
-        const int32_t src = in_src_[k];
-        for (int i = 0; i < R; ++i) {
-          if (k < in_split) {
-            xr[i] += rounded(wr * ur[i][src]);
-            if constexpr (kComplex) xi[i] += rounded(wi * ur[i][src]);
-          } else {
-            xr[i] = std::fma(wr, ur[i][src], xr[i]);
-            if constexpr (kComplex) xi[i] = std::fma(wi, ur[i][src], xi[i]);
-          }
-        }
-      }
-      const int32_t rc_begin = rc_start_[j], rc_end = rc_start_[j + 1];
-      if constexpr (kComplex) {
-        for (int32_t k = rc_begin; k < rc_end; ++k) {
-          const float wr = rc_re_[k], wi = rc_im_[k];
-          const int32_t src = 2 * rc_src_[k];
-          for (int i = 0; i < R; ++i) {
-            const float vr = h[i][src], vi = h[i][src + 1];
-            xr[i] += std::fma(wr, vr, -rounded(wi * vi));
-            xi[i] += std::fma(wr, vi, rounded(wi * vr));
-          }
-        }
-      } else {
-        const int32_t rc_split = rc_begin + unfused_terms(rc_end - rc_begin);
-        for (int32_t k = rc_begin; k < rc_end; ++k) {
-          const float wr = rc_re_[k];
-          const int32_t src = 2 * rc_src_[k];
-          for (int i = 0; i < R; ++i) {
-            if (k < rc_split) {
-              xr[i] += rounded(wr * h[i][src]);
-            } else {
-              xr[i] = std::fma(wr, h[i][src], xr[i]);
-            }
-          }
-        }
-      }
-      for (int i = 0; i < R; ++i) {
-        re[i][j] = xr[i];
-        im[i][j] = xi[i];
-      }
-    }
-  };
-  const Index rows = state.h.rows();
-  for (Index r = 0; r < rows; ++r) {
-    float* h = reinterpret_cast<float*>(state.h.row(r).data());
-    const Index slot = r % kGatherRows;  // groups start at multiples of kGatherRows
-    if (grouped && slot != 0) {
-      std::copy(next_re[slot - 1], next_re[slot - 1] + n, pre_re);
-      std::copy(next_im[slot - 1], next_im[slot - 1] + n, pre_im);
-    } else {
-      float* const re[kGatherRows] = {pre_re, next_re[0], next_re[1], next_re[2]};
-      float* const im[kGatherRows] = {pre_im, next_im[0], next_im[1], next_im[2]};
-      switch (grouped ? std::min<Index>(kGatherRows, rows - r) : 1) {
-        case 4:
-          gather(std::integral_constant<int, 4>(), r, re, im);
-          break;
-        case 3:
-          gather(std::integral_constant<int, 3>(), r, re, im);
-          break;
-        case 2:
-          gather(std::integral_constant<int, 2>(), r, re, im);
-          break;
-        default:
-          gather(std::integral_constant<int, 1>(), r, re, im);
-      }
-    }
-    if constexpr (kComplex) {
-      // |x|² with the square of the real part fused into the sum (as the scalar loop this
-      // replaces had it), then √ over the row, vectorized (the argument is never negative).
-      for (int j = 0; j < n; ++j) mag[j] = pre_im[j] * pre_im[j];
-      for (int j = 0; j < n; ++j) mag[j] = std::fma(pre_re[j], pre_re[j], mag[j]);
-      sqrt_in_place(mag, n);
-      Eigen::Map<Eigen::ArrayXf>(act, n) = Eigen::Map<const Eigen::ArrayXf>(mag, n).tanh();
-      for (int j = 0; j < n; ++j) {
-        // act = tanh(|x|)·e^{i arg x} = x·tanh(|x|)/|x|, and act(0) = 0.
-        const float scale = mag[j] > 0.0f ? act[j] / mag[j] : 0.0f;
-        const float ar = pre_re[j] * scale, ai = pre_im[j] * scale;
-        const float gr = g_re_[j], gi = g_im_[j], hr = h[2 * j], hi = h[2 * j + 1];
-        // h + γ·(act − h) = (1−γ)·h + γ·act
-        const float dr = ar - hr, di = ai - hi;
-        h[2 * j] = hr + gr * dr - gi * di;
-        h[2 * j + 1] = hi + gr * di + gi * dr;
-      }
-    } else {
-      Eigen::Map<Eigen::ArrayXf>(act, n) = Eigen::Map<const Eigen::ArrayXf>(pre_re, n).tanh();
-      for (int j = 0; j < n; ++j) {
-        h[2 * j] = (1.0f - g_re_[j]) * h[2 * j] + g_re_[j] * act[j];
-        h[2 * j + 1] = 0.0f;
-      }
-    }
-  }
-}
-
-void Reservoir::real_part(const ReservoirState& state, MatrixF& out) {
-  out = state.h.real();
 }
 
 }  // namespace phri

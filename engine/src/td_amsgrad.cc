@@ -80,10 +80,13 @@ void TdAmsGrad<T>::step_tensor(const ParameterRef<T>& p, Slot& s) {
   }
 
   const T bw = T(beta_w), one_minus_bw = T(one_minus_beta_w);
-  const T b2 = T(o.beta2), one_minus_b2 = T(1.0 - o.beta2), decay = T(o.decay), eps = T(o.eps);
+  const T b2 = T(o.beta2), one_minus_b2 = T(1.0 - o.beta2), decay = T(o.decay);
   const double k = static_cast<double>(s.k);
-  const T step_size = T(o.lr / (1.0 - std::pow(o.beta1, k)));
-  const T sqrt_bc2 = T(std::sqrt(1.0 - std::pow(o.beta2, k)));
+  // lr/(1 − β1^k) · m / (√v_max/√(1 − β2^k) + ε), with both sides multiplied by √(1 − β2^k):
+  // one division and one square root per element.
+  const double sqrt_bc2 = std::sqrt(1.0 - std::pow(o.beta2, k));
+  const T step_size = T(o.lr / (1.0 - std::pow(o.beta1, k)) * sqrt_bc2);
+  const T eps_bc2 = T(o.eps * sqrt_bc2);
   // Moments, decaying maximum and update, chunk by chunk so that the five arrays stay in L1
   // between the vectorized expressions.
   for (Index i = 0; i < d; i += kUpdateChunk) {
@@ -98,7 +101,7 @@ void TdAmsGrad<T>::step_tensor(const ParameterRef<T>& p, Slot& s) {
       vmi = vi;
     else
       vmi = (decay * vmi).max(vi);
-    theta.segment(i, len) -= step_size * (mi / (vmi.sqrt() / sqrt_bc2 + eps));
+    theta.segment(i, len) -= step_size * (mi / (vmi.sqrt() + eps_bc2));
     if constexpr (kZeroGrad) g.segment(i, len).setZero();
   }
 }

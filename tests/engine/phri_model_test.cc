@@ -182,9 +182,9 @@ TEST(PhriModel, ReservoirsAdvanceWithTheSampledStateAndTrueAction) {
   model.advance();
   model.rc_s().step(sample, hs);
   model.rc_a().step(d.act, ha);
-  EXPECT_EQ(hs.h, model.rc_s_state().h);
-  EXPECT_EQ(ha.h, model.rc_a_state().h);
-  EXPECT_GT(hs.h.cwiseAbs().maxCoeff(), 0.0f);
+  EXPECT_EQ(hs.h(), model.rc_s_state().h());
+  EXPECT_EQ(ha.h(), model.rc_a_state().h());
+  EXPECT_GT(hs.h().cwiseAbs().maxCoeff(), 0.0f);
 }
 
 TEST(PhriModel, ParallelStepIsBitIdenticalToSerial) {
@@ -212,8 +212,8 @@ TEST(PhriModel, ParallelStepIsBitIdenticalToSerial) {
     for (size_t k = 0; k < ps.size(); ++k) {
       for (Index i = 0; i < ps[k].size; ++i) ASSERT_EQ(ps[k].grad[i], pp[k].grad[i]);
     }
-    EXPECT_EQ(serial.rc_s_state().h, parallel.rc_s_state().h);
-    EXPECT_EQ(serial.rc_a_state().h, parallel.rc_a_state().h);
+    EXPECT_EQ(serial.rc_s_state().h(), parallel.rc_s_state().h());
+    EXPECT_EQ(serial.rc_a_state().h(), parallel.rc_a_state().h());
   }
 }
 

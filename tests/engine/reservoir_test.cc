@@ -301,10 +301,10 @@ TEST(Reservoir, StepMatchesTheEquation) {
       h = reference_step(r, h, u.row(0).transpose().cast<double>());
       r.step(u, state);
       for (int j = 0; j < 120; ++j) {
-        ASSERT_NEAR(state.h(0, j).real(), h(j).real(), 2e-5) << "t " << t;
-        ASSERT_NEAR(state.h(0, j).imag(), h(j).imag(), 2e-5) << "t " << t;
+        ASSERT_NEAR(state.at(0, j).real(), h(j).real(), 2e-5) << "t " << t;
+        ASSERT_NEAR(state.at(0, j).imag(), h(j).imag(), 2e-5) << "t " << t;
         if (!complex) {
-          ASSERT_EQ(state.h(0, j).imag(), 0.0f);
+          ASSERT_EQ(state.at(0, j).imag(), 0.0f);
         }
       }
     }
@@ -325,8 +325,8 @@ TEST(Reservoir, OnlyRealPartLeaves) {
   bool some_imag = false;
   for (int b = 0; b < 3; ++b) {
     for (int j = 0; j < 64; ++j) {
-      EXPECT_EQ(out(b, j), state.h(b, j).real());
-      some_imag = some_imag || state.h(b, j).imag() != 0.0f;
+      EXPECT_EQ(out(b, j), state.at(b, j).real());
+      some_imag = some_imag || state.at(b, j).imag() != 0.0f;
     }
   }
   EXPECT_TRUE(some_imag);  // the imaginary part is there, it just does not leave
@@ -351,7 +351,7 @@ TEST(Reservoir, BatchEqualsSingleRows) {
       for (int b = 0; b < batch; ++b) {
         MatrixF ub = u.row(b);
         r.step(ub, single[b]);
-        for (int j = 0; j < 200; ++j) ASSERT_EQ(all.h(b, j), single[b].h(0, j));
+        for (int j = 0; j < 200; ++j) ASSERT_EQ(all.at(b, j), single[b].at(0, j));
       }
     }
   }
@@ -360,9 +360,9 @@ TEST(Reservoir, BatchEqualsSingleRows) {
 TEST(Reservoir, ResetGivesZeros) {
   ReservoirState s;
   s.reset(4, 10);
-  EXPECT_EQ(s.h.rows(), 4);
-  EXPECT_EQ(s.h.cols(), 10);
-  EXPECT_EQ(s.h.cwiseAbs().maxCoeff(), 0.0f);
+  EXPECT_EQ(s.h().rows(), 4);
+  EXPECT_EQ(s.h().cols(), 10);
+  EXPECT_EQ(s.h().cwiseAbs().maxCoeff(), 0.0f);
 }
 
 TEST(Reservoir, SameSeedSameWeightsDifferentSeedsDiffer) {
@@ -402,7 +402,7 @@ TEST(Reservoir, FromParametersRoundTrip) {
     r.step(u, s1);
     loaded->step(u, s2);
   }
-  EXPECT_EQ(s1.h, s2.h);
+  EXPECT_EQ(s1.h(), s2.h());
 
   auto bad = Reservoir::from_parameters(150, 2, true, {{2, 0, 1.0f}}, {}, r.bias(), r.gamma());
   EXPECT_FALSE(bad.ok());

@@ -24,15 +24,28 @@ struct SparseEntry {
   cfloat value;  // imag is 0 for real RC
 };
 
-// State of B trajectories: h [B, N], complex (imag stays 0 for real RC).
+// State of B trajectories, neuron-major: neuron j's values for the whole batch are row j of an
+// [N, stride] plane (stride = B rounded up to kLanes), real and imaginary parts in separate
+// planes, so that an update runs over the batch in whole vectors. Lanes past B are padding:
+// they evolve like trajectories with zero input and never leave the state.
 struct ReservoirState {
-  Matrix<cfloat> h;
+  static constexpr Index kLanes = 16;
+
+  Index batch = 0;
+  MatrixF re, im;  // [N, stride]; im stays 0 for real RC
+
   // Zeros for `batch` trajectories of a reservoir of n neurons (h_{-1} = 0).
   void reset(Index batch, Index n);
+  Index size() const { return re.rows(); }
+  Index stride() const { return re.cols(); }
+  // h of trajectory b at neuron j.
+  cfloat at(Index b, Index j) const { return {re(j, b), im(j, b)}; }
+  // h as [B, N] (a copy, for tests and inspection).
+  Matrix<cfloat> h() const;
 
-  // Work space of Reservoir::step (one row's pre-activations, their moduli and tanh); sized on
-  // the first step and reused, never part of the state proper.
-  std::vector<float> work;
+  // Work space of Reservoir::step (the input transposed, the pre-activations and one chunk of
+  // moduli and activations); sized on the first step and reused, never part of the state proper.
+  MatrixF input, pre_re, pre_im, modulus, activation;
 };
 
 class Reservoir {
@@ -69,8 +82,9 @@ class Reservoir {
   int input_dim() const { return n_in_; }
   bool is_complex() const { return complex_; }
 
-  // h ← (1-γ)⊙h + γ⊙act(w_inᵀu + w_rcᵀh + b) for every row; u is [B, n_in], state [B, N].
-  // Allocates nothing once state and scratch have their size.
+  // h ← (1-γ)⊙h + γ⊙act(w_inᵀu + w_rcᵀh + b) for every trajectory; u is [B, n_in]. Every
+  // trajectory's numbers are the same whatever the batch and its row in it. Allocates nothing
+  // once the state's work space has its size.
   void step(const MatrixF& u, ReservoirState& state) const;
   // Writes Re(h) [B, N] into out.
   static void real_part(const ReservoirState& state, MatrixF& out);
@@ -84,7 +98,7 @@ class Reservoir {
  private:
   void build_columns();
   template <bool kComplex>
-  void step_rows(const MatrixF& u, ReservoirState& state) const;
+  void step_lanes(ReservoirState& state) const;
 
   int n_ = 0;
   int n_in_ = 0;
