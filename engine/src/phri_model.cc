@@ -224,9 +224,12 @@ void PhriModel<T>::backward_state_branch() {
     d_enc_.leftCols(s) += d_state_;
   }
   enc_s_.backward(d_enc_, d_enc_in_);
+  gradients_done(kEncS);
   auto d_feat = d_enc_in_.rightCols(f);
   prior_s_.backward_add(d_prior_s_, d_feat);
+  gradients_done(kPriorS);
   feat_s_.backward(d_feat);  // the reservoir state is a constant
+  gradients_done(kFeatS);
 }
 
 template <typename T>
@@ -234,14 +237,18 @@ void PhriModel<T>::backward_action_branch() {
   const int f = shape_.history_dim;
   auto d_feat = d_pol_in_.rightCols(f);
   prior_a_.backward_add(d_prior_a_, d_feat);
+  gradients_done(kPriorA);
   feat_a_.backward(d_feat);
+  gradients_done(kFeatA);
 }
 
 template <typename T>
 void PhriModel<T>::backward() {
   const int a = shape_.act_dim, s = shape_.state_dim;
   dec_.backward(d_dec_, d_next_);
+  gradients_done(kDec);
   dyn_.backward(d_next_, d_dyn_in_);
+  gradients_done(kDyn);
   if (flags_.dynamics) {  // +D: the prediction loss reaches the policy through ã_t
     if (noise_ != nullptr) {
       normal_sample_backward<T>(*pol_out_, noise_->action, d_dyn_in_.rightCols(a), d_pol_);
@@ -250,6 +257,7 @@ void PhriModel<T>::backward() {
     }
   }
   policy_.backward(d_pol_, d_pol_in_);
+  gradients_done(kPolicy);
   d_state_ = d_dyn_in_.leftCols(s) + d_pol_in_.leftCols(s);
   run_both(
       parallel_, [&] { backward_state_branch(); }, [&] { backward_action_branch(); });

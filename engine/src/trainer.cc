@@ -155,12 +155,19 @@ class TrainingJob {
     options.k_dof = config.opt_k_dof;
     options.decay = config.opt_decay;
     // One optimizer per module: each tensor's update is independent, so modules step in
-    // parallel without changing a number.
+    // any order and on any thread without changing a number.
     for (int m = 0; m < kNumModules; ++m) {
       optimizers_.emplace_back(model_.module_parameters(m), options);
     }
+    // A module's optimizer steps as soon as backward() has its gradients, while they are in
+    // cache; each tensor's update depends on nothing else, so no number changes.
+    model_.set_on_gradients_done([this](int m) { optimizers_[m].step_and_zero_grad(); });
     train_ = split_indices(dataset, "train");
   }
+
+  // The model's gradient callback holds this job's address.
+  TrainingJob(const TrainingJob&) = delete;
+  TrainingJob& operator=(const TrainingJob&) = delete;
 
   Result<TrainOutcome> run();
 
@@ -175,7 +182,6 @@ class TrainingJob {
   Status train_batch(int epoch, long steps_per_epoch, long& step, double& loss_sum);
   void size_buffers(Index batch);
   void draw_noise();
-  void step_optimizers();
   SplitMetrics evaluate(const std::vector<int>& indices, std::vector<LatentTrajectory>* latents);
   Status write_checkpoint();
 
@@ -277,15 +283,6 @@ void TrainingJob::draw_noise() {
   }
 }
 
-void TrainingJob::step_optimizers() {
-  auto step = [this](int m) { optimizers_[m].step_and_zero_grad(); };
-  if (hooks_.threads > 1) {
-    tbb::parallel_for(0, kNumModules, step);
-  } else {
-    for (int m = 0; m < kNumModules; ++m) step(m);
-  }
-}
-
 // The batch walked through time, one optimizer step per time step (SPEC §4).
 Status TrainingJob::train_batch(int epoch, long steps_per_epoch, long& step, double& loss_sum) {
   const int steps = batch_.steps();
@@ -305,8 +302,7 @@ Status TrainingJob::train_batch(int epoch, long steps_per_epoch, long& step, dou
     if (!std::isfinite(loss)) {
       return Status::FailedPrecondition("the loss became non-finite at " + at_step(epoch, step));
     }
-    model_.backward_and_advance();
-    step_optimizers();
+    model_.backward_and_advance();  // each module's optimizer steps as its gradients are done
     loss_sum += loss;
     if (hooks_.on_progress) hooks_.on_progress(epoch, step, steps_per_epoch, loss);
   }

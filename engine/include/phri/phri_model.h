@@ -14,6 +14,7 @@
 // outputs only, so results never depend on the thread count).
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -41,6 +42,8 @@ ModelShape model_shape(const TrainConfig& config, int obs_dim, int act_dim);
 // The eight trainable modules, in initialization and checkpoint order.
 inline constexpr int kNumModules = 8;
 extern const char* const kModuleNames[kNumModules];  // feat_s, feat_a, prior_s, enc_s, ...
+// Module indices, in that order.
+enum ModuleIndex : int { kFeatS, kFeatA, kPriorS, kEncS, kPriorA, kPolicy, kDyn, kDec };
 
 // Reparameterization noise of one step: ε_s [B, dim s] and ε_a [B, dim a].
 template <typename T>
@@ -76,6 +79,11 @@ class PhriModel {
               double beta1, double beta2, double beta3);
   // Accumulates ∂L_t/∂θ of the last loss() into the parameter gradients (+=).
   void backward();
+  // Called by backward() with a module's index (module()) as soon as that module's gradients
+  // are final, so that its optimizer can run while they are still in cache (the other modules'
+  // backward never reads its parameters). Runs on the thread of that branch; an empty function
+  // (the default) calls nothing.
+  void set_on_gradients_done(std::function<void(int)> f) { on_gradients_done_ = std::move(f); }
   // Moves the reservoirs one step with the s_t of the last forward and its true a_t.
   void advance();
   // backward() and advance() at once (independent: backward never reads reservoir states).
@@ -111,10 +119,14 @@ class PhriModel {
   void backward_action_branch();
   void advance_state();
   void advance_action();
+  void gradients_done(int m) const {
+    if (on_gradients_done_) on_gradients_done_(m);
+  }
 
   ModelShape shape_;
   Flags flags_;
   bool parallel_ = false;
+  std::function<void(int)> on_gradients_done_;
   Index batch_ = -1;
 
   Reservoir rc_s_, rc_a_;
