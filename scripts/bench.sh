@@ -35,6 +35,7 @@ while [ $# -gt 0 ]; do
 done
 
 dir=${PHRI_BENCH_BUILD:-build-bench}
+[ "$report_only" = 1 ] || scripts/setup.sh --bench
 if [ "$build" = 1 ]; then
   export CCACHE_BASEDIR="$root"
   if [ ! -f "$dir/build.ninja" ]; then

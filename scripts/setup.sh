@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Installs whatever a fresh Debian 12 machine lacks to build, run and test phri.
+# Installs whatever a fresh Debian 12 machine lacks to build, run and test phri; with --bench
+# also what scripts/bench.sh needs for its PyTorch comparison (Debian's torch on OpenBLAS).
 # Idempotent: when everything is present it only checks, quietly, and returns.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -10,6 +11,9 @@ DEBIAN_PACKAGES=(
   libcli11-dev libfftw3-dev libboost-math-dev libarchive-dev libgtest-dev libgmock-dev
   libbenchmark-dev chromium curl ca-certificates wrk jq
 )
+if [ "${1:-}" = "--bench" ]; then
+  DEBIAN_PACKAGES+=(python3-torch libopenblas0)
+fi
 # Node.js may come from another source (its own npm bundled); Debian's packages only if absent.
 command -v node >/dev/null 2>&1 || DEBIAN_PACKAGES+=(nodejs)
 command -v npm >/dev/null 2>&1 || DEBIAN_PACKAGES+=(npm)
