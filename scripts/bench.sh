@@ -2,13 +2,16 @@
 # Measures phri's performance and writes the figures into docs/performance.md (between the
 # "bench:begin" and "bench:end" markers; the rest of the file is kept as it is).
 #
-# Usage: scripts/bench.sh [--seconds S] [--no-build] [--no-serve] [--report-only] [--out FILE]
-#   builds the release tree in $PHRI_BENCH_BUILD (default build-bench, the flags of
-#   scripts/build.sh release), then runs in order: the microbenchmarks, phri bench at the quick
-#   and paper presets, benchmarks/torch_reference.py right after at the same sizes, two
-#   single-thread processes of each at once (the whole 2-core machine), the 2-slot scaling of
-#   the real server executor (phri serve --jobs 1 against --jobs 2 on one small sweep), and
-#   peak RSS against trajectory length (phri bench --steps T and 2T). The raw results stay in
+# Usage: scripts/bench.sh [--seconds S] [--rounds R] [--no-build] [--no-serve] [--report-only]
+#                         [--out FILE]
+#   installs what the PyTorch comparison needs (scripts/setup.sh --bench), builds the release
+#   tree in $PHRI_BENCH_BUILD (default build-bench, the flags of scripts/build.sh release), then
+#   runs in order: the microbenchmarks, phri bench at the quick and paper presets,
+#   benchmarks/torch_reference.py right after at the same sizes, R rounds (default 3) of one
+#   single-thread process alone and then two at once for each (the whole 2-core machine), peak
+#   RSS against trajectory length (phri bench --steps T and 2T), and R rounds of the 2-slot
+#   scaling of the real server executor (phri serve --jobs 1, then --jobs 2, on one small
+#   sweep). Ratios are reported per round and as their median. The raw results stay in
 #   $PHRI_BENCH_BUILD/bench-results; --report-only rewrites the report from them.
 # Every single-thread process gets one BLAS/OpenMP thread (OPENBLAS_NUM_THREADS and
 # OMP_NUM_THREADS = 1), so the PyTorch side is single-threaded too.
@@ -17,6 +20,7 @@ cd "$(dirname "$0")/.."
 root=$PWD
 
 seconds=10
+rounds=3
 build=1
 serve=1
 report_only=0
@@ -24,12 +28,13 @@ out=docs/performance.md
 while [ $# -gt 0 ]; do
   case "$1" in
     --seconds) seconds=$2; shift 2 ;;
+    --rounds) rounds=$2; shift 2 ;;
     --no-build) build=0; shift ;;
     --no-serve) serve=0; shift ;;
     --report-only) report_only=1; build=0; shift ;;
     --out) out=$2; shift 2 ;;
-    *) echo "usage: scripts/bench.sh [--seconds S] [--no-build] [--no-serve] [--report-only]" \
-         "[--out FILE]" >&2
+    *) echo "usage: scripts/bench.sh [--seconds S] [--rounds R] [--no-build] [--no-serve]" \
+         "[--report-only] [--out FILE]" >&2
        exit 2 ;;
   esac
 done
@@ -68,9 +73,10 @@ date -u +%Y-%m-%dT%H:%M:%SZ >"$work/date"
 commit=$(git rev-parse --short HEAD)
 git diff --quiet HEAD -- engine server benchmarks || commit="$commit (with local changes)"
 echo "$commit" >"$work/commit"
-command="scripts/bench.sh --seconds $seconds"
+command="scripts/bench.sh --seconds $seconds --rounds $rounds"
 [ "$serve" = 1 ] || command="$command --no-serve"
 echo "$command" >"$work/command"
+echo "$rounds" >"$work/rounds"
 
 # --- microbenchmarks ------------------------------------------------------------------------
 for b in fcn_bench optimizer_bench reservoir_bench; do
@@ -88,21 +94,26 @@ for preset in quick paper; do
     --seconds "$seconds" >"$work/torch_$preset.json"
 done
 
-# --- the whole machine: two single-thread processes at once, phri then PyTorch --------------
-log "2 x phri bench --preset paper --threads 1 at once"
-"$phri" bench --preset paper --threads 1 --seconds "$seconds" >"$work/phri_pair_0.json" &
-p0=$!
-"$phri" bench --preset paper --threads 1 --seconds "$seconds" --seed 2 >"$work/phri_pair_1.json" &
-p1=$!
-wait "$p0" "$p1"
-log "2 x torch_reference.py --preset paper --threads 1 at once"
-"$python" benchmarks/torch_reference.py --preset paper --threads 1 --seconds "$seconds" \
-  >"$work/torch_pair_0.json" &
-p0=$!
-"$python" benchmarks/torch_reference.py --preset paper --threads 1 --seconds "$seconds" \
-  --seed 1 >"$work/torch_pair_1.json" &
-p1=$!
-wait "$p0" "$p1"
+# --- the whole machine: one process alone, then two at once, phri then PyTorch -------------
+# In rounds, so that each ratio of two processes over one is taken minutes apart at most and
+# the report can give the median of several (the host's load moves between runs).
+alone_and_pair() {  # NAME R COMMAND...: NAME_alone_R.json, then NAME_pair_R_{0,1}.json
+  local name=$1 r=$2
+  shift 2
+  "$@" --seed 1 >"$work/${name}_alone_$r.json"
+  "$@" --seed 1 >"$work/${name}_pair_${r}_0.json" &
+  local p0=$!
+  "$@" --seed 2 >"$work/${name}_pair_${r}_1.json" &
+  local p1=$!
+  wait "$p0" "$p1"
+}
+for r in $(seq 1 "$rounds"); do
+  log "round $r/$rounds: phri bench --preset paper alone, then 2 at once"
+  alone_and_pair phri "$r" "$phri" bench --preset paper --threads 1 --seconds "$seconds"
+  log "round $r/$rounds: torch_reference.py --preset paper alone, then 2 at once"
+  alone_and_pair torch "$r" "$python" benchmarks/torch_reference.py --preset paper --threads 1 \
+    --seconds "$seconds"
+done
 
 # --- peak RSS against trajectory length -----------------------------------------------------
 for steps in 400 800; do
@@ -115,8 +126,8 @@ done
 # One sweep of 4 quick jobs (2 conditions × 2 seeds, 8 epochs: about 10 s each, so that
 # start-up and the last job's tail weigh little) on the default simulated dataset, timed from
 # submission until every job has succeeded, with 1 and with 2 executor slots.
-serve_sweep() {
-  local slots=$1 data="$work/serve_$1" port
+serve_sweep() {  # SLOTS ROUND
+  local slots=$1 data="$work/serve_$1_$2" port
   mkdir -p "$data"
   "$phri" serve --data "$data" --port 0 --jobs "$slots" >"$data/log" 2>&1 &
   server_pid=$!
@@ -149,15 +160,17 @@ serve_sweep() {
   done
   local jobs=4  # 2 conditions × 2 seeds
   "$python" -c "import json,sys; e=float(sys.argv[2])-float(sys.argv[1]); print(json.dumps({'slots': $slots, 'jobs': $jobs, 'seconds': e, 'runs_per_hour': $jobs*3600/e}))" \
-    "$start" "$(date +%s.%N)" >"$work/serve_$slots.json"
+    "$start" "$(date +%s.%N)" >"$work/serve_${slots}_$2.json"
   kill "$server_pid"
   wait "$server_pid" 2>/dev/null || true
   server_pid=
 }
 if [ "$serve" = 1 ]; then
-  for slots in 1 2; do
-    log "phri serve --jobs $slots: one sweep of 4 quick jobs"
-    serve_sweep "$slots"
+  for r in $(seq 1 "$rounds"); do
+    for slots in 1 2; do
+      log "round $r/$rounds: phri serve --jobs $slots: one sweep of 4 quick jobs"
+      serve_sweep "$slots" "$r"
+    done
   done
 fi
 
@@ -239,42 +252,62 @@ for preset in ("quick", "paper"):
         targets.append(("efficiency ≥ 0.6 (paper, 1 thread)", f"{p['efficiency']:.3f}",
                         p["efficiency"] >= 0.6))
 w("")
-w("### The whole 2-core machine: two single-thread processes at once (paper)")
+rounds = int(read("rounds"))
+
+
+def median(xs):
+    xs = sorted(xs)
+    n = len(xs)
+    return xs[n // 2] if n % 2 else (xs[n // 2 - 1] + xs[n // 2]) / 2
+
+
+def alone_and_pair(name, r):
+    alone = load(f"{name}_alone_{r}.json")["sample_steps_per_s"]
+    pair = sum(load(f"{name}_pair_{r}_{i}.json")["sample_steps_per_s"] for i in range(2))
+    return alone, pair
+
+
+w("### The whole 2-core machine: one process alone, then two at once (paper)")
 w("")
-single = load("phri_paper.json")["sample_steps_per_s"]
-pair = [load(f"phri_pair_{i}.json") for i in range(2)]
-tpair = [load(f"torch_pair_{i}.json") for i in range(2)]
-psum = sum(x["sample_steps_per_s"] for x in pair)
-tsum = sum(x["sample_steps_per_s"] for x in tpair)
-w("| | process 1 | process 2 | sum | sum / one process alone |")
-w("|---|---:|---:|---:|---:|")
-w(f"| phri bench --threads 1 | {fmt(pair[0]['sample_steps_per_s'])} | "
-  f"{fmt(pair[1]['sample_steps_per_s'])} | {fmt(psum)} | {psum / single:.2f} |")
-tsingle = load("torch_paper.json")["sample_steps_per_s"]
-w(f"| torch_reference.py --threads 1 | {fmt(tpair[0]['sample_steps_per_s'])} | "
-  f"{fmt(tpair[1]['sample_steps_per_s'])} | {fmt(tsum)} | {tsum / tsingle:.2f} |")
+w(f"{rounds} rounds, each one process alone and then two at once, phri then PyTorch; "
+  "sample-steps per second, the two processes summed.")
 w("")
-w(f"phri with two processes over PyTorch with two: **{psum / tsum:.2f}×**.")
-targets.append(("2 phri ≥ 6× 2 PyTorch processes (whole machine)", f"{psum / tsum:.2f}×",
-                psum / tsum >= 6))
-targets.append(("2 concurrent phri bench ≥ 1.8× one", f"{psum / single:.2f}×",
-                psum / single >= 1.8))
+w("| round | phri alone | 2 phri | ratio | PyTorch alone | 2 PyTorch | ratio | 2 phri / 2 PyTorch |")
+w("|---:|---:|---:|---:|---:|---:|---:|---:|")
+p_ratio, t_ratio, machine = [], [], []
+for r in range(1, rounds + 1):
+    pa, pp = alone_and_pair("phri", r)
+    ta, tp = alone_and_pair("torch", r)
+    p_ratio.append(pp / pa)
+    t_ratio.append(tp / ta)
+    machine.append(pp / tp)
+    w(f"| {r} | {fmt(pa)} | {fmt(pp)} | {pp / pa:.2f} | {fmt(ta)} | {fmt(tp)} | {tp / ta:.2f} | "
+      f"{pp / tp:.2f}× |")
+w(f"| median | | | {median(p_ratio):.2f} | | | {median(t_ratio):.2f} | {median(machine):.2f}× |")
 w("")
-s1, s2 = load("serve_1.json"), load("serve_2.json")
-if s1 and s2:
+targets.append(("2 phri ≥ 6× 2 PyTorch processes (whole machine, median)",
+                f"{median(machine):.2f}×", median(machine) >= 6))
+targets.append(("2 concurrent phri bench ≥ 1.8× one (median)", f"{median(p_ratio):.2f}×",
+                median(p_ratio) >= 1.8))
+serve = [(load(f"serve_1_{r}.json"), load(f"serve_2_{r}.json")) for r in range(1, rounds + 1)]
+if all(s1 and s2 for s1, s2 in serve):
     w("### Sweep throughput of the server executor (phri serve --jobs 1 against --jobs 2)")
     w("")
     w("One sweep of 4 jobs (quick preset, 8 epochs, conditions +D+A+C and −D−A−C × seeds 0, "
       "1) on the default simulated dataset (11/3/3 trajectories per condition × 900 steps), "
-      "timed from the sweep's submission until all its jobs succeeded.")
+      f"timed from the sweep's submission until all its jobs succeeded; {rounds} rounds of "
+      "1 slot, then 2.")
     w("")
-    w("| executor slots | jobs | seconds | runs per hour | against 1 slot |")
-    w("|---:|---:|---:|---:|---:|")
-    for s in (s1, s2):
-        w(f"| {s['slots']} | {s['jobs']} | {s['seconds']:.1f} | {s['runs_per_hour']:.0f} | "
-          f"{s['runs_per_hour'] / s1['runs_per_hour']:.2f} |")
-    r = s2["runs_per_hour"] / s1["runs_per_hour"]
-    targets.append(("phri serve --jobs 2 ≥ 1.8× --jobs 1 (runs per hour)", f"{r:.2f}×", r >= 1.8))
+    w("| round | 1 slot: seconds | runs per hour | 2 slots: seconds | runs per hour | 2 slots / 1 |")
+    w("|---:|---:|---:|---:|---:|---:|")
+    ratios = []
+    for r, (s1, s2) in enumerate(serve, 1):
+        ratios.append(s2["runs_per_hour"] / s1["runs_per_hour"])
+        w(f"| {r} | {s1['seconds']:.1f} | {s1['runs_per_hour']:.0f} | {s2['seconds']:.1f} | "
+          f"{s2['runs_per_hour']:.0f} | {ratios[-1]:.2f} |")
+    w(f"| median | | | | | {median(ratios):.2f} |")
+    targets.append(("phri serve --jobs 2 ≥ 1.8× --jobs 1 (runs per hour, median)",
+                    f"{median(ratios):.2f}×", median(ratios) >= 1.8))
     w("")
 rss = {t: load(f"rss_{t}.json") for t in (400, 800)}
 w("### Memory of one paper-preset job against trajectory length")
