@@ -12,13 +12,13 @@ Fcn<T>::Fcn(Index in, Index hidden, Index out, Rng& rng)
     : l0_(in, hidden, rng),
       l3_(hidden, hidden, rng),
       l6_(hidden, out, rng),
-      n1_(hidden),
-      n4_(hidden) {}
+      n1_(LayerNorm<T>::with_relu(hidden)),
+      n4_(LayerNorm<T>::with_relu(hidden)) {}
 
 template <typename T>
 const Matrix<T>& Fcn<T>::forward(const Eigen::Ref<const Matrix<T>>& x) {
-  const Matrix<T>& h2 = r2_.forward(n1_.forward(l0_.forward(x)));
-  const Matrix<T>& h5 = r5_.forward(n4_.forward(l3_.forward(h2)));
+  const Matrix<T>& h2 = n1_.forward(l0_.forward(x));
+  const Matrix<T>& h5 = n4_.forward(l3_.forward(h2));
   return l6_.forward(h5);
 }
 
@@ -27,10 +27,8 @@ void Fcn<T>::backward_to_first(const Eigen::Ref<const Matrix<T>>& dy) {
   g_a_.resize(dy.rows(), hidden_dim());
   g_b_.resize(dy.rows(), hidden_dim());
   l6_.backward(dy, g_a_);
-  r5_.backward(g_a_, g_a_);
   n4_.backward(g_a_, g_a_);
   l3_.backward(g_a_, g_b_);  // a GEMM: its output must not alias its input
-  r2_.backward(g_b_, g_b_);
   n1_.backward(g_b_, g_b_);
 }
 

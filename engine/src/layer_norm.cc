@@ -18,6 +18,13 @@ LayerNorm<T>::LayerNorm(Index dim, double eps)
       bias_grad_(Vector<T>::Zero(dim)) {}
 
 template <typename T>
+LayerNorm<T> LayerNorm<T>::with_relu(Index dim) {
+  LayerNorm<T> norm(dim);
+  norm.relu_ = true;
+  return norm;
+}
+
+template <typename T>
 const Matrix<T>& LayerNorm<T>::forward(const Eigen::Ref<const Matrix<T>>& x) {
   eigen_assert(x.cols() == dim());
   const Index rows = x.rows(), n = dim();
@@ -32,7 +39,12 @@ const Matrix<T>& LayerNorm<T>::forward(const Eigen::Ref<const Matrix<T>>& x) {
     const T inv_std = T(1) / std::sqrt(xhat.squaredNorm() * inv_n + eps_);
     inv_std_[b] = inv_std;
     xhat *= inv_std;
-    y_.row(b).array() = xhat.array() * weight_.transpose().array() + bias_.transpose().array();
+    if (relu_) {
+      y_.row(b).array() =
+          (xhat.array() * weight_.transpose().array() + bias_.transpose().array()).max(T(0));
+    } else {
+      y_.row(b).array() = xhat.array() * weight_.transpose().array() + bias_.transpose().array();
+    }
   }
   return y_;
 }
@@ -43,8 +55,14 @@ void LayerNorm<T>::backward(const Eigen::Ref<const Matrix<T>>& dy, Eigen::Ref<Ma
   const Index rows = dy.rows(), n = dim();
   const T inv_n = T(1) / T(n);
   const auto w = weight_.transpose().array();
+  g_.resize(n);
   for (Index b = 0; b < rows; ++b) {
-    const auto g = dy.row(b).array();
+    if (relu_) {
+      g_.array() = (y_.row(b).array() > T(0)).select(dy.row(b).array(), T(0));
+    } else {
+      g_ = dy.row(b);
+    }
+    const auto g = g_.array();
     const auto xhat = xhat_.row(b).array();
     // Parameter gradients and both row means from dy before dx (which may alias dy) is written.
     weight_grad_.transpose().array() += g * xhat;

@@ -119,6 +119,46 @@ TEST(LayerNorm, FiniteDifferenceCheckCatchesADroppedTerm) {
   EXPECT_GT(max_relative_error(no_projection.data(), numeric), 1e-2);
 }
 
+// With the ReLU fused in: the output and gradient of LayerNorm, then ReLU, as two layers.
+TEST(LayerNorm, WithReluIsLayerNormThenRelu) {
+  Fixture f;
+  LayerNorm<double> fused = LayerNorm<double>::with_relu(7);
+  fused.weight() = f.norm.weight();
+  fused.bias() = f.norm.bias();
+  const MatrixD y = f.norm.forward(f.x);
+  const MatrixD relu = y.cwiseMax(0.0);
+  ASSERT_TRUE((y.array() < 0).any() && (y.array() > 0).any());
+  EXPECT_EQ(fused.forward(f.x), relu);
+  // The gradient at the ReLU's output, masked where y ≤ 0 (PyTorch's gradient at 0 is 0).
+  const MatrixD masked = (y.array() > 0).select(f.r, 0.0);
+  MatrixD expect(4, 7), dx(4, 7);
+  f.norm.backward(masked, expect);
+  fused.backward(f.r, dx);
+  EXPECT_EQ(dx, expect);
+  EXPECT_EQ(fused.weight_grad(), f.norm.weight_grad());
+  EXPECT_EQ(fused.bias_grad(), f.norm.bias_grad());
+  MatrixD in_place = f.r;
+  fused.zero_grad();
+  fused.backward(in_place, in_place);
+  EXPECT_EQ(in_place, expect);
+}
+
+TEST(LayerNorm, WithReluGradientsMatchFiniteDifferences) {
+  Fixture f;
+  LayerNorm<double> fused = LayerNorm<double>::with_relu(7);
+  fused.weight() = f.norm.weight();
+  fused.bias() = f.norm.bias();
+  fused.forward(f.x);
+  MatrixD dx(4, 7);
+  fused.backward(f.r, dx);
+  auto loss = [&] { return project(fused.forward(f.x), f.r); };
+  EXPECT_LT(gradient_error(f.x.data(), dx.data(), f.x.size(), loss), 1e-7);
+  std::vector<ParameterRef<double>> params;
+  fused.collect_parameters("n", params);
+  for (const auto& p : params)
+    EXPECT_LT(gradient_error(p.value, p.grad, p.size, loss), 1e-7) << p.name;
+}
+
 TEST(LayerNorm, FloatAgreesWithDouble) {
   Fixture f;
   LayerNorm<float> nf(7);

@@ -10,7 +10,6 @@
 #include "phri/layer_norm.h"
 #include "phri/linear.h"
 #include "phri/parameter.h"
-#include "phri/relu.h"
 #include "phri/rng.h"
 #include "phri/tensor.h"
 
@@ -58,9 +57,8 @@ class Fcn {
   void backward_to_first(const Eigen::Ref<const Matrix<T>>& dy);
 
   Linear<T> l0_, l3_, l6_;
-  LayerNorm<T> n1_, n4_;
-  Relu<T> r2_, r5_;
-  Matrix<T> g_a_, g_b_;  // [B, H] gradient scratch, reused layer by layer
+  LayerNorm<T> n1_, n4_;  // each with the ReLU after it (layers 2 and 5)
+  Matrix<T> g_a_, g_b_;   // [B, H] gradient scratch, reused layer by layer
 };
 
 }  // namespace phri

@@ -16,6 +16,10 @@ class LayerNorm {
  public:
   LayerNorm() = default;
   explicit LayerNorm(Index dim, double eps = 1e-5);
+  // LayerNorm followed by ReLU (the FCN's pairs), in the same passes: forward returns
+  // max(0, y), backward takes the gradient at that output (0 where y ≤ 0, as PyTorch's ReLU).
+  // The numbers are those of the two layers applied one after the other.
+  static LayerNorm with_relu(Index dim);
 
   Index dim() const { return weight_.size(); }
 
@@ -41,10 +45,12 @@ class LayerNorm {
 
  private:
   T eps_ = T(1e-5);
+  bool relu_ = false;
   Vector<T> weight_, bias_, weight_grad_, bias_grad_;
   Matrix<T> y_;        // [B, dim]
   Matrix<T> xhat_;     // [B, dim] normalized input
   Vector<T> inv_std_;  // [B]
+  RowVector<T> g_;     // [dim] one row's gradient at y, after the ReLU's mask
 };
 
 }  // namespace phri
