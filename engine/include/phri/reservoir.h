@@ -27,7 +27,7 @@ struct SparseEntry {
 // State of B trajectories, neuron-major: neuron j's values for the whole batch are row j of an
 // [N, stride] plane (stride = B rounded up to kLanes), real and imaginary parts in separate
 // planes, so that an update runs over the batch in whole vectors. Lanes past B are padding:
-// they evolve like trajectories with zero input and never leave the state.
+// updated like the others (lanes never mix) and never read out.
 struct ReservoirState {
   static constexpr Index kLanes = 16;
 
