@@ -56,6 +56,10 @@ void send_uncompressed(httplib::Response& res) {
   res.headers.erase("Content-Type");
   res.set_content_provider(body->size(), type,
                            [body](size_t offset, size_t length, httplib::DataSink& sink) {
+                             // Bytes beyond the body end the answer instead of being read.
+                             if (offset > body->size() || length > body->size() - offset) {
+                               return false;
+                             }
                              return sink.write(body->data() + offset, length);
                            });
 }
@@ -343,8 +347,10 @@ void Api::install(httplib::Server& server) {
   server.set_error_handler(
       httplib::Server::HandlerWithResponse([](const httplib::Request&, httplib::Response& res) {
         // Answers written by a route keep their body; httplib's own (a body over the limit, an
-        // unreadable request) get the API's error shape.
-        if (!res.body.empty() || res.content_provider_) {
+        // unreadable request) get the API's error shape. A 416 for a range beyond the file
+        // (apply_range_status) stays bodiless: httplib would cut an added body by the very
+        // ranges that were refused.
+        if (!res.body.empty() || res.content_provider_ || res.has_header("Content-Range")) {
           return httplib::Server::HandlerResponse::Unhandled;
         }
         write_error(res, error_for_status(res.status));

@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -144,11 +145,19 @@ class ServerProcess {
     return wait_exit(timeout_s);
   }
 
+  // Ends the server. One that had already ended by itself (a crash, a sanitizer's report) gets
+  // its log printed, so that the test's failure shows why.
   void kill9() {
     if (pid_ <= 0) return;
-    ::kill(pid_, SIGKILL);
     int status = 0;
-    ::waitpid(pid_, &status, 0);
+    if (::waitpid(pid_, &status, WNOHANG) == pid_) {
+      std::cerr << "the server (pid " << pid_ << ") had ended by itself, status " << status
+                << "; its log:\n"
+                << log() << std::endl;
+    } else {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, &status, 0);
+    }
     pid_ = -1;
   }
 

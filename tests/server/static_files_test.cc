@@ -197,8 +197,16 @@ TEST_F(StaticFilesTest, LargeBodiesAreNotCompressed) {
     RawReply bad = raw_get(server_->port(), "/vendor/big.js", "Range: " + range + "\r\n");
     EXPECT_EQ(bad.status, 416) << range << bad.head;
     if (range != "bytes=9-4") {  // httplib refuses that one itself
-      EXPECT_NE(bad.head.find("Content-Range: bytes */" + std::to_string(size)), std::string::npos);
+      // One Content-Range, no body: nothing of the refused range is sent.
+      const std::string unsatisfied = "Content-Range: bytes */" + std::to_string(size);
+      EXPECT_NE(bad.head.find(unsatisfied), std::string::npos) << bad.head;
+      EXPECT_EQ(bad.head.find("Content-Range:"), bad.head.find(unsatisfied)) << bad.head;
+      EXPECT_EQ(bad.head.find("Content-Range:", bad.head.find(unsatisfied) + 1), std::string::npos)
+          << bad.head;
+      EXPECT_NE(bad.head.find("Content-Length: 0\r\n"), std::string::npos) << bad.head;
+      EXPECT_TRUE(bad.body.empty());
     }
+    ASSERT_EQ(server_->get("/index.html").status, 200) << "the server stopped after " << range;
   }
 
   // API answers, small and large, go out uncompressed too.
@@ -219,6 +227,12 @@ TEST_F(StaticFilesTest, LargeBodiesAreNotCompressed) {
   }
   EXPECT_GT(server_->get("/api/v1/datasets/" + id + "/trajectories/0.csv").body.size(),
             size_t{500} << 10);
+  // An API body refuses a range beyond its end the same way.
+  RawReply beyond = raw_get(server_->port(), "/api/v1/datasets/" + id + "/trajectories/0.csv",
+                            "Range: bytes=0-999999999\r\n");
+  EXPECT_EQ(beyond.status, 416) << beyond.head;
+  EXPECT_NE(beyond.head.find("Content-Length: 0\r\n"), std::string::npos) << beyond.head;
+  EXPECT_EQ(server_->get("/api/v1/health").status, 200);
 }
 
 TEST_F(StaticFilesTest, SecurityHeadersOnEveryAnswer) {
