@@ -312,18 +312,17 @@ if all(s1 and s2 for s1, s2 in serve):
 rss = {t: load(f"rss_{t}.json") for t in (400, 800)}
 w("### Memory of one paper-preset job against trajectory length")
 w("")
-w("| T (steps per trajectory) | peak RSS MB | resident before training MB | the data MB | peak − resident before MB |")
+w("| T (steps per trajectory) | peak RSS MB | resident before training MB | staged data on disk MB | peak − resident before MB |")
 w("|---:|---:|---:|---:|---:|")
 
 
-def data_mb(r):
-    # 44 trajectories × T × (60 + 3) values: the dataset in double and the trainer's
-    # normalized float32 copy.
-    return r["batch"] * r["trajectory_steps"] * 63 * (8 + 4) / 2**20
+def staged_mb(r):
+    # 44 trajectories × T × (60 + 3) normalized float32 values, in the job's scratch file.
+    return r["batch"] * r["trajectory_steps"] * 63 * 4 / 2**20
 
 
 for t, r in rss.items():
-    w(f"| {t} | {r['peak_rss_mb']:.1f} | {r['data_rss_mb']:.1f} | {data_mb(r):.1f} | "
+    w(f"| {t} | {r['peak_rss_mb']:.1f} | {r['data_rss_mb']:.1f} | {staged_mb(r):.1f} | "
       f"{r['peak_rss_mb'] - r['data_rss_mb']:.1f} |")
 a, b = rss[400], rss[800]
 change = b["peak_rss_mb"] / a["peak_rss_mb"] - 1
@@ -331,12 +330,13 @@ own = (b["peak_rss_mb"] - b["data_rss_mb"]) / (a["peak_rss_mb"] - a["data_rss_mb
 w("")
 w(f"Doubling T changes peak RSS by {100 * change:+.1f}% "
   f"({b['peak_rss_mb'] - a['peak_rss_mb']:+.1f} MB), and what train() adds on top of the "
-  f"resident size before it by {100 * own:+.1f}%. Everything that grows is the data, held in "
-  f"memory ({data_mb(b) - data_mb(a):+.1f} MB); the training state (model, optimizer, step "
-  "buffers) does not depend on T, since gradients never flow through time and no activations "
-  "are kept per step. Most of the peak comes from building the model before the first step "
-  "(the reservoirs' spectral radius by dense eigenvalue solves over N × N complex doubles, "
-  "16 MB at N = 1000).")
+  f"resident size before it by {100 * own:+.1f}%. The data is staged once, normalized, in a "
+  f"scratch file ({staged_mb(b) - staged_mb(a):+.1f} MB more on disk at 2T) and read "
+  "64 steps at a time; the training state (model, optimizer, step buffers) does not depend "
+  "on T, since gradients never flow through time and no activations are kept per step. Most "
+  "of the peak comes from building the model before the first step (the reservoirs' "
+  "spectral radius by dense eigenvalue solves over N × N complex doubles, 16 MB at "
+  "N = 1000).")
 targets.append(("peak RSS: doubling T changes it by < 5%", f"{100 * change:+.1f}%",
                 abs(change) < 0.05))
 targets.append(("what train() adds to RSS does not grow with T (≤ +5% at 2T)",

@@ -12,6 +12,11 @@ namespace {
 
 namespace fs = std::filesystem;
 
+Status unreadable(int64_t id, const Status& why) {
+  return Status::Internal("dataset " + std::to_string(id) +
+                          " cannot be read from the data folder: " + why.message());
+}
+
 }  // namespace
 
 DatasetRecord describe_dataset(const Dataset& dataset) {
@@ -96,30 +101,48 @@ Result<DatasetRecord> DatasetLibrary::add_folder(const std::string& folder, cons
 }
 
 Result<std::shared_ptr<const Dataset>> DatasetLibrary::load(int64_t id) {
-  {
-    std::lock_guard<std::mutex> lock(mu_);
-    for (auto it = cache_.begin(); it != cache_.end(); ++it) {
-      if (it->first == id) {
-        cache_.splice(cache_.begin(), cache_, it);
-        return cache_.front().second;
-      }
-    }
-  }
+  if (auto hit = find_cached(cache_, id)) return hit;
   Result<DatasetRecord> row = store_.dataset(id);
   if (!row.ok()) return row.status();
   Result<Dataset> read = read_dataset(folder(id));
-  if (!read.ok()) {
-    return Status::Internal("dataset " + std::to_string(id) +
-                            " cannot be read from the data folder: " + read.status().message());
-  }
-  auto shared = std::make_shared<const Dataset>(std::move(*read));
+  if (!read.ok()) return unreadable(id, read.status());
+  return keep_cached(cache_, id, std::make_shared<const Dataset>(std::move(*read)));
+}
+
+Result<std::shared_ptr<const JobData>> DatasetLibrary::load_job_data(int64_t id) {
+  if (auto hit = find_cached(staged_, id)) return hit;
+  Result<DatasetRecord> row = store_.dataset(id);
+  if (!row.ok()) return row.status();
+  const std::string scratch = (fs::path(data_dir_) / "tmp").string();
+  Status s = make_dirs(scratch);
+  if (!s.ok()) return s;
+  Result<JobData> staged = stage_dataset_folder(folder(id), scratch);
+  if (!staged.ok()) return unreadable(id, staged.status());
+  return keep_cached(staged_, id, std::make_shared<const JobData>(std::move(*staged)));
+}
+
+template <typename T>
+std::shared_ptr<const T> DatasetLibrary::find_cached(Cache<T>& cache, int64_t id) {
   std::lock_guard<std::mutex> lock(mu_);
-  for (const auto& [cached_id, cached] : cache_) {
+  for (auto it = cache.begin(); it != cache.end(); ++it) {
+    if (it->first == id) {
+      cache.splice(cache.begin(), cache, it);
+      return cache.front().second;
+    }
+  }
+  return nullptr;
+}
+
+template <typename T>
+std::shared_ptr<const T> DatasetLibrary::keep_cached(Cache<T>& cache, int64_t id,
+                                                     std::shared_ptr<const T> value) {
+  std::lock_guard<std::mutex> lock(mu_);
+  for (const auto& [cached_id, cached] : cache) {
     if (cached_id == id) return cached;  // loaded meanwhile by another thread
   }
-  cache_.emplace_front(id, shared);
-  if (cache_.size() > kCached) cache_.pop_back();
-  return shared;
+  cache.emplace_front(id, std::move(value));
+  if (cache.size() > kCached) cache.pop_back();
+  return cache.front().second;
 }
 
 }  // namespace phri::server

@@ -12,6 +12,7 @@
 #include <utility>
 
 #include "phri/dataset.h"
+#include "phri/job_data.h"
 #include "store.h"
 
 namespace phri::server {
@@ -30,6 +31,9 @@ class DatasetLibrary {
                                    const nlohmann::json& params);
   // The dataset, read once from its folder. NotFound (field "id") for an unknown id.
   Result<std::shared_ptr<const Dataset>> load(int64_t id);
+  // The dataset staged for jobs (in <data>/tmp, one trajectory in memory at a time), once for
+  // all the jobs that train on it while it is among the last used. NotFound as load.
+  Result<std::shared_ptr<const JobData>> load_job_data(int64_t id);
 
   std::string folder(int64_t id) const;
   // A fresh, not yet existing path under <data>/tmp for partial work.
@@ -41,12 +45,22 @@ class DatasetLibrary {
   Result<DatasetRecord> insert(const std::string& staged, const Dataset& dataset,
                                const std::string& source, const nlohmann::json& params);
 
+  template <typename T>
+  using Cache = std::list<std::pair<int64_t, std::shared_ptr<const T>>>;  // most recent first
+  // The cached value of id, moved to the front; nullptr when there is none.
+  template <typename T>
+  std::shared_ptr<const T> find_cached(Cache<T>& cache, int64_t id);
+  // Caches value for id, unless another thread did meanwhile: returns the value kept.
+  template <typename T>
+  std::shared_ptr<const T> keep_cached(Cache<T>& cache, int64_t id, std::shared_ptr<const T> value);
+
   static constexpr size_t kCached = 4;
   Store& store_;
   const std::string data_dir_;
   std::mutex mu_;
   uint64_t temp_counter_ = 0;
-  std::list<std::pair<int64_t, std::shared_ptr<const Dataset>>> cache_;  // most recent first
+  Cache<Dataset> cache_;
+  Cache<JobData> staged_;
 };
 
 // A dataset's row fields from the dataset itself (counts per split, dimensions).

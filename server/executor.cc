@@ -143,7 +143,7 @@ void Executor::run(const JobRecord& job, const std::shared_ptr<Running>& running
                       (job.attempts > 1 ? ", resuming" : "") + ")");
   Result<TrainOutcome> outcome = Status::Internal("not run");
   try {
-    Result<std::shared_ptr<const Dataset>> dataset = datasets_.load(job.dataset_id);
+    Result<std::shared_ptr<const JobData>> dataset = datasets_.load_job_data(job.dataset_id);
     Result<TrainConfig> config = job_config(job.config);
     Result<Flags> flags = parse_flags(job.condition);
     if (!dataset.ok()) {

@@ -16,10 +16,10 @@ Result<TrainConfig> job_config(const nlohmann::json& sweep_config) {
   return config;
 }
 
-double epoch_sample_steps(const Dataset& dataset) {
+double epoch_sample_steps(const JobData& data) {
   double n = 0;
-  for (const Trajectory& t : dataset.trajectories) {
-    if (t.split == "train" && t.obs.rows() > 1) n += static_cast<double>(t.obs.rows() - 1);
+  for (const TrajectoryInfo& t : data.trajectories()) {
+    if (t.split == "train" && t.steps > 1) n += static_cast<double>(t.steps - 1);
   }
   return n;
 }

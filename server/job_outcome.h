@@ -18,7 +18,7 @@ namespace phri::server {
 Result<TrainConfig> job_config(const nlohmann::json& sweep_config);
 
 // Σ (T − 1) over the training trajectories: the sample-steps of one epoch.
-double epoch_sample_steps(const Dataset& dataset);
+double epoch_sample_steps(const JobData& data);
 
 // Moves the checkpoint written at "<checkpoint_path>.partial" into place (when there is one)
 // and returns its digest, the ETag.

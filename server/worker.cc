@@ -13,7 +13,7 @@
 #include "file_io.h"
 #include "http.h"
 #include "job_outcome.h"
-#include "phri/dataset.h"
+#include "phri/job_data.h"
 #include "phri/trainer.h"
 #include "worker_protocol.h"
 
@@ -116,7 +116,7 @@ class Worker {
               << job["condition"].get<std::string>() << ", seed " << job["seed"] << ") on "
               << host() << "\n";
 
-    Result<Dataset> dataset = fetch_dataset(work);
+    Result<JobData> dataset = fetch_dataset(work);
     if (!dataset.ok()) return dataset.status();
     const std::string state_dir = (fs::path(work) / "state").string();
     Status s = fetch_state(state_dir);
@@ -145,14 +145,15 @@ class Worker {
     return name;
   }
 
-  Result<Dataset> fetch_dataset(const std::string& work) {
+  // The job's dataset, unpacked into work and staged there one trajectory at a time.
+  Result<JobData> fetch_dataset(const std::string& work) {
     Result<Answer> tar = session_.call("GET", "/dataset");
     if (!tar.ok()) return tar.status();
     if (tar->status != 200) return refusal("fetching the dataset", *tar);
     Result<std::string> folder =
         unpack_dataset_archive(tar->body, (fs::path(work) / "dataset").string());
     if (!folder.ok()) return folder.status();
-    return read_dataset(*folder);
+    return stage_dataset_folder(*folder, work);
   }
 
   Status fetch_state(const std::string& state_dir) {
@@ -183,7 +184,7 @@ class Worker {
     if (says_cancel(*a)) stop("the job was cancelled");
   }
 
-  Result<TrainOutcome> train_reporting(const Dataset& dataset, const TrainConfig& config,
+  Result<TrainOutcome> train_reporting(const JobData& dataset, const TrainConfig& config,
                                        const Flags& flags, uint64_t seed,
                                        const std::string& state_dir,
                                        const std::string& checkpoint) {

@@ -3,45 +3,6 @@
 #include <algorithm>
 
 namespace phri {
-namespace {
-
-MatrixF zscore(const MatrixD& raw, const VectorD& mean, const VectorD& std) {
-  MatrixF out(raw.rows(), raw.cols());
-  for (Index t = 0; t < raw.rows(); ++t) {
-    for (Index k = 0; k < raw.cols(); ++k) {
-      out(t, k) = static_cast<float>((raw(t, k) - mean[k]) / std[k]);
-    }
-  }
-  return out;
-}
-
-void gather_rows(const std::vector<MatrixF>& source, const std::vector<int>& rows, int t,
-                 MatrixF& out) {
-  for (size_t b = 0; b < rows.size(); ++b) {
-    const MatrixF& m = source[rows[b]];
-    if (t < m.rows()) {
-      out.row(b) = m.row(t);
-    } else {
-      out.row(b).setZero();
-    }
-  }
-}
-
-}  // namespace
-
-NormalizedData normalize(const Dataset& dataset) {
-  const Normalization& n = dataset.normalization;
-  NormalizedData out;
-  out.obs_dim = dataset.obs_dim;
-  out.act_dim = dataset.act_dim;
-  out.obs.reserve(dataset.trajectories.size());
-  out.act.reserve(dataset.trajectories.size());
-  for (const Trajectory& traj : dataset.trajectories) {
-    out.obs.push_back(zscore(traj.obs, n.obs_mean, n.obs_std));
-    out.act.push_back(zscore(traj.act, n.act_mean, n.act_std));
-  }
-  return out;
-}
 
 void shuffle_indices(std::vector<int>& indices, Rng& rng) {
   for (size_t i = indices.size(); i > 1; --i) {
@@ -58,15 +19,17 @@ std::vector<std::pair<int, int>> cut_batches(int count, int batch_size) {
   return out;
 }
 
-void Batch::assign(const NormalizedData& data, const int* indices, int count) {
+void Batch::assign(const JobData& data, const int* indices, int count) {
   data_ = &data;
   rows_.assign(indices, indices + count);
   lengths_.resize(count);
   steps_ = 0;
   for (int b = 0; b < count; ++b) {
-    lengths_[b] = static_cast<int>(data.obs[rows_[b]].rows());
+    lengths_[b] = data.trajectories()[rows_[b]].steps;
     steps_ = std::max(steps_, lengths_[b] - 1);
   }
+  window_.resize(static_cast<size_t>(count) * kWindow * data.step_width());
+  window_valid_ = false;
 }
 
 int Batch::active_count(int t) const {
@@ -75,12 +38,41 @@ int Batch::active_count(int t) const {
   return n;
 }
 
-void Batch::observations(int t, MatrixF& out) const {
-  gather_rows(data_->obs, rows_, t, out);
+Status Batch::fill(int first) {
+  const size_t per_row = static_cast<size_t>(kWindow) * data_->step_width();
+  for (int b = 0; b < size(); ++b) {
+    const int count = std::min(kWindow, lengths_[b] - first);
+    if (count <= 0) continue;
+    Status s = data_->read(rows_[b], first, count, window_.data() + b * per_row);
+    if (!s.ok()) return s;
+  }
+  window_first_ = first;
+  window_valid_ = true;
+  return Status::Ok();
 }
 
-void Batch::actions(int t, MatrixF& out) const {
-  gather_rows(data_->act, rows_, t, out);
+const float* Batch::step_of(int b, int t) const {
+  if (t >= lengths_[b]) return nullptr;
+  const size_t step = static_cast<size_t>(b) * kWindow + static_cast<size_t>(t - window_first_);
+  return window_.data() + step * data_->step_width();
+}
+
+Status Batch::read_step(int t, MatrixF& obs, MatrixF& obs_next, MatrixF& act) {
+  if (!window_valid_ || t < window_first_ || t + 1 >= window_first_ + kWindow) {
+    Status s = fill(t);
+    if (!s.ok()) return s;
+  }
+  const int o = data_->obs_dim(), a = data_->act_dim();
+  for (int b = 0; b < size(); ++b) {
+    const float* now = step_of(b, t);
+    const float* next = step_of(b, t + 1);
+    for (int k = 0; k < o; ++k) {
+      obs(b, k) = now != nullptr ? now[k] : 0.0f;
+      obs_next(b, k) = next != nullptr ? next[k] : 0.0f;
+    }
+    for (int k = 0; k < a; ++k) act(b, k) = now != nullptr ? now[o + k] : 0.0f;
+  }
+  return Status::Ok();
 }
 
 void Batch::weights(int t, VectorF& w) const {

@@ -15,7 +15,7 @@
 #include <ctime>
 #include <vector>
 
-#include "phri/dataset.h"
+#include "phri/job_data.h"
 #include "phri/phri_model.h"
 #include "phri/reservoir.h"
 #include "phri/rng.h"
@@ -42,25 +42,30 @@ double process_cpu_seconds() {
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
-// One batch of random trajectories: standard normal observations and actions.
-Dataset random_dataset(int batch, int steps, uint64_t seed) {
-  Dataset d;
-  d.name = "bench";
-  d.obs_dim = kObsDim;
-  d.act_dim = kActDim;
+// One batch of random trajectories, staged as a job's data one trajectory at a time: standard
+// normal observations and actions, so the normalization is the identity.
+Result<JobData> random_job_data(int batch, int steps, uint64_t seed) {
+  Result<std::string> scratch = temp_folder();
+  if (!scratch.ok()) return scratch.status();
+  Normalization identity;
+  identity.obs_mean = VectorD::Zero(kObsDim);
+  identity.obs_std = VectorD::Ones(kObsDim);
+  identity.act_mean = VectorD::Zero(kActDim);
+  identity.act_std = VectorD::Ones(kActDim);
+  Result<JobDataWriter> w = JobDataWriter::create(*scratch, kObsDim, kActDim, identity);
+  if (!w.ok()) return w.status();
   Rng rng(seed);
+  Trajectory t;
+  t.split = "train";
   for (int i = 0; i < batch; ++i) {
-    Trajectory t;
-    t.file = "traj_" + std::to_string(i) + ".csv";
-    t.split = "train";
     t.obs = MatrixD(steps, kObsDim);
     t.act = MatrixD(steps, kActDim);
     for (Index k = 0; k < t.obs.size(); ++k) t.obs.data()[k] = rng.normal();
     for (Index k = 0; k < t.act.size(); ++k) t.act.data()[k] = rng.normal();
-    d.trajectories.push_back(std::move(t));
+    Status s = w->add(static_cast<size_t>(i), t);
+    if (!s.ok()) return s;
   }
-  d.normalization = *compute_normalization(d);
-  return d;
+  return w->finish();
 }
 
 // Aggregate rate of `threads` independent GEMMs [B, N]·[N, H] running at once.
@@ -157,7 +162,8 @@ Result<BenchResult> run_bench(const BenchOptions& options) {
   if (!preset.ok()) return preset.status();
   TrainConfig config = *preset;
   config.epochs = 100000;  // stopped by time, not by epochs
-  const Dataset data = random_dataset(config.batch, options.steps, options.seed);
+  const Result<JobData> data = random_job_data(config.batch, options.steps, options.seed);
+  if (!data.ok()) return data.status();
   const double data_rss_mb = current_rss_mb();
 
   std::atomic<bool> stop{false};
@@ -180,7 +186,7 @@ Result<BenchResult> run_bench(const BenchOptions& options) {
       if (elapsed >= options.seconds) stop = true;
     }
   };
-  Result<TrainOutcome> run = train(data, config, options.flags, options.seed, hooks);
+  Result<TrainOutcome> run = train(*data, config, options.flags, options.seed, hooks);
   if (!run.ok() && run.status().code() != Status::Code::kCancelled) return run.status();
   if (measured == 0) return Status::Internal("the benchmark took no timed step");
 

@@ -11,6 +11,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
@@ -378,45 +379,49 @@ std::string trajectory_csv(const Trajectory& trajectory) {
   return out;
 }
 
-Result<Normalization> compute_normalization(const Dataset& dataset) {
-  const std::vector<int> train = split_indices(dataset, "train");
-  if (train.empty()) return Status::InvalidArgument("dataset has no training trajectory");
-  auto stats = [&](auto get, int dim, VectorD* mean, VectorD* std) {
-    mean->setZero(dim);
-    std->setZero(dim);
-    double count = 0;
-    for (int i : train) {
-      *mean += get(dataset.trajectories[i]).colwise().sum().transpose();
-      count += static_cast<double>(get(dataset.trajectories[i]).rows());
-    }
-    *mean /= count;
-    for (int i : train) {  // second pass: sum of squared deviations, for accuracy
-      *std += (get(dataset.trajectories[i]).rowwise() - mean->transpose())
-                  .array()
-                  .square()
-                  .colwise()
-                  .sum()
-                  .matrix()
-                  .transpose();
-    }
-    for (int k = 0; k < dim; ++k) {
-      // Scalar sqrt: Eigen's AVX-512 packet sqrt trips GCC 12's -Wmaybe-uninitialized.
-      const double sd = std::sqrt((*std)[k] / count);
-      (*std)[k] = sd >= 1e-12 ? sd : 1.0;
-    }
-  };
+namespace {
+
+// Hands each training trajectory, in dataset order, to a callback.
+using TrainVisitor = std::function<Status(const std::function<void(const Trajectory&)>&)>;
+
+// Z-score statistics from two visits of the training trajectories: the column sums, then the
+// sums of squared deviations from the mean (for accuracy).
+Result<Normalization> normalization_of(int obs_dim, int act_dim, const TrainVisitor& visit) {
   Normalization n;
-  stats([](const Trajectory& t) -> const MatrixD& { return t.obs; }, dataset.obs_dim, &n.obs_mean,
-        &n.obs_std);
-  stats([](const Trajectory& t) -> const MatrixD& { return t.act; }, dataset.act_dim, &n.act_mean,
-        &n.act_std);
+  n.obs_mean.setZero(obs_dim);
+  n.obs_std.setZero(obs_dim);
+  n.act_mean.setZero(act_dim);
+  n.act_std.setZero(act_dim);
+  double count = 0;
+  Status s = visit([&](const Trajectory& t) {
+    n.obs_mean += t.obs.colwise().sum().transpose();
+    n.act_mean += t.act.colwise().sum().transpose();
+    count += static_cast<double>(t.obs.rows());
+  });
+  if (!s.ok()) return s;
+  if (count == 0) return Status::InvalidArgument("dataset has no training trajectory");
+  n.obs_mean /= count;
+  n.act_mean /= count;
+  auto deviations = [](const MatrixD& x, const VectorD& mean) -> VectorD {
+    return (x.rowwise() - mean.transpose()).array().square().colwise().sum().matrix().transpose();
+  };
+  s = visit([&](const Trajectory& t) {
+    n.obs_std += deviations(t.obs, n.obs_mean);
+    n.act_std += deviations(t.act, n.act_mean);
+  });
+  if (!s.ok()) return s;
+  for (VectorD* sd : {&n.obs_std, &n.act_std}) {
+    for (Index k = 0; k < sd->size(); ++k) {
+      // Scalar sqrt: Eigen's AVX-512 packet sqrt trips GCC 12's -Wmaybe-uninitialized.
+      const double v = std::sqrt((*sd)[k] / count);
+      (*sd)[k] = v >= 1e-12 ? v : 1.0;
+    }
+  }
   return n;
 }
 
-Result<Dataset> read_dataset(const std::string& dir) {
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) return Status::NotFound(dir + ": not a directory");
-  const fs::path root(dir);
+// The manifest's fields and every trajectory's entry (values left empty).
+Status read_manifest(const fs::path& root, Dataset* out, bool* has_normalization) {
   auto text = read_text(root / kManifest, kManifest);
   if (!text.ok()) return text.status();
 
@@ -436,7 +441,7 @@ Result<Dataset> read_dataset(const std::string& dir) {
     return s;
   }
 
-  Dataset ds;
+  Dataset& ds = *out;
   if (!m.contains("name") || !m["name"].is_string()) {
     return Status::InvalidArgument(std::string(kManifest) + ": name must be a string");
   }
@@ -469,25 +474,80 @@ Result<Dataset> read_dataset(const std::string& dir) {
     return Status::InvalidArgument(std::string(kManifest) +
                                    ": no trajectory has split \"train\" (at least one is needed)");
   }
-  const bool has_normalization = m.contains("normalization");
-  if (has_normalization) {
+  *has_normalization = m.contains("normalization");
+  if (*has_normalization) {
     auto n = parse_normalization(m["normalization"], ds.obs_dim, ds.act_dim);
     if (!n.ok()) return n.status();
     ds.normalization = std::move(*n);
   }
+  return Status::Ok();
+}
 
+// The values of one trajectory listed in the manifest, from its CSV file.
+Status read_values(const fs::path& root, const Dataset& ds, Trajectory* t) {
+  auto csv = read_text(root / t->file, t->file);
+  if (!csv.ok()) {
+    if (csv.status().code() != Status::Code::kNotFound) return csv.status();
+    return Status::NotFound(t->file + ": file listed in manifest.json not found");
+  }
+  return parse_csv(*csv, ds.obs_dim, ds.act_dim, t);
+}
+
+}  // namespace
+
+Result<Normalization> compute_normalization(const Dataset& dataset) {
+  const std::vector<int> train = split_indices(dataset, "train");
+  if (train.empty()) return Status::InvalidArgument("dataset has no training trajectory");
+  return normalization_of(dataset.obs_dim, dataset.act_dim,
+                          [&](const std::function<void(const Trajectory&)>& f) {
+                            for (int i : train) f(dataset.trajectories[i]);
+                            return Status::Ok();
+                          });
+}
+
+Result<Dataset> read_dataset(const std::string& dir) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return Status::NotFound(dir + ": not a directory");
+  const fs::path root(dir);
+  Dataset ds;
+  bool has_normalization = false;
+  if (Status s = read_manifest(root, &ds, &has_normalization); !s.ok()) return s;
   for (Trajectory& t : ds.trajectories) {
-    auto csv = read_text(root / t.file, t.file);
-    if (!csv.ok()) {
-      if (csv.status().code() != Status::Code::kNotFound) return csv.status();
-      return Status::NotFound(t.file + ": file listed in manifest.json not found");
-    }
-    if (Status s = parse_csv(*csv, ds.obs_dim, ds.act_dim, &t); !s.ok()) return s;
+    if (Status s = read_values(root, ds, &t); !s.ok()) return s;
   }
   if (!has_normalization) {
     auto n = compute_normalization(ds);
     if (!n.ok()) return n.status();
     ds.normalization = std::move(*n);
+  }
+  return ds;
+}
+
+Result<Dataset> read_dataset_streamed(const std::string& dir, const TrajectorySink& sink) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return Status::NotFound(dir + ": not a directory");
+  const fs::path root(dir);
+  Dataset ds;
+  bool has_normalization = false;
+  if (Status s = read_manifest(root, &ds, &has_normalization); !s.ok()) return s;
+  if (!has_normalization) {
+    const std::vector<int> train = split_indices(ds, "train");
+    auto n = normalization_of(ds.obs_dim, ds.act_dim,
+                              [&](const std::function<void(const Trajectory&)>& f) {
+                                for (int i : train) {
+                                  Trajectory t = ds.trajectories[i];
+                                  if (Status s = read_values(root, ds, &t); !s.ok()) return s;
+                                  f(t);
+                                }
+                                return Status::Ok();
+                              });
+    if (!n.ok()) return n.status();
+    ds.normalization = std::move(*n);
+  }
+  for (size_t i = 0; i < ds.trajectories.size(); ++i) {
+    Trajectory t = ds.trajectories[i];
+    if (Status s = read_values(root, ds, &t); !s.ok()) return s;
+    if (Status s = sink(ds, i, t); !s.ok()) return s;
   }
   return ds;
 }

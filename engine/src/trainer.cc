@@ -35,62 +35,12 @@ std::string at_step(int epoch, long step) {
   return "epoch " + std::to_string(epoch) + ", step " + std::to_string(step);
 }
 
-// FNV-1a over the data a job depends on: a resume state only continues the same job.
-uint64_t dataset_fingerprint(const Dataset& d) {
-  uint64_t h = 1469598103934665603ULL;
-  auto mix = [&h](const void* data, size_t size) {
-    const unsigned char* p = static_cast<const unsigned char*>(data);
-    for (size_t i = 0; i < size; ++i) h = (h ^ p[i]) * 1099511628211ULL;
-  };
-  for (const Trajectory& t : d.trajectories) {
-    mix(t.split.data(), t.split.size());
-    mix(t.obs.data(), sizeof(double) * t.obs.size());
-    mix(t.act.data(), sizeof(double) * t.act.size());
-  }
-  const Normalization& n = d.normalization;
-  for (const VectorD* v : {&n.obs_mean, &n.obs_std, &n.act_mean, &n.act_std}) {
-    mix(v->data(), sizeof(double) * v->size());
-  }
-  return h;
-}
-
-Status check_vector(const VectorD& v, int size, bool positive, const char* name) {
-  if (v.size() != size) {
-    return Status::InvalidArgument(std::string("normalization ") + name + " has " +
-                                   std::to_string(v.size()) + " values, expected " +
-                                   std::to_string(size));
-  }
-  for (Index i = 0; i < v.size(); ++i) {
-    if (!std::isfinite(v[i]) || (positive && !(v[i] > 0))) {
-      return Status::InvalidArgument(std::string("normalization ") + name + " has a bad value");
-    }
-  }
-  return Status::Ok();
-}
-
-Status check_job(const Dataset& d, const TrainConfig& config) {
+Status check_job(const JobData& d, const TrainConfig& config) {
   Status s = validate_config(config);
   if (!s.ok()) return s;
-  if (d.obs_dim < 1 || d.act_dim < 1) {
-    return Status::InvalidArgument("dataset needs obs_dim >= 1 and act_dim >= 1");
-  }
-  for (size_t i = 0; i < d.trajectories.size(); ++i) {
-    const Trajectory& t = d.trajectories[i];
-    if (t.obs.cols() != d.obs_dim || t.act.cols() != d.act_dim || t.obs.rows() != t.act.rows()) {
-      return Status::InvalidArgument("trajectory " + std::to_string(i) +
-                                     " does not have the dataset's shape");
-    }
-  }
-  const Normalization& n = d.normalization;
-  for (Status c : {check_vector(n.obs_mean, d.obs_dim, false, "obs_mean"),
-                   check_vector(n.obs_std, d.obs_dim, true, "obs_std"),
-                   check_vector(n.act_mean, d.act_dim, false, "act_mean"),
-                   check_vector(n.act_std, d.act_dim, true, "act_std")}) {
-    if (!c.ok()) return c;
-  }
   long train_steps = 0;
   for (int i : split_indices(d, "train")) {
-    train_steps += std::max<long>(0, d.trajectories[i].obs.rows() - 1);
+    train_steps += std::max(0, d.trajectories()[i].steps - 1);
   }
   if (train_steps == 0) {
     return Status::InvalidArgument("the dataset has no training trajectory of 2 or more steps");
@@ -132,18 +82,16 @@ double squared_error(const Eigen::Ref<const MatrixF>& pred, const MatrixF& targe
 // One job: the model, its optimizers and every buffer of the step loop.
 class TrainingJob {
  public:
-  TrainingJob(const Dataset& dataset, const TrainConfig& config, const Flags& flags, uint64_t seed,
+  TrainingJob(const JobData& data, const TrainConfig& config, const Flags& flags, uint64_t seed,
               const TrainHooks& hooks)
-      : dataset_(dataset),
+      : data_(data),
         config_(config),
         flags_(flags),
         seed_(seed),
         hooks_(hooks),
-        data_(normalize(dataset)),
         shuffle_rng_(Rng(seed).split(kShuffleStream)),
         noise_rng_(Rng(seed).split(kNoiseStream)),
-        model_(
-            job_model<float>(model_shape(config, dataset.obs_dim, dataset.act_dim), flags, seed)) {
+        model_(job_model<float>(model_shape(config, data.obs_dim(), data.act_dim()), flags, seed)) {
     model_.set_parallel(hooks.threads > 1);
     OptimizerOptions options;
     options.kind = config.optimizer == "adam" ? OptimizerOptions::Kind::kAdam
@@ -162,7 +110,7 @@ class TrainingJob {
     // A module's optimizer steps as soon as backward() has its gradients, while they are in
     // cache; each tensor's update depends on nothing else, so no number changes.
     model_.set_on_gradients_done([this](int m) { optimizers_[m].step_and_zero_grad(); });
-    train_ = split_indices(dataset, "train");
+    train_ = split_indices(data, "train");
   }
 
   // The model's gradient callback holds this job's address.
@@ -182,15 +130,15 @@ class TrainingJob {
   Status train_batch(int epoch, long steps_per_epoch, long& step, double& loss_sum);
   void size_buffers(Index batch);
   void draw_noise();
-  SplitMetrics evaluate(const std::vector<int>& indices, std::vector<LatentTrajectory>* latents);
+  Result<SplitMetrics> evaluate(const std::vector<int>& indices,
+                                std::vector<LatentTrajectory>* latents);
   Status write_checkpoint();
 
-  const Dataset& dataset_;
+  const JobData& data_;
   const TrainConfig& config_;
   const Flags flags_;
   const uint64_t seed_;
   const TrainHooks& hooks_;
-  NormalizedData data_;
   Rng shuffle_rng_, noise_rng_;
   PhriModel<float> model_;
   std::vector<TdAmsGrad<float>> optimizers_;
@@ -209,10 +157,10 @@ nlohmann::json TrainingJob::identity() const {
   return {{"config", config},
           {"flags", to_string(flags_)},
           {"seed", seed_},
-          {"obs_dim", dataset_.obs_dim},
-          {"act_dim", dataset_.act_dim},
+          {"obs_dim", data_.obs_dim()},
+          {"act_dim", data_.act_dim()},
           {"state_dim", config_.state_dim},
-          {"dataset", dataset_fingerprint(dataset_)}};
+          {"dataset", data_.fingerprint()}};
 }
 
 Status TrainingJob::resume(TrainOutcome& outcome) {
@@ -265,12 +213,12 @@ Status TrainingJob::save_state(const TrainOutcome& outcome, int epoch) {
 
 void TrainingJob::size_buffers(Index batch) {
   if (obs_.rows() == batch) return;
-  obs_.resize(batch, data_.obs_dim);
-  obs_next_.resize(batch, data_.obs_dim);
-  act_.resize(batch, data_.act_dim);
+  obs_.resize(batch, data_.obs_dim());
+  obs_next_.resize(batch, data_.obs_dim());
+  act_.resize(batch, data_.act_dim());
   weight_.resize(batch);
   noise_.state.resize(batch, config_.state_dim);
-  noise_.action.resize(batch, data_.act_dim);
+  noise_.action.resize(batch, data_.act_dim());
 }
 
 // ε_s then ε_a, row-major, from the job's noise stream.
@@ -290,9 +238,8 @@ Status TrainingJob::train_batch(int epoch, long steps_per_epoch, long& step, dou
     if (hooks_.cancel != nullptr && hooks_.cancel->load(std::memory_order_relaxed)) {
       return Status::Cancelled("cancelled at " + at_step(epoch, step + 1));
     }
-    batch_.observations(t, obs_);
-    batch_.observations(t + 1, obs_next_);
-    batch_.actions(t, act_);
+    Status read = batch_.read_step(t, obs_, obs_next_, act_);
+    if (!read.ok()) return read;
     batch_.weights(t, weight_);
     draw_noise();
     model_.forward(obs_, act_, &noise_);
@@ -318,7 +265,7 @@ Status TrainingJob::train_epoch(int epoch, EpochRecord& record) {
   for (const auto& [begin, end] : batches) {
     int longest = 0;
     for (int i = begin; i < end; ++i) {
-      longest = std::max(longest, static_cast<int>(data_.obs[order[i]].rows()));
+      longest = std::max(longest, data_.trajectories()[order[i]].steps);
     }
     steps_per_epoch += std::max(0, longest - 1);
   }
@@ -333,14 +280,16 @@ Status TrainingJob::train_epoch(int epoch, EpochRecord& record) {
   }
   record.epoch = epoch;
   record.loss = step > 0 ? loss_sum / static_cast<double>(step) : kNaN;
-  record.val = evaluate(split_indices(dataset_, "val"), nullptr);
+  Result<SplitMetrics> val = evaluate(split_indices(data_, "val"), nullptr);
+  if (!val.ok()) return val.status();
+  record.val = *val;
   record.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return Status::Ok();
 }
 
 // Every trajectory walked with the means (no sampling), in batches of config.batch.
-SplitMetrics TrainingJob::evaluate(const std::vector<int>& indices,
-                                   std::vector<LatentTrajectory>* latents) {
+Result<SplitMetrics> TrainingJob::evaluate(const std::vector<int>& indices,
+                                           std::vector<LatentTrajectory>* latents) {
   ErrorSums sums;
   const int s_dim = config_.state_dim;
   for (const auto& [begin, end] : cut_batches(static_cast<int>(indices.size()), config_.batch)) {
@@ -350,27 +299,26 @@ SplitMetrics TrainingJob::evaluate(const std::vector<int>& indices,
     const size_t first = latents != nullptr ? latents->size() : 0;
     if (latents != nullptr) {
       for (int b = 0; b < batch_.size(); ++b) {
-        const Trajectory& traj = dataset_.trajectories[batch_.trajectory(b)];
+        const TrajectoryInfo& traj = data_.trajectories()[batch_.trajectory(b)];
         LatentTrajectory lt;
         lt.trajectory = batch_.trajectory(b);
         lt.split = traj.split;
         lt.labels = traj.labels;
-        lt.states = MatrixF::Zero(std::max<Index>(0, traj.obs.rows() - 1), s_dim);
+        lt.states = MatrixF::Zero(std::max(0, traj.steps - 1), s_dim);
         latents->push_back(std::move(lt));
       }
     }
     for (int t = 0; t < batch_.steps(); ++t) {
-      batch_.observations(t, obs_);
-      batch_.observations(t + 1, obs_next_);
-      batch_.actions(t, act_);
+      Status read = batch_.read_step(t, obs_, obs_next_, act_);
+      if (!read.ok()) return read;
       model_.forward(obs_, act_, nullptr);
       for (int b = 0; b < batch_.size(); ++b) {
         if (!batch_.active(b, t)) continue;
         sums.obs += squared_error(model_.observation_pred(), obs_next_, b);
         sums.action += squared_error(model_.action_used(), act_, b);
         sums.policy += squared_error(model_.policy_mean(), act_, b);
-        sums.obs_count += data_.obs_dim;
-        sums.act_count += data_.act_dim;
+        sums.obs_count += data_.obs_dim();
+        sums.act_count += data_.act_dim();
         if (latents != nullptr) (*latents)[first + b].states.row(t) = model_.state_mean().row(b);
       }
       model_.advance();
@@ -382,11 +330,11 @@ SplitMetrics TrainingJob::evaluate(const std::vector<int>& indices,
 Status TrainingJob::write_checkpoint() {
   nlohmann::json config = to_json(config_);
   config["flags"] = to_string(flags_);
-  config["obs_dim"] = dataset_.obs_dim;
-  config["act_dim"] = dataset_.act_dim;
+  config["obs_dim"] = data_.obs_dim();
+  config["act_dim"] = data_.act_dim();
   config["state_dim"] = config_.state_dim;
   config["seed"] = seed_;
-  config["normalization"] = normalization_json(dataset_.normalization);
+  config["normalization"] = normalization_json(data_.normalization());
   SafetensorsFile file = model_checkpoint(model_, config);
   return write_safetensors(hooks_.checkpoint_path, file);
 }
@@ -410,15 +358,19 @@ Result<TrainOutcome> TrainingJob::run() {
   }
   // Test metrics, then the latent trajectories of every split with the final model.
   std::vector<LatentTrajectory> latents;
-  outcome.test = evaluate(split_indices(dataset_, "test"), &latents);
-  evaluate(split_indices(dataset_, "train"), &latents);
-  evaluate(split_indices(dataset_, "val"), &latents);
+  Result<SplitMetrics> test = evaluate(split_indices(data_, "test"), &latents);
+  if (!test.ok()) return test.status();
+  outcome.test = *test;
   std::vector<int> other;
-  for (size_t i = 0; i < dataset_.trajectories.size(); ++i) {
-    const std::string& split = dataset_.trajectories[i].split;
+  for (size_t i = 0; i < data_.trajectories().size(); ++i) {
+    const std::string& split = data_.trajectories()[i].split;
     if (split != "train" && split != "val" && split != "test") other.push_back(static_cast<int>(i));
   }
-  evaluate(other, &latents);
+  for (const std::vector<int>& rest :
+       {split_indices(data_, "train"), split_indices(data_, "val"), other}) {
+    Result<SplitMetrics> done = evaluate(rest, &latents);
+    if (!done.ok()) return done.status();
+  }
   std::sort(latents.begin(), latents.end(),
             [](const LatentTrajectory& a, const LatentTrajectory& b) {
               return a.trajectory < b.trajectory;
@@ -447,19 +399,28 @@ std::string csv_field(const std::string& s) {
 
 }  // namespace
 
-Result<TrainOutcome> train(const Dataset& dataset, const TrainConfig& config, const Flags& flags,
+Result<TrainOutcome> train(const JobData& data, const TrainConfig& config, const Flags& flags,
                            uint64_t seed, const TrainHooks& hooks) {
-  Status s = check_job(dataset, config);
+  Status s = check_job(data, config);
   if (!s.ok()) return s;
   TrainHooks local = hooks;
   local.threads = std::max(1, hooks.threads);
   Result<TrainOutcome> result = Status::Internal("training did not run");
   tbb::task_arena arena(local.threads);
   arena.execute([&] {
-    TrainingJob job(dataset, config, flags, seed, local);
+    TrainingJob job(data, config, flags, seed, local);
     result = job.run();
   });
   return result;
+}
+
+Result<TrainOutcome> train(const Dataset& dataset, const TrainConfig& config, const Flags& flags,
+                           uint64_t seed, const TrainHooks& hooks) {
+  Result<std::string> scratch = temp_folder();
+  if (!scratch.ok()) return scratch.status();
+  Result<JobData> data = stage_dataset(dataset, *scratch);
+  if (!data.ok()) return data.status();
+  return train(*data, config, flags, seed, hooks);
 }
 
 nlohmann::json to_json(const SplitMetrics& m) {

@@ -13,7 +13,7 @@
 #include "cli/commands.h"
 #include "cli/exit_code.h"
 #include "phri/checkpoint.h"
-#include "phri/dataset.h"
+#include "phri/job_data.h"
 #include "phri/resume_state.h"
 #include "phri/train_config.h"
 #include "phri/trainer.h"
@@ -100,8 +100,11 @@ int run_train(const TrainArgs& a) {
   if (a.threads < 1 || a.threads > 1024) {
     return exit_code_for(Status::InvalidArgument("--threads must be in [1, 1024]"));
   }
-  Result<Dataset> dataset = read_dataset(a.data);
-  if (!dataset.ok()) return exit_code_for(dataset.status());
+  Result<std::string> scratch = temp_folder();
+  if (!scratch.ok()) return exit_code_for(scratch.status());
+  // Read and staged one trajectory at a time: the job's memory does not grow with their length.
+  Result<JobData> data = stage_dataset_folder(a.data, *scratch);
+  if (!data.ok()) return exit_code_for(data.status());
   if (Status s = check_output_dir(a.out); !s.ok()) return exit_code_for(s);
 
   namespace fs = std::filesystem;
@@ -138,7 +141,7 @@ int run_train(const TrainArgs& a) {
 
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  Result<TrainOutcome> outcome = train(*dataset, config, *flags, a.seed, hooks);
+  Result<TrainOutcome> outcome = train(*data, config, *flags, a.seed, hooks);
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
   if (!outcome.ok()) {

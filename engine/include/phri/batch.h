@@ -1,27 +1,16 @@
-// Normalized float32 trajectories and the batches the trainer walks through time (SPEC §4, §7).
-// Trajectories may differ in length: a batch runs for the longest one and marks, per step,
-// which rows still have a target o_{t+1}. Not thread-safe; const methods are.
+// The batches the trainer walks through time (SPEC §4, §7), read from the job's staged data a
+// window of steps at a time. Trajectories may differ in length: a batch runs for the longest
+// one and marks, per step, which rows still have a target o_{t+1}. Not thread-safe; const
+// methods are.
 #pragma once
 
 #include <vector>
 
-#include "phri/dataset.h"
+#include "phri/job_data.h"
 #include "phri/rng.h"
 #include "phri/tensor.h"
 
 namespace phri {
-
-// The dataset's trajectories z-scored with its normalization, in float32 (dataset order).
-struct NormalizedData {
-  int obs_dim = 0;
-  int act_dim = 0;
-  std::vector<MatrixF> obs;  // [T_i, obs_dim]
-  std::vector<MatrixF> act;  // [T_i, act_dim]
-};
-
-// (x − mean) / std per column for every trajectory; the normalization's sizes must match the
-// dataset's dimensions (checked by the caller).
-NormalizedData normalize(const Dataset& dataset);
 
 // A seeded Fisher–Yates shuffle of indices: for i = n−1 … 1, swap i with rng.below(i + 1).
 void shuffle_indices(std::vector<int>& indices, Rng& rng);
@@ -30,12 +19,15 @@ void shuffle_indices(std::vector<int>& indices, Rng& rng);
 // size above the count gives one batch). Returns [begin, end) pairs into order.
 std::vector<std::pair<int, int>> cut_batches(int count, int batch_size);
 
-// B trajectories of NormalizedData, read step by step. Steps t = 0 … steps()−1 are the loss
-// steps: o_t, a_t → o_{t+1}. Rows whose trajectory has ended read zeros and get weight 0.
+// B trajectories of a JobData, read step by step. Steps t = 0 … steps()−1 are the loss steps:
+// o_t, a_t → o_{t+1}. Rows whose trajectory has ended read zeros and get weight 0.
 class Batch {
  public:
+  // Steps read from the file at once, per row.
+  static constexpr int kWindow = 64;
+
   // Selects data trajectories indices[0 … count). Allocates only when count grows.
-  void assign(const NormalizedData& data, const int* indices, int count);
+  void assign(const JobData& data, const int* indices, int count);
 
   int size() const { return static_cast<int>(rows_.size()); }
   // Loss steps of the longest trajectory (T_max − 1; 0 for trajectories of one step).
@@ -47,19 +39,27 @@ class Batch {
   // Rows active at step t.
   int active_count(int t) const;
 
-  // Writes o_t into out [B, obs_dim] and a_t into act [B, act_dim] (zeros past a row's end).
-  // out must already have the size; nothing is allocated.
-  void observations(int t, MatrixF& out) const;
-  void actions(int t, MatrixF& out) const;
+  // Writes o_t into obs and o_{t+1} into obs_next [B, obs_dim], a_t into act [B, act_dim]
+  // (zeros past a row's end), reading the next window from the file when step t + 1 is not in
+  // the current one. The matrices must already have their sizes; nothing is allocated once
+  // the batch size has been seen. IoError when the file cannot be read.
+  Status read_step(int t, MatrixF& obs, MatrixF& obs_next, MatrixF& act);
   // Per-row loss weights at step t: 1/active_count(t) for active rows, 0 for the others (the
   // batch mean of SPEC §2 over the rows that have the step). w must have size B.
   void weights(int t, VectorF& w) const;
 
  private:
-  const NormalizedData* data_ = nullptr;
+  Status fill(int first);
+  // Row b's step t (inside the window), or nullptr past the row's end.
+  const float* step_of(int b, int t) const;
+
+  const JobData* data_ = nullptr;
   std::vector<int> rows_;
   std::vector<int> lengths_;
   int steps_ = 0;
+  std::vector<float> window_;  // [B, kWindow, step width]
+  int window_first_ = 0;       // steps [window_first_, window_first_ + kWindow) are held
+  bool window_valid_ = false;
 };
 
 }  // namespace phri

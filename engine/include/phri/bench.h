@@ -38,7 +38,7 @@ struct BenchResult {
   double gemm_gflops = 0;           // Eigen GEMM [B, N]·[N, H], `threads` at once
   double efficiency = 0;            // achieved / gemm
   double peak_rss_mb = 0;           // of the process
-  double data_rss_mb = 0;           // resident before training: binary, libraries, the data
+  double data_rss_mb = 0;           // resident before training (the data is staged on disk)
   int trajectory_steps = 0;         // T of the random trajectories
 };
 

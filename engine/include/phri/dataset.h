@@ -3,6 +3,7 @@
 // double; normalization holds the training-split z-score statistics.
 #pragma once
 
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -40,6 +41,16 @@ Result<Normalization> compute_normalization(const Dataset& dataset);
 // Reads and validates a dataset folder. Every error names the file and, where it applies, the
 // row (1-based, header = row 1) and column. Normalization is computed when the manifest has none.
 Result<Dataset> read_dataset(const std::string& dir);
+
+// Takes one trajectory of a streamed read: the dataset's fields (normalization included, each
+// trajectory's entry without values), the trajectory's index and the trajectory with values.
+using TrajectorySink =
+    std::function<Status(const Dataset& header, size_t index, const Trajectory& trajectory)>;
+
+// Reads and validates the folder as read_dataset does, one trajectory in memory at a time: each
+// goes to sink in manifest order, then is dropped. Returns the header (no values). Without a
+// normalization in the manifest, the training CSVs are read twice more to compute it.
+Result<Dataset> read_dataset_streamed(const std::string& dir, const TrajectorySink& sink);
 
 // Writes the folder (manifest.json + CSVs), each file to a temporary name, flushed, then renamed.
 // The manifest gets dataset.normalization, or the computed one when that is empty. Fails with

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "phri/dataset.h"
+#include "phri/job_data.h"
 #include "phri/status.h"
 #include "phri/tensor.h"
 #include "phri/train_config.h"
@@ -69,9 +70,13 @@ struct TrainHooks {
 // The file name of the resume state inside TrainHooks::state_dir.
 inline constexpr const char* kResumeStateFile = "resume-state.safetensors";
 
-// Runs the whole job. Errors: InvalidArgument for a config that does not fit the dataset,
-// Cancelled, FailedPrecondition naming epoch and step when the loss becomes non-finite,
-// IoError for state or checkpoint files.
+// Runs the whole job on its staged data. Errors: InvalidArgument for a config that does not fit
+// the data, Cancelled, FailedPrecondition naming epoch and step when the loss becomes
+// non-finite, IoError for the data, state or checkpoint files.
+Result<TrainOutcome> train(const JobData& data, const TrainConfig& config, const Flags& flags,
+                           uint64_t seed, const TrainHooks& hooks);
+// The same for a dataset in memory, staged first in the folder for temporary files. The same
+// numbers as train(stage_dataset(dataset, ...)).
 Result<TrainOutcome> train(const Dataset& dataset, const TrainConfig& config, const Flags& flags,
                            uint64_t seed, const TrainHooks& hooks);
 
