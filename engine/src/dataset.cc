@@ -421,7 +421,10 @@ Result<Normalization> normalization_of(int obs_dim, int act_dim, const TrainVisi
 }
 
 // The manifest's fields and every trajectory's entry (values left empty).
-Status read_manifest(const fs::path& root, Dataset* out, bool* has_normalization) {
+Status read_manifest(const std::string& dir, Dataset* out, bool* has_normalization) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return Status::NotFound(dir + ": not a directory");
+  const fs::path root(dir);
   auto text = read_text(root / kManifest, kManifest);
   if (!text.ok()) return text.status();
 
@@ -506,12 +509,10 @@ Result<Normalization> compute_normalization(const Dataset& dataset) {
 }
 
 Result<Dataset> read_dataset(const std::string& dir) {
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) return Status::NotFound(dir + ": not a directory");
-  const fs::path root(dir);
   Dataset ds;
   bool has_normalization = false;
-  if (Status s = read_manifest(root, &ds, &has_normalization); !s.ok()) return s;
+  if (Status s = read_manifest(dir, &ds, &has_normalization); !s.ok()) return s;
+  const fs::path root(dir);
   for (Trajectory& t : ds.trajectories) {
     if (Status s = read_values(root, ds, &t); !s.ok()) return s;
   }
@@ -524,12 +525,10 @@ Result<Dataset> read_dataset(const std::string& dir) {
 }
 
 Result<Dataset> read_dataset_streamed(const std::string& dir, const TrajectorySink& sink) {
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) return Status::NotFound(dir + ": not a directory");
-  const fs::path root(dir);
   Dataset ds;
   bool has_normalization = false;
-  if (Status s = read_manifest(root, &ds, &has_normalization); !s.ok()) return s;
+  if (Status s = read_manifest(dir, &ds, &has_normalization); !s.ok()) return s;
+  const fs::path root(dir);
   if (!has_normalization) {
     const std::vector<int> train = split_indices(ds, "train");
     auto n = normalization_of(ds.obs_dim, ds.act_dim,
