@@ -287,7 +287,8 @@ w(f"| median | | | {median(p_ratio):.2f} | | | {median(t_ratio):.2f} | {median(m
 w("")
 targets.append(("2 phri ≥ 6× 2 PyTorch processes (whole machine, median)",
                 f"{median(machine):.2f}×", median(machine) >= 6))
-targets.append(("2 concurrent phri bench ≥ 1.8× one (median)", f"{median(p_ratio):.2f}×",
+# Three decimals for the 1.8× targets, so that a median just below 1.8 does not read as 1.80.
+targets.append(("2 concurrent phri bench ≥ 1.8× one (median)", f"{median(p_ratio):.3f}×",
                 median(p_ratio) >= 1.8))
 serve = [(load(f"serve_1_{r}.json"), load(f"serve_2_{r}.json")) for r in range(1, rounds + 1)]
 if all(s1 and s2 for s1, s2 in serve):
@@ -307,7 +308,7 @@ if all(s1 and s2 for s1, s2 in serve):
           f"{s2['runs_per_hour']:.0f} | {ratios[-1]:.2f} |")
     w(f"| median | | | | | {median(ratios):.2f} |")
     targets.append(("phri serve --jobs 2 ≥ 1.8× --jobs 1 (runs per hour, median)",
-                    f"{median(ratios):.2f}×", median(ratios) >= 1.8))
+                    f"{median(ratios):.3f}×", median(ratios) >= 1.8))
     w("")
 rss = {t: load(f"rss_{t}.json") for t in (400, 800)}
 w("### Memory of one paper-preset job against trajectory length")

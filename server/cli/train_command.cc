@@ -100,12 +100,11 @@ int run_train(const TrainArgs& a) {
   if (a.threads < 1 || a.threads > 1024) {
     return exit_code_for(Status::InvalidArgument("--threads must be in [1, 1024]"));
   }
-  Result<std::string> scratch = temp_folder();
-  if (!scratch.ok()) return exit_code_for(scratch.status());
-  // Read and staged one trajectory at a time: the job's memory does not grow with their length.
-  Result<JobData> data = stage_dataset_folder(a.data, *scratch);
-  if (!data.ok()) return exit_code_for(data.status());
   if (Status s = check_output_dir(a.out); !s.ok()) return exit_code_for(s);
+  // Read and staged into the output folder one trajectory at a time: the job's memory does not
+  // grow with their length.
+  Result<JobData> data = stage_dataset_folder(a.data, a.out);
+  if (!data.ok()) return exit_code_for(data.status());
 
   namespace fs = std::filesystem;
   nlohmann::json job = to_json(config);
