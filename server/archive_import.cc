@@ -83,22 +83,24 @@ Result<std::string> manifest_folder(const fs::path& dest) {
       "the archive has no manifest.json at its top or in its only top-level folder");
 }
 
-}  // namespace
+using ArchivePtr = std::unique_ptr<archive, ArchiveCloser>;
 
-Result<std::string> unpack_dataset_archive(const std::string& bytes, const std::string& dest,
-                                           const ArchiveLimits& limits) {
+// A reader of .tar.gz and plain .tar.
+ArchivePtr tar_reader() {
+  ArchivePtr a(archive_read_new());
+  archive_read_support_filter_gzip(a.get());
+  archive_read_support_filter_none(a.get());
+  archive_read_support_format_tar(a.get());
+  return a;
+}
+
+// Unpacks the opened archive into dest (made here; it must not exist yet).
+Result<std::string> unpack(const ArchivePtr& a, const std::string& dest,
+                           const ArchiveLimits& limits) {
   std::error_code ec;
   if (fs::exists(dest, ec)) return Status::Internal(dest + ": already exists");
   Status s = make_dirs(dest);
   if (!s.ok()) return s;
-  std::unique_ptr<archive, ArchiveCloser> a(archive_read_new());
-  archive_read_support_filter_gzip(a.get());
-  archive_read_support_filter_none(a.get());
-  archive_read_support_format_tar(a.get());
-  if (archive_read_open_memory(a.get(), bytes.data(), bytes.size()) != ARCHIVE_OK) {
-    return Status::InvalidArgument(std::string("the body is not a .tar.gz archive: ") +
-                                   archive_error_string(a.get()));
-  }
   int64_t entries = 0;
   int64_t budget = limits.max_bytes;
   for (;;) {
@@ -134,6 +136,31 @@ Result<std::string> unpack_dataset_archive(const std::string& bytes, const std::
     if (!s.ok()) return unpack_error(name, s);
   }
   return manifest_folder(dest);
+}
+
+Status not_an_archive(const ArchivePtr& a) {
+  return Status::InvalidArgument(std::string("the body is not a .tar.gz archive: ") +
+                                 archive_error_string(a.get()));
+}
+
+}  // namespace
+
+Result<std::string> unpack_dataset_archive(const std::string& bytes, const std::string& dest,
+                                           const ArchiveLimits& limits) {
+  ArchivePtr a = tar_reader();
+  if (archive_read_open_memory(a.get(), bytes.data(), bytes.size()) != ARCHIVE_OK) {
+    return not_an_archive(a);
+  }
+  return unpack(a, dest, limits);
+}
+
+Result<std::string> unpack_dataset_archive_file(const std::string& path, const std::string& dest,
+                                                const ArchiveLimits& limits) {
+  ArchivePtr a = tar_reader();
+  if (archive_read_open_filename(a.get(), path.c_str(), size_t{1} << 16) != ARCHIVE_OK) {
+    return not_an_archive(a);
+  }
+  return unpack(a, dest, limits);
 }
 
 }  // namespace phri::server

@@ -1,7 +1,8 @@
-// Unpacking an uploaded dataset (POST /datasets/import): a .tar.gz (or plain .tar) of a SPEC §7
-// folder, read with libarchive into a fresh folder. Only regular files and folders are taken;
-// absolute paths, "..", links and devices are refused, as are archives beyond the limits, so that
-// nothing is written outside the target folder. Stateless; safe from several threads.
+// Unpacking a dataset archive (an upload to POST /datasets/import, a worker's download): a .tar.gz
+// (or plain .tar) of a SPEC §7 folder, read with libarchive into a fresh folder. Only regular files
+// and folders are taken; absolute paths, "..", links and devices are refused, as are archives
+// beyond the limits, so that nothing is written outside the target folder. Stateless; safe from
+// several threads.
 #pragma once
 
 #include <cstdint>
@@ -21,5 +22,8 @@ struct ArchiveLimits {
 // anything refused or unreadable; IoError when the disk fails.
 Result<std::string> unpack_dataset_archive(const std::string& bytes, const std::string& dest,
                                            const ArchiveLimits& limits = {});
+// The same for an archive in a file, read a block at a time.
+Result<std::string> unpack_dataset_archive_file(const std::string& path, const std::string& dest,
+                                                const ArchiveLimits& limits = {});
 
 }  // namespace phri::server

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -48,10 +49,51 @@ class Session {
   // The answer to METHOD prefix+path; IoError once retries are exhausted.
   Result<Answer> call(const std::string& method, const std::string& path,
                       const std::string& body = "", const std::string& type = "application/json") {
+    return with_retries([&](Status&) { return send(method, prefix_ + path, body, type); });
+  }
+
+  // GET prefix+path with a 200 answer's body written into file as it comes (the Answer's body
+  // is then empty; another answer's body is kept in it). IoError when the file cannot be
+  // written, or once retries are exhausted.
+  Result<Answer> download(const std::string& path, const std::string& file) {
+    return with_retries([&](Status& local) {
+      std::ofstream out(file, std::ios::binary | std::ios::trunc);
+      if (!out) local = Status::IoError(file + ": cannot open for writing");
+      int status = 0;
+      std::string other;
+      httplib::Result r = client_.Get((prefix_ + path).c_str(),
+                                      [&](const httplib::Response& res) {
+                                        status = res.status;
+                                        return local.ok();
+                                      },
+                                      [&](const char* data, size_t size) {
+                                        if (status != 200) {
+                                          other.append(data, size);
+                                          return true;
+                                        }
+                                        out.write(data, static_cast<std::streamsize>(size));
+                                        if (!out) local = Status::IoError(file + ": write failed");
+                                        return local.ok();
+                                      });
+      out.close();
+      if (local.ok() && !out) local = Status::IoError(file + ": write failed");
+      if (r) r->body = std::move(other);
+      return r;
+    });
+  }
+
+ private:
+  // Sends (send(local) → httplib::Result) until an answer that is not the server's fault (not
+  // 5xx or 429) comes, or gives up after options_.retry_seconds. A failure of our own that send
+  // sets in local (the disk) ends the tries at once.
+  template <typename Send>
+  Result<Answer> with_retries(Send send) {
     const Clock::time_point give_up = Clock::now() + std::chrono::seconds(options_.retry_seconds);
     std::chrono::seconds wait(1);
     for (;;) {
-      httplib::Result r = send(method, prefix_ + path, body, type);
+      Status local = Status::Ok();
+      httplib::Result r = send(local);
+      if (!local.ok()) return local;
       std::string why;
       if (!r) {
         why = "cannot reach " + options_.server_url + " (" + httplib::to_string(r.error()) + ")";
@@ -67,7 +109,6 @@ class Session {
     }
   }
 
- private:
   httplib::Result send(const std::string& method, const std::string& path, const std::string& body,
                        const std::string& type) {
     if (method == "GET") return client_.Get(path.c_str());
@@ -147,11 +188,15 @@ class Worker {
 
   // The job's dataset, unpacked into work and staged there one trajectory at a time.
   Result<JobData> fetch_dataset(const std::string& work) {
-    Result<Answer> tar = session_.call("GET", "/dataset");
+    // Downloaded to a file and unpacked from it: no copy of the whole dataset in memory.
+    const std::string archive = (fs::path(work) / "dataset.tar.gz").string();
+    Result<Answer> tar = session_.download("/dataset", archive);
     if (!tar.ok()) return tar.status();
     if (tar->status != 200) return refusal("fetching the dataset", *tar);
     Result<std::string> folder =
-        unpack_dataset_archive(tar->body, (fs::path(work) / "dataset").string());
+        unpack_dataset_archive_file(archive, (fs::path(work) / "dataset").string());
+    std::error_code ec;
+    fs::remove(archive, ec);
     if (!folder.ok()) return folder.status();
     return stage_dataset_folder(*folder, work);
   }
