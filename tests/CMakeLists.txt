@@ -1,5 +1,15 @@
 # One test executable per *_test.cc file, so each suite builds and runs on its own.
 # Files named *_slow_test.cc get the label "slow" (left out of the sanitizer run).
+
+# The checkout's path (PHRI_SOURCE_DIR) only for the sources that read files from it, so that a
+# clone at another path recompiles those alone.
+function(phri_source_dir_if_used src)
+  file(STRINGS ${src} uses REGEX "PHRI_SOURCE_DIR")
+  if(uses)
+    set_source_files_properties(${src} PROPERTIES
+                                COMPILE_DEFINITIONS PHRI_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  endif()
+endfunction()
 function(phri_test_labels src out)
   if(src MATCHES "_slow_test\\.cc$")
     # gtest_discover_tests keeps a single label only, so slow suites carry just "slow".
@@ -26,8 +36,8 @@ foreach(src ${PHRI_SERVER_TESTS})
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE phri_server GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  target_compile_definitions(${name} PRIVATE PHRI_BINARY="$<TARGET_FILE:phri>")
-  add_dependencies(${name} phri)
+  add_dependencies(${name} phri)  # found next to the tests' folder (phri_binary.h)
+  phri_source_dir_if_used(${src})
   phri_test_labels(${src} labels server)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${labels}")
 endforeach()

@@ -8,6 +8,7 @@ foreach(src ${PHRI_FUZZ_SOURCES})
   string(REGEX REPLACE "_fuzz$" "" target ${name})
   add_executable(${name}_replay ${src} ${CMAKE_CURRENT_SOURCE_DIR}/replay_main.cc)
   target_link_libraries(${name}_replay PRIVATE phri_server)
+  phri_source_dir_if_used(${src})
   add_test(NAME FuzzCorpus.${target}
            COMMAND ${name}_replay ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${target})
   set_tests_properties(FuzzCorpus.${target} PROPERTIES LABELS server TIMEOUT 300)

@@ -10,6 +10,8 @@
 #include <sstream>
 #include <string>
 
+#include "phri_binary.h"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -20,7 +22,7 @@ struct CommandResult {
 };
 
 CommandResult run(const std::string& args) {
-  const std::string cmd = std::string(PHRI_BINARY) + " " + args + " 2>&1";
+  const std::string cmd = phri::testing::phri_binary() + " " + args + " 2>&1";
   FILE* p = ::popen(cmd.c_str(), "r");
   std::string out;
   std::array<char, 4096> buf;

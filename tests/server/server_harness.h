@@ -1,4 +1,4 @@
-// Starts the real phri binary (PHRI_BINARY) as `phri serve --port 0` on a temporary data folder
+// Starts the real phri binary (phri_binary()) as `phri serve --port 0` on a temporary data folder
 // and talks to it over HTTP on 127.0.0.1, for the API tests. Each ServerProcess owns its child
 // and kills it when destroyed; each TempDir removes its folder.
 #pragma once
@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "http.h"
+#include "phri_binary.h"
 
 namespace phri::testing {
 
@@ -83,8 +84,8 @@ class ServerProcess {
     log_path_ =
         data_dir_.parent_path() / (data_dir_.filename().string() + "-server-" +
                                    std::to_string(id_) + "-" + std::to_string(++starts_) + ".log");
-    std::vector<std::string> args = {PHRI_BINARY, "serve",  "--port",
-                                     "0",         "--data", data_dir_.string()};
+    std::vector<std::string> args = {phri_binary(), "serve",  "--port",
+                                     "0",           "--data", data_dir_.string()};
     args.insert(args.end(), extra_.begin(), extra_.end());
     pid_ = ::fork();
     if (pid_ == 0) {

@@ -268,9 +268,9 @@ TEST(WorkerRoutes, NeedTheLeaseAndTakeRepeatedReportsOnce) {
   // The real worker with that lease trains the job to the end (from epoch 1: no state was sent).
   TempDir work("slurm-routes-work");
   const std::string command =
-      std::string(PHRI_BINARY) + " worker --server http://127.0.0.1:" + std::to_string(s.port()) +
-      " --job " + std::to_string(job) + " --token " + token + " --work-dir " +
-      (work.path() / "w").string() + " > " + (work.path() / "log").string() + " 2>&1";
+      phri_binary() + " worker --server http://127.0.0.1:" + std::to_string(s.port()) + " --job " +
+      std::to_string(job) + " --token " + token + " --work-dir " + (work.path() / "w").string() +
+      " > " + (work.path() / "log").string() + " 2>&1";
   ASSERT_EQ(std::system(command.c_str()), 0);
   const json done = s.get(job_path(job)).parsed();
   EXPECT_EQ(done["state"], "succeeded");
@@ -285,7 +285,7 @@ TEST(WorkerRoutes, NeedTheLeaseAndTakeRepeatedReportsOnce) {
       409);
   EXPECT_EQ(s.get(job_path(job)).parsed()["state"], "succeeded");
   // A worker without a token is told so.
-  const std::string no_token = std::string("env -u PHRI_WORKER_TOKEN ") + PHRI_BINARY +
+  const std::string no_token = std::string("env -u PHRI_WORKER_TOKEN ") + phri_binary() +
                                " worker --server http://127.0.0.1:1 --job 1 > /dev/null 2>&1";
   EXPECT_EQ(WEXITSTATUS(std::system(no_token.c_str())), 2);
 }

@@ -20,6 +20,7 @@
 #include "phri/dataset.h"
 #include "phri/resume_state.h"
 #include "phri/trainer.h"
+#include "phri_binary.h"
 
 namespace phri {
 namespace {
@@ -53,7 +54,7 @@ std::string quote(const std::string& s) {
 }
 
 RunResult run_phri(const std::vector<std::string>& args) {
-  std::string cmd = quote(PHRI_BINARY);
+  std::string cmd = quote(phri::testing::phri_binary());
   for (const std::string& a : args) cmd += " " + quote(a);
   cmd += " 2>&1";
   RunResult r;
@@ -68,7 +69,7 @@ RunResult run_phri(const std::vector<std::string>& args) {
 }
 
 pid_t spawn_phri(const std::vector<std::string>& args) {
-  std::vector<std::string> all = {PHRI_BINARY};
+  std::vector<std::string> all = {phri::testing::phri_binary()};
   all.insert(all.end(), args.begin(), args.end());
   const pid_t pid = ::fork();
   if (pid == 0) {
