@@ -183,13 +183,12 @@ double PhriModel<T>::loss(const Matrix<T>& obs_next, const Matrix<T>& act,
                           const Vector<T>& row_weight, double beta1, double beta2, double beta3) {
   const bool aux = flags_.auxiliary;
   // eq. (loss_total), term by term, each with its gradient at the heads.
-  student_t_log_prob<T>(*dec_out_, obs_next, lp_obs_);
   normal_kl<T>(*enc_out_, *prior_s_out_, kl_s_);
   normal_kl<T>(*pol_out_, *prior_a_out_, kl_a_);
   if (aux) normal_log_prob<T>(*pol_out_, act, lp_act_);
 
   d_dec_.setZero();
-  student_t_log_prob_backward<T>(*dec_out_, obs_next, T(-1), d_dec_);
+  student_t_log_prob_and_backward<T>(*dec_out_, obs_next, lp_obs_, T(-1), d_dec_);
   d_enc_.setZero();
   d_prior_s_.setZero();
   normal_kl_backward<T>(*enc_out_, *prior_s_out_, T(beta1), d_enc_, d_prior_s_);

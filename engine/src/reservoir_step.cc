@@ -85,7 +85,8 @@ void Reservoir::step(const MatrixF& u, ReservoirState& state) const {
 
 // Pre-activations x_j = b_j + Σ w_in[i,j]·u_i + Σ w_rc[i,j]·h_i of every neuron first (the
 // sources are read from the old state), each term one fused multiply-add per lane in the order
-// of the entries; then, chunk by chunk, the activation and h ← h + γ·(act − h).
+// of the entries, summed in registers one block of lanes at a time; then, chunk by chunk, the
+// activation and h ← h + γ·(act − h).
 template <bool kComplex>
 void Reservoir::step_lanes(ReservoirState& state) const {
   const Index stride = state.stride();
@@ -93,30 +94,40 @@ void Reservoir::step_lanes(ReservoirState& state) const {
   float* __restrict h_re = state.re.data();
   float* __restrict h_im = state.im.data();
   for (Index j = 0; j < n_; ++j) {
-    float* __restrict xr = state.pre_re.data() + j * stride;
-    float* __restrict xi = state.pre_im.data() + j * stride;
-    std::fill(xr, xr + stride, b_re_[j]);
-    if constexpr (kComplex) std::fill(xi, xi + stride, b_im_[j]);
-    for (int32_t k = in_start_[j]; k < in_start_[j + 1]; ++k) {
-      const float wr = in_re_[k], wi = in_im_[k];
-      const float* __restrict v = in + in_src_[k] * stride;
-      for (Index l = 0; l < stride; ++l) xr[l] = std::fma(wr, v[l], xr[l]);
+    for (Index l0 = 0; l0 < stride; l0 += kLanes) {
+      // One block of lanes summed in registers, stored once.
+      float ar[kLanes], ai[kLanes];
+      for (Index l = 0; l < kLanes; ++l) ar[l] = b_re_[j];
       if constexpr (kComplex) {
-        for (Index l = 0; l < stride; ++l) xi[l] = std::fma(wi, v[l], xi[l]);
+        for (Index l = 0; l < kLanes; ++l) ai[l] = b_im_[j];
       }
-    }
-    for (int32_t k = rc_start_[j]; k < rc_start_[j + 1]; ++k) {
-      const float wr = rc_re_[k], wi = rc_im_[k];
-      const float* __restrict vr = h_re + rc_src_[k] * stride;
-      const float* __restrict vi = h_im + rc_src_[k] * stride;
-      if constexpr (kComplex) {
-        // x += w·v = (wr·vr − wi·vi) + i·(wr·vi + wi·vr)
-        for (Index l = 0; l < stride; ++l) {
-          xr[l] = std::fma(-wi, vi[l], std::fma(wr, vr[l], xr[l]));
-          xi[l] = std::fma(wi, vr[l], std::fma(wr, vi[l], xi[l]));
+      for (int32_t k = in_start_[j]; k < in_start_[j + 1]; ++k) {
+        const float wr = in_re_[k], wi = in_im_[k];
+        const float* __restrict v = in + in_src_[k] * stride + l0;
+        for (Index l = 0; l < kLanes; ++l) ar[l] = std::fma(wr, v[l], ar[l]);
+        if constexpr (kComplex) {
+          for (Index l = 0; l < kLanes; ++l) ai[l] = std::fma(wi, v[l], ai[l]);
         }
-      } else {
-        for (Index l = 0; l < stride; ++l) xr[l] = std::fma(wr, vr[l], xr[l]);
+      }
+      for (int32_t k = rc_start_[j]; k < rc_start_[j + 1]; ++k) {
+        const float wr = rc_re_[k], wi = rc_im_[k];
+        const float* __restrict vr = h_re + rc_src_[k] * stride + l0;
+        const float* __restrict vi = h_im + rc_src_[k] * stride + l0;
+        if constexpr (kComplex) {
+          // x += w·v = (wr·vr − wi·vi) + i·(wr·vi + wi·vr)
+          for (Index l = 0; l < kLanes; ++l) {
+            ar[l] = std::fma(-wi, vi[l], std::fma(wr, vr[l], ar[l]));
+            ai[l] = std::fma(wi, vr[l], std::fma(wr, vi[l], ai[l]));
+          }
+        } else {
+          for (Index l = 0; l < kLanes; ++l) ar[l] = std::fma(wr, vr[l], ar[l]);
+        }
+      }
+      float* __restrict xr = state.pre_re.data() + j * stride + l0;
+      for (Index l = 0; l < kLanes; ++l) xr[l] = ar[l];
+      if constexpr (kComplex) {
+        float* __restrict xi = state.pre_im.data() + j * stride + l0;
+        for (Index l = 0; l < kLanes; ++l) xi[l] = ai[l];
       }
     }
   }

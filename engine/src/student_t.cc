@@ -153,83 +153,107 @@ struct Chunk {
   }
 };
 
-}  // namespace
+// What the log-density and its gradient share for one chunk: σ, ν, z, z² and ln(1 + z²/ν).
+struct Terms {
+  Lanes sigma, nu, z, z2, log1p_z2;
+  explicit Terms(const Chunk& c)
+      : sigma(softplus_lanes(c.raw_scale) + kMinScale),
+        nu(softplus_lanes(c.raw_dof) + 1.0),
+        z((c.x - c.loc) / sigma),
+        z2(z.square()),
+        log1p_z2(log1p_lanes(z2 / nu)) {}
+};
 
+// ln StudentT of every lane.
+Lanes log_density(const Terms& t) {
+  return log_gamma_half_step(0.5 * t.nu) - 0.5 * (t.nu.log() + kLogPi) - t.sigma.log() -
+         0.5 * (t.nu + 1.0) * t.log1p_z2;
+}
+
+// dhead += w·∂ln p/∂head for the chunk's columns [j, j + len) of row b; dx −= the same for loc
+// when given.
 template <typename T>
-void student_t_log_prob(const Eigen::Ref<const Matrix<T>>& head,
-                        const Eigen::Ref<const Matrix<T>>& x, Eigen::Ref<Vector<T>> out) {
+void add_gradient(const Chunk& c, const Terms& t, double w, Index b, Index j, Index len,
+                  Eigen::Ref<Matrix<T>>& dhead, Eigen::Ref<Matrix<T>>* dx) {
+  const Index d = dhead.cols() / 3;
+  const Lanes q = t.nu + t.z2;
+  const Lanes d_loc = (t.nu + 1.0) * t.z / (t.sigma * q);
+  const Lanes d_raw_scale = ((t.nu + 1.0) * t.z2 / q - 1.0) / t.sigma * sigmoid_lanes(c.raw_scale);
+  const Lanes d_nu = 0.5 * digamma_half_step(0.5 * t.nu) - 0.5 / t.nu - 0.5 * t.log1p_z2 +
+                     0.5 * (t.nu + 1.0) * t.z2 / (t.nu * q);
+  const Lanes d_raw_dof = d_nu * sigmoid_lanes(c.raw_dof);
+  for (Index l = 0; l < len; ++l) {
+    dhead(b, j + l) += T(w * d_loc[l]);
+    dhead(b, d + j + l) += T(w * d_raw_scale[l]);
+    dhead(b, 2 * d + j + l) += T(w * d_raw_dof[l]);
+    if (dx) (*dx)(b, j + l) -= T(w * d_loc[l]);
+  }
+}
+
+// The shared body of the public functions: out (if given) gets the row sums of ln p, dhead (if
+// given) weight·∂/∂head added, dx (if given) weight·∂/∂x added.
+template <typename T>
+void log_prob_pass(const Eigen::Ref<const Matrix<T>>& head, const Eigen::Ref<const Matrix<T>>& x,
+                   Eigen::Ref<Vector<T>>* out, T weight, Eigen::Ref<Matrix<T>>* dhead,
+                   Eigen::Ref<Matrix<T>>* dx) {
   const Index d = x.cols();
-  eigen_assert(head.cols() == 3 * d && head.rows() == x.rows() && out.size() == x.rows());
+  eigen_assert(head.cols() == 3 * d && head.rows() == x.rows());
+  eigen_assert(!out || out->size() == x.rows());
+  eigen_assert(!dhead || (dhead->rows() == head.rows() && dhead->cols() == head.cols()));
+  eigen_assert(!dx || (dx->rows() == x.rows() && dx->cols() == x.cols()));
+  const double w = weight;
   for (Index b = 0; b < x.rows(); ++b) {
     double sum = 0;
     for (Index j = 0; j < d; j += kLanes) {
       const Index len = std::min<Index>(kLanes, d - j);
       const Chunk c(head, x, b, j, len);
-      const Lanes sigma = softplus_lanes(c.raw_scale) + kMinScale;
-      const Lanes nu = softplus_lanes(c.raw_dof) + 1.0;
-      const Lanes z = (c.x - c.loc) / sigma;
-      const Lanes lp = log_gamma_half_step(0.5 * nu) - 0.5 * (nu.log() + kLogPi) - sigma.log() -
-                       0.5 * (nu + 1.0) * log1p_lanes(z.square() / nu);
-      for (Index l = 0; l < len; ++l) sum += lp[l];
-    }
-    out[b] = T(sum);
-  }
-}
-
-namespace {
-
-// The shared body of both student_t_log_prob_backward overloads; dx may be null.
-template <typename T>
-void log_prob_backward(const Eigen::Ref<const Matrix<T>>& head,
-                       const Eigen::Ref<const Matrix<T>>& x, T weight, Eigen::Ref<Matrix<T>>& dhead,
-                       Eigen::Ref<Matrix<T>>* dx) {
-  const Index d = x.cols();
-  eigen_assert(head.cols() == 3 * d && head.rows() == x.rows());
-  eigen_assert(dhead.rows() == head.rows() && dhead.cols() == head.cols());
-  const double w = weight;
-  for (Index b = 0; b < x.rows(); ++b) {
-    for (Index j = 0; j < d; j += kLanes) {
-      const Index len = std::min<Index>(kLanes, d - j);
-      const Chunk c(head, x, b, j, len);
-      const Lanes sigma = softplus_lanes(c.raw_scale) + kMinScale;
-      const Lanes nu = softplus_lanes(c.raw_dof) + 1.0;
-      const Lanes z = (c.x - c.loc) / sigma;
-      const Lanes z2 = z.square(), q = nu + z2;
-      const Lanes d_loc = (nu + 1.0) * z / (sigma * q);
-      const Lanes d_raw_scale = ((nu + 1.0) * z2 / q - 1.0) / sigma * sigmoid_lanes(c.raw_scale);
-      const Lanes d_nu = 0.5 * digamma_half_step(0.5 * nu) - 0.5 / nu - 0.5 * log1p_lanes(z2 / nu) +
-                         0.5 * (nu + 1.0) * z2 / (nu * q);
-      const Lanes d_raw_dof = d_nu * sigmoid_lanes(c.raw_dof);
-      for (Index l = 0; l < len; ++l) {
-        dhead(b, j + l) += T(w * d_loc[l]);
-        dhead(b, d + j + l) += T(w * d_raw_scale[l]);
-        dhead(b, 2 * d + j + l) += T(w * d_raw_dof[l]);
-        if (dx) (*dx)(b, j + l) -= T(w * d_loc[l]);
+      const Terms t(c);
+      if (out) {
+        const Lanes lp = log_density(t);
+        for (Index l = 0; l < len; ++l) sum += lp[l];
       }
+      if (dhead) add_gradient<T>(c, t, w, b, j, len, *dhead, dx);
     }
+    if (out) (*out)[b] = T(sum);
   }
 }
 
 }  // namespace
 
 template <typename T>
+void student_t_log_prob(const Eigen::Ref<const Matrix<T>>& head,
+                        const Eigen::Ref<const Matrix<T>>& x, Eigen::Ref<Vector<T>> out) {
+  log_prob_pass<T>(head, x, &out, T(0), nullptr, nullptr);
+}
+
+template <typename T>
+void student_t_log_prob_and_backward(const Eigen::Ref<const Matrix<T>>& head,
+                                     const Eigen::Ref<const Matrix<T>>& x,
+                                     Eigen::Ref<Vector<T>> out, T weight,
+                                     Eigen::Ref<Matrix<T>> dhead) {
+  log_prob_pass<T>(head, x, &out, weight, &dhead, nullptr);
+}
+
+template <typename T>
 void student_t_log_prob_backward(const Eigen::Ref<const Matrix<T>>& head,
                                  const Eigen::Ref<const Matrix<T>>& x, T weight,
                                  Eigen::Ref<Matrix<T>> dhead) {
-  log_prob_backward<T>(head, x, weight, dhead, nullptr);
+  log_prob_pass<T>(head, x, nullptr, weight, &dhead, nullptr);
 }
 
 template <typename T>
 void student_t_log_prob_backward(const Eigen::Ref<const Matrix<T>>& head,
                                  const Eigen::Ref<const Matrix<T>>& x, T weight,
                                  Eigen::Ref<Matrix<T>> dhead, Eigen::Ref<Matrix<T>> dx) {
-  eigen_assert(dx.rows() == x.rows() && dx.cols() == x.cols());
-  log_prob_backward<T>(head, x, weight, dhead, &dx);
+  log_prob_pass<T>(head, x, nullptr, weight, &dhead, &dx);
 }
 
 #define PHRI_INSTANTIATE_STUDENT_T(T)                                                             \
   template void student_t_log_prob<T>(const Eigen::Ref<const Matrix<T>>&,                         \
                                       const Eigen::Ref<const Matrix<T>>&, Eigen::Ref<Vector<T>>); \
+  template void student_t_log_prob_and_backward<T>(                                               \
+      const Eigen::Ref<const Matrix<T>>&, const Eigen::Ref<const Matrix<T>>&,                     \
+      Eigen::Ref<Vector<T>>, T, Eigen::Ref<Matrix<T>>);                                           \
   template void student_t_log_prob_backward<T>(const Eigen::Ref<const Matrix<T>>&,                \
                                                const Eigen::Ref<const Matrix<T>>&, T,             \
                                                Eigen::Ref<Matrix<T>>);                            \

@@ -158,5 +158,22 @@ TEST(StudentT, FloatAgreesWithDouble) {
   EXPECT_TRUE(gf.cast<double>().isApprox(gd, 1e-5));
 }
 
+// The one-pass loss and gradient of training gives the very numbers of the two separate calls,
+// over rows longer than one chunk of lanes.
+TEST(StudentT, LogProbAndBackwardIsBothCallsExactly) {
+  Rng rng(7);
+  const Index d = 20;
+  const MatrixF head = random_matrix(5, 3 * d, rng, -2, 2).cast<float>();
+  const MatrixF x = random_matrix(5, d, rng, -3, 3).cast<float>();
+  VectorF out_apart(5), out_fused(5);
+  MatrixF grad_apart = MatrixF::Constant(5, 3 * d, 0.25f), grad_fused = grad_apart;
+  student_t_log_prob<float>(head, x, out_apart);
+  student_t_log_prob_backward<float>(head, x, -0.7f, grad_apart);
+  student_t_log_prob_and_backward<float>(head, x, out_fused, -0.7f, grad_fused);
+  for (Index b = 0; b < 5; ++b) EXPECT_EQ(out_fused[b], out_apart[b]) << b;
+  for (Index i = 0; i < grad_apart.size(); ++i)
+    EXPECT_EQ(grad_fused.data()[i], grad_apart.data()[i]) << i;
+}
+
 }  // namespace
 }  // namespace phri

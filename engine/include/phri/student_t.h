@@ -24,6 +24,13 @@ double digamma(double x);
 template <typename T>
 void student_t_log_prob(const Eigen::Ref<const Matrix<T>>& head,
                         const Eigen::Ref<const Matrix<T>>& x, Eigen::Ref<Vector<T>> out);
+// student_t_log_prob and student_t_log_prob_backward (without dx) in one pass over the head,
+// with the same numbers as the two calls: the terms both need are computed once.
+template <typename T>
+void student_t_log_prob_and_backward(const Eigen::Ref<const Matrix<T>>& head,
+                                     const Eigen::Ref<const Matrix<T>>& x,
+                                     Eigen::Ref<Vector<T>> out, T weight,
+                                     Eigen::Ref<Matrix<T>> dhead);
 // dhead += weight·∂out_b/∂head for every row (loc, raw scale and raw dof blocks).
 template <typename T>
 void student_t_log_prob_backward(const Eigen::Ref<const Matrix<T>>& head,
