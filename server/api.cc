@@ -8,6 +8,7 @@
 
 #include "clock.h"
 #include "http_reply.h"
+#include "http_upload.h"
 
 namespace phri::server {
 namespace {
@@ -165,8 +166,8 @@ const std::vector<Api::Route>& Api::routes() {
       {"GET", "/api/v1/openapi.json", &Api::openapi},
       {"GET", "/api/v1/datasets", &Api::list_datasets},
       {"POST", "/api/v1/datasets", &Api::create_dataset},
-      {"POST", "/api/v1/datasets/import", &Api::import_dataset, Access::kServerToken,
-       Body::kUpload},
+      {"POST", "/api/v1/datasets/import", nullptr, Access::kServerToken, Body::kUpload,
+       &Api::import_dataset},
       {"GET", "/api/v1/datasets/{id}", &Api::get_dataset},
       {"GET", "/api/v1/datasets/{id}/trajectories", &Api::list_trajectories},
       {"GET", "/api/v1/datasets/{id}/trajectories/{index}.csv", &Api::get_trajectory_csv},
@@ -269,13 +270,15 @@ Refusal Api::queue_full(httplib::Response& res) const {
                   ""};
 }
 
-void Api::dispatch(const httplib::Request& req, httplib::Response& res) {
+void Api::dispatch(const httplib::Request& req, httplib::Response& res,
+                   const httplib::ContentReader* body) {
   const Clock::time_point start = Clock::now();
   Params params;
   bool path_known = false;
   const Route* route = match(req.method, req.path, &params, &path_known);
   std::string label = route ? route->path : "unmatched";
   const bool read = req.method == "GET" || req.method == "HEAD";
+  bool body_taken = false;  // by a stream route's handler
   if (Refusal refusal = admit(req, route, /*before_body=*/false)) {
     write_error(res, *refusal);
   } else if (route == nullptr && !path_known && read && static_files_.serve(req, res)) {
@@ -306,11 +309,18 @@ void Api::dispatch(const httplib::Request& req, httplib::Response& res) {
     write_error(res, *full);
   } else {
     try {
-      (this->*(route->handler))(req, res, params);
+      if (route->stream != nullptr) {
+        body_taken = true;
+        (this->*(route->stream))(req, res, params, body != nullptr ? *body : empty_body());
+      } else {
+        (this->*(route->handler))(req, res, params);
+      }
     } catch (const std::exception& e) {
       write_error(res, {500, "internal", std::string("the server failed: ") + e.what(), ""});
     }
   }
+  // A body no handler read is read now, so that the connection can carry the next request.
+  if (body != nullptr && !body_taken) discard_body(*body);
   if (res.status < 0) res.status = 200;
   if (!res.body.empty() && (req.ranges.empty() || res.status == 200)) send_uncompressed(res);
   if (!req.ranges.empty() && res.status == 200 && res.content_provider_) {
@@ -364,6 +374,13 @@ void Api::install(httplib::Server& server) {
   const auto handler = [this](const httplib::Request& req, httplib::Response& res) {
     dispatch(req, res);
   };
+  // A stream route's body is left to its handler; without a body it comes to `handler`.
+  for (const Route& route : routes()) {
+    if (route.stream == nullptr) continue;
+    server.Post(route.path,
+                [this](const httplib::Request& req, httplib::Response& res,
+                       const httplib::ContentReader& body) { dispatch(req, res, &body); });
+  }
   server.Get(".*", handler);
   server.Post(".*", handler);
   server.Put(".*", handler);

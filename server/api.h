@@ -44,6 +44,10 @@ class Api {
   // Path parameters of a matched route, in template order.
   using Params = std::vector<std::string>;
   using Handler = void (Api::*)(const httplib::Request&, httplib::Response&, const Params&);
+  // A handler that reads the body itself, as it arrives (an upload that must not be held in
+  // memory).
+  using StreamHandler = void (Api::*)(const httplib::Request&, httplib::Response&, const Params&,
+                                      const httplib::ContentReader&);
 
   // Who may make a mutating request: whoever holds the server's token (when it has one), or
   // only the job's worker with its lease token (checked by the handler, api_worker.cc).
@@ -57,6 +61,7 @@ class Api {
     Handler handler;
     Access access = Access::kServerToken;
     Body body = Body::kJson;
+    StreamHandler stream = nullptr;  // instead of handler (POST routes only)
   };
 
   Api(Store& store, DatasetLibrary& datasets, JobExecutor& executor, Telemetry& telemetry,
@@ -81,12 +86,15 @@ class Api {
   Refusal admit(const httplib::Request& req, const Route* route, bool before_body) const;
   // Bodies up to this many times the JSON limit are read before they are refused.
   static constexpr size_t kDrainFactor = 8;
-  void dispatch(const httplib::Request& req, httplib::Response& res);
+  // Answers one request; `body` is the unread body of a stream route's request.
+  void dispatch(const httplib::Request& req, httplib::Response& res,
+                const httplib::ContentReader* body = nullptr);
 
   // --- /datasets (api_datasets.cc)
   void list_datasets(const httplib::Request&, httplib::Response&, const Params&);
   void create_dataset(const httplib::Request&, httplib::Response&, const Params&);
-  void import_dataset(const httplib::Request&, httplib::Response&, const Params&);
+  void import_dataset(const httplib::Request&, httplib::Response&, const Params&,
+                      const httplib::ContentReader& body);
   void get_dataset(const httplib::Request&, httplib::Response&, const Params&);
   void list_trajectories(const httplib::Request&, httplib::Response&, const Params&);
   void get_trajectory(const httplib::Request&, httplib::Response&, const Params&);

@@ -6,6 +6,7 @@
 #include "archive_import.h"
 #include "file_io.h"
 #include "http_reply.h"
+#include "http_upload.h"
 #include "phri/rope_simulator.h"
 #include "request_fields.h"
 
@@ -138,28 +139,51 @@ void Api::create_dataset(const httplib::Request& req, httplib::Response& res, co
   write_json(res, 201, to_json(*record));
 }
 
-void Api::import_dataset(const httplib::Request& req, httplib::Response& res, const Params&) {
-  if (Refusal r = check_query(req, {"name"})) return write_error(res, *r);
+void Api::import_dataset(const httplib::Request& req, httplib::Response& res, const Params&,
+                         const httplib::ContentReader& body) {
+  // Refusals before the body is read still read it, so that the client gets a clean answer.
+  const auto refuse = [&](const ApiError& error) {
+    discard_body(body);
+    write_error(res, error);
+  };
+  if (Refusal r = check_query(req, {"name"})) return refuse(*r);
   std::string name;
   if (req.has_param("name")) {
     if (Refusal r = json_string(req.get_param_value("name"), "name", 1, kMaxName, &name)) {
-      return write_error(res, *r);
+      return refuse(*r);
     }
   }
   if (!is_archive_type(req.get_header_value("Content-Type"))) {
-    return write_error(res, {415, "unsupported_media_type",
-                             "send the dataset folder as a .tar.gz body (Content-Type: "
-                             "application/gzip)",
-                             "Content-Type"});
+    return refuse({415, "unsupported_media_type",
+                   "send the dataset folder as a .tar.gz body (Content-Type: application/gzip)",
+                   "Content-Type"});
   }
-  if (req.body.empty()) {
+  // The archive goes to a file as it arrives, is unpacked from there and validated one
+  // trajectory at a time: an import never holds the dataset in memory.
+  const std::string staging = datasets_.temp_path("import");
+  const std::string upload = staging + ".upload";
+  if (Status s = make_dirs(fs::path(upload).parent_path().string()); !s.ok()) {
+    discard_body(body);
+    return write_error(res, ApiError::from(s));
+  }
+  Result<ReceivedBody> received =
+      receive_body_to_file(body, upload, static_cast<int64_t>(options_.max_upload_bytes));
+  if (!received.ok()) return write_error(res, ApiError::from(received.status()));
+  if (received->too_large) {
+    res.set_header("Connection", "close");  // the rest of the body is left unread
+    return write_error(res, ApiError::payload_too_large(options_.max_upload_bytes));
+  }
+  if (received->bytes == 0) {
+    remove_all(upload);
     return write_error(res, ApiError::bad_request(
                                 "invalid_archive",
                                 "the body is empty; send a .tar.gz of a dataset folder", "body"));
   }
-  const std::string staging = datasets_.temp_path("import");
-  Result<std::string> folder = unpack_dataset_archive(req.body, staging);
-  Result<Dataset> dataset = folder.ok() ? read_dataset(*folder) : Result<Dataset>(folder.status());
+  Result<std::string> folder = unpack_dataset_archive_file(upload, staging);
+  remove_all(upload);
+  const auto keep_nothing = [](const Dataset&, size_t, const Trajectory&) { return Status::Ok(); };
+  Result<Dataset> dataset =
+      folder.ok() ? read_dataset_streamed(*folder, keep_nothing) : Result<Dataset>(folder.status());
   if (!dataset.ok()) {
     remove_all(staging);
     const Status& s = dataset.status();
@@ -170,7 +194,7 @@ void Api::import_dataset(const httplib::Request& req, httplib::Response& res, co
         res, ApiError::bad_request(folder.ok() ? "invalid_dataset" : "invalid_archive", s.message(),
                                    "body"));
   }
-  const json params = {{"manifest_name", dataset->name}, {"archive_bytes", req.body.size()}};
+  const json params = {{"manifest_name", dataset->name}, {"archive_bytes", received->bytes}};
   if (!name.empty()) dataset->name = name;
   Result<DatasetRecord> record = datasets_.add_folder(*folder, *dataset, params);
   remove_all(staging);

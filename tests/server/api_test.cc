@@ -9,6 +9,7 @@
 #include <set>
 
 #include "api.h"
+#include "raw_http.h"
 #include "server_harness.h"
 
 namespace phri::testing {
@@ -221,6 +222,48 @@ TEST_F(ApiTest, ImportsAFolderSentAsTarGz) {
   EXPECT_FALSE(fs::exists(dir_.path() / "evil.csv"));
   EXPECT_FALSE(fs::exists(dir_.path() / "data" / "evil.csv"));
   EXPECT_EQ(server_->get("/api/v1/datasets").parsed()["total"], 2);
+}
+
+// The import reads its body as it arrives: a chunked upload (no Content-Length) imports, and an
+// import refused before its body is read still reads the body, so that the connection carries
+// the next request. No upload file stays behind in the data folder.
+TEST_F(ApiTest, ImportStreamsItsBodyAndKeepsTheConnection) {
+  const std::string body = tar_gz(
+      {{"set/manifest.json", manifest()}, {"set/a.csv", csv(5, 1.0)}, {"set/b.csv", csv(4, -2.0)}});
+  std::string chunked =
+      "POST /api/v1/datasets/import?name=chunked HTTP/1.1\r\nHost: 127.0.0.1\r\n"
+      "Content-Type: application/gzip\r\nTransfer-Encoding: chunked\r\n\r\n";
+  for (size_t at = 0; at < body.size(); at += 100) {
+    const std::string part = body.substr(at, 100);
+    char size[16];
+    std::snprintf(size, sizeof size, "%zx\r\n", part.size());
+    chunked += size + part + "\r\n";
+  }
+  chunked += "0\r\n\r\n";
+  RawConnection c(server_->port());
+  ASSERT_TRUE(c.send(chunked));
+  RawReply imported = c.read_reply(30);
+  ASSERT_EQ(imported.status, 201) << imported.head << imported.body;
+  const json d = json::parse(imported.body);
+  EXPECT_EQ(d["name"], "chunked");
+  EXPECT_EQ(d["trajectories"], 2);
+
+  // Refused on its Content-Type, with a body: the same connection then answers the next request.
+  ASSERT_TRUE(
+      c.send("POST /api/v1/datasets/import HTTP/1.1\r\nHost: 127.0.0.1\r\n"
+             "Content-Type: text/plain\r\nContent-Length: " +
+             std::to_string(body.size()) + "\r\n\r\n" + body));
+  RawReply refused = c.read_reply(30);
+  EXPECT_EQ(refused.status, 415) << refused.head;
+  ASSERT_TRUE(c.send("GET /api/v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n"));
+  EXPECT_EQ(c.read_reply(30).status, 200);
+
+  const fs::path tmp = dir_.path() / "data" / "tmp";
+  if (fs::exists(tmp)) {
+    for (const auto& entry : fs::directory_iterator(tmp)) {
+      EXPECT_EQ(entry.path().filename().string().find("import"), std::string::npos) << entry.path();
+    }
+  }
 }
 
 TEST_F(ApiTest, SmokeSweepRunsToTheEndAndItsResultsDownload) {

@@ -196,6 +196,16 @@ TEST_F(SecurityTest, OversizedBodiesHeadersAndUris) {
   Reply upload = server_->request("POST", "/api/v1/datasets/import", std::string(2 << 20, 'x'),
                                   "application/gzip", auth());
   EXPECT_TRUE(upload.status == 413 || upload.status == 0) << upload.status;
+  // A chunked upload over it: refused as it arrives, the rest left unread.
+  std::string chunked_upload = "POST /api/v1/datasets/import HTTP/1.1\r\n" + host +
+                               "Authorization: Bearer " + kToken +
+                               "\r\nContent-Type: application/gzip\r\n"
+                               "Transfer-Encoding: chunked\r\n\r\n";
+  for (int i = 0; i < 40; ++i) chunked_upload += "10000\r\n" + std::string(0x10000, 'x') + "\r\n";
+  chunked_upload += "0\r\n\r\n";
+  RawReply streamed = raw_request(port, chunked_upload);
+  EXPECT_EQ(streamed.status, 413) << streamed.head;
+  EXPECT_EQ(server_->get("/api/v1/health").status, 200);
   // A chunked body over the JSON limit.
   std::string chunked = "POST /api/v1/datasets HTTP/1.1\r\n" + host + "Authorization: Bearer " +
                         kToken +

@@ -1,0 +1,49 @@
+#include "http_upload.h"
+
+#include <cstdio>
+#include <memory>
+
+#include "file_io.h"
+
+namespace phri::server {
+
+Result<ReceivedBody> receive_body_to_file(const httplib::ContentReader& body,
+                                          const std::string& path, int64_t max_bytes) {
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> file(std::fopen(path.c_str(), "wbx"),
+                                                       &std::fclose);
+  if (!file) return Status::IoError(path + ": cannot create the upload file");
+  ReceivedBody received;
+  bool write_failed = false;
+  const bool complete = body([&](const char* data, size_t length) {
+    if (static_cast<int64_t>(length) > max_bytes - received.bytes) {
+      received.too_large = true;
+      return false;
+    }
+    if (std::fwrite(data, 1, length, file.get()) != length) {
+      write_failed = true;
+      return false;
+    }
+    received.bytes += static_cast<int64_t>(length);
+    return true;
+  });
+  const bool closed = std::fclose(file.release()) == 0;
+  if (received.too_large || write_failed || !closed || !complete) remove_all(path);
+  if (received.too_large) return received;
+  if (write_failed || !closed) return Status::IoError(path + ": cannot write the upload");
+  if (!complete) {
+    return Status::InvalidArgument("the body ended before its announced length").with_field("body");
+  }
+  return received;
+}
+
+void discard_body(const httplib::ContentReader& body) {
+  body([](const char*, size_t) { return true; });
+}
+
+httplib::ContentReader empty_body() {
+  return httplib::ContentReader(
+      [](httplib::ContentReceiver) { return true; },
+      [](httplib::MultipartContentHeader, httplib::ContentReceiver) { return true; });
+}
+
+}  // namespace phri::server
