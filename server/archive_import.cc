@@ -145,15 +145,6 @@ Status not_an_archive(const ArchivePtr& a) {
 
 }  // namespace
 
-Result<std::string> unpack_dataset_archive(const std::string& bytes, const std::string& dest,
-                                           const ArchiveLimits& limits) {
-  ArchivePtr a = tar_reader();
-  if (archive_read_open_memory(a.get(), bytes.data(), bytes.size()) != ARCHIVE_OK) {
-    return not_an_archive(a);
-  }
-  return unpack(a, dest, limits);
-}
-
 Result<std::string> unpack_dataset_archive_file(const std::string& path, const std::string& dest,
                                                 const ArchiveLimits& limits) {
   ArchivePtr a = tar_reader();

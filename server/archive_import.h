@@ -17,12 +17,10 @@ struct ArchiveLimits {
   int64_t max_bytes = int64_t{2} << 30;  // uncompressed, all files together
 };
 
-// Unpacks bytes into dest (which must not exist yet) and returns the folder holding
-// manifest.json: dest itself or its only top-level folder. InvalidArgument naming the entry for
-// anything refused or unreadable; IoError when the disk fails.
-Result<std::string> unpack_dataset_archive(const std::string& bytes, const std::string& dest,
-                                           const ArchiveLimits& limits = {});
-// The same for an archive in a file, read a block at a time.
+// Unpacks the archive in the file at path into dest (which must not exist yet), read a block at
+// a time, and returns the folder holding manifest.json: dest itself or its only top-level
+// folder. InvalidArgument naming the entry for anything refused or unreadable; IoError when the
+// disk fails.
 Result<std::string> unpack_dataset_archive_file(const std::string& path, const std::string& dest,
                                                 const ArchiveLimits& limits = {});
 

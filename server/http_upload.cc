@@ -1,6 +1,8 @@
 #include "http_upload.h"
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <memory>
 
 #include "file_io.h"
@@ -11,9 +13,11 @@ Result<ReceivedBody> receive_body_to_file(const httplib::ContentReader& body,
                                           const std::string& path, int64_t max_bytes) {
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> file(std::fopen(path.c_str(), "wbx"),
                                                        &std::fclose);
-  if (!file) return Status::IoError(path + ": cannot create the upload file");
+  if (!file)
+    return Status::IoError(path + ": cannot create the upload file: " + std::strerror(errno));
   ReceivedBody received;
   bool write_failed = false;
+  std::string why;  // strerror of the failed write: ENOSPC answers 507
   const bool complete = body([&](const char* data, size_t length) {
     if (static_cast<int64_t>(length) > max_bytes - received.bytes) {
       received.too_large = true;
@@ -21,15 +25,17 @@ Result<ReceivedBody> receive_body_to_file(const httplib::ContentReader& body,
     }
     if (std::fwrite(data, 1, length, file.get()) != length) {
       write_failed = true;
+      why = std::strerror(errno);
       return false;
     }
     received.bytes += static_cast<int64_t>(length);
     return true;
   });
-  const bool closed = std::fclose(file.release()) == 0;
+  const bool closed = std::fclose(file.release()) == 0;  // buffered bytes may fail only here
+  if (!closed && why.empty()) why = std::strerror(errno);
   if (received.too_large || write_failed || !closed || !complete) remove_all(path);
   if (received.too_large) return received;
-  if (write_failed || !closed) return Status::IoError(path + ": cannot write the upload");
+  if (write_failed || !closed) return Status::IoError(path + ": write failed: " + why);
   if (!complete) {
     return Status::InvalidArgument("the body ended before its announced length").with_field("body");
   }

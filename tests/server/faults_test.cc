@@ -194,6 +194,12 @@ TEST(Faults, FullDiskFailsTheJobAndTheDatasetAndDamagesNothing) {
   EXPECT_TRUE(message.find("No space left on device") != std::string::npos ||
               message.find("disk is full") != std::string::npos)
       << message;
+  // Nor an imported one: its upload cannot be written.
+  Reply upload = server.request("POST", "/api/v1/datasets/import", std::string(256 << 10, 'x'),
+                                "application/gzip");
+  EXPECT_EQ(upload.status, 507) << upload.body;
+  EXPECT_NE(upload.body.find("No space left on device"), std::string::npos) << upload.body;
+  EXPECT_TRUE(!fs::exists(data / "tmp") || fs::is_empty(data / "tmp"));
   EXPECT_EQ(server.get("/api/v1/datasets").parsed()["total"], 1);
 
   // Space again: the job's end is recorded, with the disk error, and new work is accepted.
