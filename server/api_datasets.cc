@@ -86,12 +86,12 @@ bool is_archive_type(const std::string& content_type) {
          type == "application/tar+gzip";
 }
 
-json trajectory_summary(const Trajectory& t, int index) {
+json trajectory_summary(const Trajectory& t, int64_t steps, int index) {
   return {{"index", index},
           {"file", t.file},
           {"split", t.split},
           {"labels", t.labels},
-          {"steps", t.obs.rows()}};
+          {"steps", steps}};
 }
 
 json rows_of(const MatrixD& m) {
@@ -218,26 +218,27 @@ void Api::list_trajectories(const httplib::Request& req, httplib::Response& res,
   if (Refusal r = check_query(req, {"limit", "offset"})) return write_error(res, *r);
   if (Refusal r = path_id(p[0], "dataset", &id)) return write_error(res, *r);
   if (Refusal r = query_page(req, &page)) return write_error(res, *r);
-  Result<std::shared_ptr<const Dataset>> d = datasets_.load(id);
+  Result<std::shared_ptr<const DatasetIndex>> d = datasets_.index(id);
   if (!d.ok()) return write_error(res, ApiError::from(d.status()));
-  const auto& trajectories = (*d)->trajectories;
+  const auto& trajectories = (*d)->header.trajectories;
   const int64_t total = static_cast<int64_t>(trajectories.size());
   json items = json::array();
   for (int64_t i = page.offset; i < total && i < page.offset + page.limit; ++i) {
-    items.push_back(trajectory_summary(trajectories[static_cast<size_t>(i)], static_cast<int>(i)));
+    const auto k = static_cast<size_t>(i);
+    items.push_back(trajectory_summary(trajectories[k], (*d)->steps[k], static_cast<int>(i)));
   }
   write_json(res, 200, {{"items", items}, {"total", total}});
 }
 
 // The trajectory of path parameters {id}/{index}, or a refusal.
 static Refusal find_trajectory(DatasetLibrary& datasets, const Api::Params& p,
-                               std::shared_ptr<const Dataset>* out, int* index) {
+                               std::shared_ptr<const DatasetIndex>* out, int* index) {
   int64_t id = 0;
   if (Refusal r = path_id(p[0], "dataset", &id)) return r;
-  Result<std::shared_ptr<const Dataset>> d = datasets.load(id);
+  Result<std::shared_ptr<const DatasetIndex>> d = datasets.index(id);
   if (!d.ok()) return ApiError::from(d.status());
   int64_t i = -1;
-  const int64_t n = static_cast<int64_t>((*d)->trajectories.size());
+  const int64_t n = static_cast<int64_t>((*d)->header.trajectories.size());
   const std::string& text = p[1];
   const bool digits = !text.empty() && text.size() < 10 &&
                       text.find_first_not_of("0123456789") == std::string::npos;
@@ -254,22 +255,23 @@ static Refusal find_trajectory(DatasetLibrary& datasets, const Api::Params& p,
 
 void Api::get_trajectory(const httplib::Request& req, httplib::Response& res, const Params& p) {
   if (Refusal r = check_query(req, {})) return write_error(res, *r);
-  std::shared_ptr<const Dataset> d;
+  std::shared_ptr<const DatasetIndex> d;
   int index = 0;
   if (Refusal r = find_trajectory(datasets_, p, &d, &index)) return write_error(res, *r);
-  const Trajectory& t = d->trajectories[static_cast<size_t>(index)];
-  json out = trajectory_summary(t, index);
-  out["obs"] = rows_of(t.obs);
-  out["act"] = rows_of(t.act);
+  Result<Trajectory> t = datasets_.trajectory(std::stoll(p[0]), *d, static_cast<size_t>(index));
+  if (!t.ok()) return write_error(res, ApiError::from(t.status()));
+  json out = trajectory_summary(*t, t->obs.rows(), index);
+  out["obs"] = rows_of(t->obs);
+  out["act"] = rows_of(t->act);
   write_json(res, 200, out);
 }
 
 void Api::get_trajectory_csv(const httplib::Request& req, httplib::Response& res, const Params& p) {
   if (Refusal r = check_query(req, {})) return write_error(res, *r);
-  std::shared_ptr<const Dataset> d;
+  std::shared_ptr<const DatasetIndex> d;
   int index = 0;
   if (Refusal r = find_trajectory(datasets_, p, &d, &index)) return write_error(res, *r);
-  const std::string& file = d->trajectories[static_cast<size_t>(index)].file;
+  const std::string& file = d->header.trajectories[static_cast<size_t>(index)].file;
   const std::string folder = datasets_.folder(std::stoll(p[0]));
   const std::string path = (fs::path(folder) / file).string();
   if (!is_inside(folder, path)) {

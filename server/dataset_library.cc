@@ -100,13 +100,26 @@ Result<DatasetRecord> DatasetLibrary::add_folder(const std::string& folder, cons
   return insert(folder, dataset, "import", params);
 }
 
-Result<std::shared_ptr<const Dataset>> DatasetLibrary::load(int64_t id) {
-  if (auto hit = find_cached(cache_, id)) return hit;
+Result<std::shared_ptr<const DatasetIndex>> DatasetLibrary::index(int64_t id) {
+  if (auto hit = find_cached(indexes_, id)) return hit;
   Result<DatasetRecord> row = store_.dataset(id);
   if (!row.ok()) return row.status();
-  Result<Dataset> read = read_dataset(folder(id));
-  if (!read.ok()) return unreadable(id, read.status());
-  return keep_cached(cache_, id, std::make_shared<const Dataset>(std::move(*read)));
+  auto index = std::make_shared<DatasetIndex>();
+  Result<Dataset> header =
+      read_dataset_streamed(folder(id), [&](const Dataset&, size_t, const Trajectory& t) {
+        index->steps.push_back(t.obs.rows());
+        return Status::Ok();
+      });
+  if (!header.ok()) return unreadable(id, header.status());
+  index->header = std::move(*header);
+  return keep_cached(indexes_, id, std::shared_ptr<const DatasetIndex>(std::move(index)));
+}
+
+Result<Trajectory> DatasetLibrary::trajectory(int64_t id, const DatasetIndex& index,
+                                              size_t i) const {
+  Result<Trajectory> t = read_trajectory(folder(id), index.header, i);
+  if (!t.ok()) return unreadable(id, t.status());
+  return t;
 }
 
 Result<std::shared_ptr<const JobData>> DatasetLibrary::load_job_data(int64_t id) {

@@ -1,6 +1,6 @@
 // The data folder's datasets: SPEC §7 folders at <data>/datasets/<id>/, each with its row in the
-// store, and an in-memory copy of the few last used for jobs and downloads (datasets never
-// change once added). Thread-safe.
+// store; for the few last used, their index (manifest and step counts, for downloads) and their
+// data staged for jobs (datasets never change once added). Thread-safe.
 #pragma once
 
 #include <cstdint>
@@ -10,12 +10,19 @@
 #include <nlohmann/json.hpp>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "phri/dataset.h"
 #include "phri/job_data.h"
 #include "store.h"
 
 namespace phri::server {
+
+// A dataset without its values: the manifest's fields and entries, and each trajectory's steps.
+struct DatasetIndex {
+  Dataset header;
+  std::vector<int64_t> steps;
+};
 
 class DatasetLibrary {
  public:
@@ -29,8 +36,11 @@ class DatasetLibrary {
   // Adds an already written and validated folder (an unpacked import) by moving it into place.
   Result<DatasetRecord> add_folder(const std::string& folder, const Dataset& dataset,
                                    const nlohmann::json& params);
-  // The dataset, read once from its folder. NotFound (field "id") for an unknown id.
-  Result<std::shared_ptr<const Dataset>> load(int64_t id);
+  // The dataset's index, read once from its folder (every file validated, one trajectory in
+  // memory at a time). NotFound (field "id") for an unknown id.
+  Result<std::shared_ptr<const DatasetIndex>> index(int64_t id);
+  // Trajectory i of the dataset with its values, read from its file.
+  Result<Trajectory> trajectory(int64_t id, const DatasetIndex& index, size_t i) const;
   // The dataset staged for jobs (in <data>/tmp, one trajectory in memory at a time), once for
   // all the jobs that train on it while it is among the last used. NotFound as load.
   Result<std::shared_ptr<const JobData>> load_job_data(int64_t id);
@@ -59,7 +69,7 @@ class DatasetLibrary {
   const std::string data_dir_;
   std::mutex mu_;
   uint64_t temp_counter_ = 0;
-  Cache<Dataset> cache_;
+  Cache<DatasetIndex> indexes_;
   Cache<JobData> staged_;
 };
 

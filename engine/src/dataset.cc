@@ -551,6 +551,15 @@ Result<Dataset> read_dataset_streamed(const std::string& dir, const TrajectorySi
   return ds;
 }
 
+Result<Trajectory> read_trajectory(const std::string& dir, const Dataset& header, size_t index) {
+  if (index >= header.trajectories.size()) {
+    return Status::InvalidArgument("the dataset has no trajectory " + std::to_string(index));
+  }
+  Trajectory t = header.trajectories[index];
+  if (Status s = read_values(fs::path(dir), header, &t); !s.ok()) return s;
+  return t;
+}
+
 Status write_dataset(const Dataset& dataset, const std::string& dir) {
   if (dataset.obs_dim < 1 || dataset.act_dim < 1) {
     return Status::InvalidArgument("obs_dim and act_dim must be at least 1");

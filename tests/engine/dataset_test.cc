@@ -78,6 +78,28 @@ TEST_F(DatasetFolder, ReadsGoodFolderAndComputesNormalization) {
   EXPECT_TRUE(split_indices(d, "test").empty());
 }
 
+// One trajectory read on its own from the header of a streamed read: the values read_dataset
+// gives; an index past the end and a file gone since are errors.
+TEST_F(DatasetFolder, ReadsOneTrajectoryFromTheHeader) {
+  write_good(manifest());
+  auto whole = read_dataset(dir_.string());
+  ASSERT_TRUE(whole.ok()) << whole.status().message();
+  auto header = read_dataset_streamed(
+      dir_.string(), [](const Dataset&, size_t, const Trajectory&) { return Status::Ok(); });
+  ASSERT_TRUE(header.ok()) << header.status().message();
+  EXPECT_EQ(header->trajectories[1].obs.rows(), 0);  // no values in the header
+  auto one = read_trajectory(dir_.string(), *header, 1);
+  ASSERT_TRUE(one.ok()) << one.status().message();
+  EXPECT_EQ(one->file, "t1.csv");
+  EXPECT_EQ(one->split, "val");
+  EXPECT_EQ(one->obs, whole->trajectories[1].obs);
+  EXPECT_EQ(one->act, whole->trajectories[1].act);
+  EXPECT_EQ(read_trajectory(dir_.string(), *header, 2).status().code(),
+            Status::Code::kInvalidArgument);
+  fs::remove(dir_ / "t1.csv");
+  EXPECT_EQ(read_trajectory(dir_.string(), *header, 1).status().code(), Status::Code::kNotFound);
+}
+
 TEST_F(DatasetFolder, ConstantColumnGetsUnitStd) {
   write_good(manifest());
   write("t0.csv", "o0,o1,a0\n1,2,0.5\n1,4,0.5\n");

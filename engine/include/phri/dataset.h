@@ -52,6 +52,11 @@ using TrajectorySink =
 // normalization in the manifest, the training CSVs are read twice more to compute it.
 Result<Dataset> read_dataset_streamed(const std::string& dir, const TrajectorySink& sink);
 
+// The values of trajectory `index` of the folder whose header (as read_dataset_streamed returns
+// it) is given, read from its CSV and validated as read_dataset does. InvalidArgument for an
+// index out of range.
+Result<Trajectory> read_trajectory(const std::string& dir, const Dataset& header, size_t index);
+
 // Writes the folder (manifest.json + CSVs), each file to a temporary name, flushed, then renamed.
 // The manifest gets dataset.normalization, or the computed one when that is empty. Fails with
 // InvalidArgument (nothing written) on a bad file name, split, shape or non-finite value.
