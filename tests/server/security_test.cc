@@ -196,24 +196,21 @@ TEST_F(SecurityTest, OversizedBodiesHeadersAndUris) {
   Reply upload = server_->request("POST", "/api/v1/datasets/import", std::string(2 << 20, 'x'),
                                   "application/gzip", auth());
   EXPECT_TRUE(upload.status == 413 || upload.status == 0) << upload.status;
+  // 40 chunks of 64 KiB, over both limits.
+  const auto chunked_post = [&](const std::string& path, const std::string& type, char filler) {
+    std::string bytes = "POST " + path + " HTTP/1.1\r\n" + host + "Authorization: Bearer " +
+                        kToken + "\r\nContent-Type: " + type +
+                        "\r\nTransfer-Encoding: chunked\r\nConnection: close\r\n\r\n";
+    for (int i = 0; i < 40; ++i) bytes += "10000\r\n" + std::string(0x10000, filler) + "\r\n";
+    return bytes + "0\r\n\r\n";
+  };
   // A chunked upload over it: refused as it arrives, the rest left unread.
-  std::string chunked_upload = "POST /api/v1/datasets/import HTTP/1.1\r\n" + host +
-                               "Authorization: Bearer " + kToken +
-                               "\r\nContent-Type: application/gzip\r\n"
-                               "Transfer-Encoding: chunked\r\n\r\n";
-  for (int i = 0; i < 40; ++i) chunked_upload += "10000\r\n" + std::string(0x10000, 'x') + "\r\n";
-  chunked_upload += "0\r\n\r\n";
-  RawReply streamed = raw_request(port, chunked_upload);
+  RawReply streamed =
+      raw_request(port, chunked_post("/api/v1/datasets/import", "application/gzip", 'x'));
   EXPECT_EQ(streamed.status, 413) << streamed.head;
   EXPECT_EQ(server_->get("/api/v1/health").status, 200);
   // A chunked body over the JSON limit.
-  std::string chunked = "POST /api/v1/datasets HTTP/1.1\r\n" + host + "Authorization: Bearer " +
-                        kToken +
-                        "\r\nContent-Type: application/json\r\nTransfer-Encoding: chunked\r\n"
-                        "Connection: close\r\n\r\n";
-  for (int i = 0; i < 40; ++i) chunked += "10000\r\n" + std::string(0x10000, ' ') + "\r\n";
-  chunked += "0\r\n\r\n";
-  RawReply chunk = raw_request(port, chunked);
+  RawReply chunk = raw_request(port, chunked_post("/api/v1/datasets", "application/json", ' '));
   EXPECT_EQ(chunk.status, 413) << chunk.head;
   // A header line over httplib's 8 KiB, a great many headers, a URI over 8 KiB.
   RawReply long_header = raw_request(port, "GET /api/v1/health HTTP/1.1\r\n" + host +
