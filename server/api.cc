@@ -317,6 +317,7 @@ void Api::dispatch(const httplib::Request& req, httplib::Response& res,
       }
     } catch (const std::exception& e) {
       write_error(res, {500, "internal", std::string("the server failed: ") + e.what(), ""});
+      if (body_taken) res.set_header("Connection", "close");  // its body may be partly unread
     }
   }
   // A body no handler read is read now, so that the connection can carry the next request.

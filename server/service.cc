@@ -9,6 +9,7 @@
 #include <cstring>
 #include <filesystem>
 #include <iostream>
+#include <sstream>
 #include <thread>
 
 #include "clock.h"
@@ -209,10 +210,13 @@ Status Service::run() {
     if (!s.ok()) std::cerr << "phri: demo not seeded: " << s.message() << "\n";
   }
   if (!stop_requested_) {
-    std::cerr << "phri: listening on http://" << url_host(options_.host) << ":" << port_
-              << "/ (data " << options_.data_dir << ", " << executor_->kind() << " executor, "
-              << executor_->slots() << " job slot" << (executor_->slots() == 1 ? "" : "s")
-              << (options_.token.empty() ? "" : ", token required for changes") << ")" << std::endl;
+    // One write: whoever watches the log (the tests) never sees the line without its port.
+    std::ostringstream line;
+    line << "phri: listening on http://" << url_host(options_.host) << ":" << port_ << "/ (data "
+         << options_.data_dir << ", " << executor_->kind() << " executor, " << executor_->slots()
+         << " job slot" << (executor_->slots() == 1 ? "" : "s")
+         << (options_.token.empty() ? "" : ", token required for changes") << ")\n";
+    std::cerr << line.str() << std::flush;
     http_.listen_after_bind();
   }
   serving_done_ = true;

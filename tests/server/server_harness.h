@@ -106,7 +106,8 @@ class ServerProcess {
       const std::string text = log();
       const std::string marker = "listening on http://127.0.0.1:";
       const size_t at = text.find(marker);
-      if (at != std::string::npos) {
+      // The whole line: a log read while it is being written may end after the marker.
+      if (at != std::string::npos && text.find('\n', at) != std::string::npos) {
         port_ = std::atoi(text.c_str() + at + marker.size());
         return port_ > 0;
       }
