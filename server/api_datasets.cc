@@ -182,8 +182,10 @@ void Api::import_dataset(const httplib::Request& req, httplib::Response& res, co
   Result<std::string> folder = unpack_dataset_archive_file(upload, staging);
   remove_all(upload);
   const auto keep_nothing = [](const Dataset&, size_t, const Trajectory&) { return Status::Ok(); };
+  // Jobs compute the normalization when they stage the data; validation does not need it.
   Result<Dataset> dataset =
-      folder.ok() ? read_dataset_streamed(*folder, keep_nothing) : Result<Dataset>(folder.status());
+      folder.ok() ? read_dataset_streamed(*folder, keep_nothing, MissingNormalization::kLeaveEmpty)
+                  : Result<Dataset>(folder.status());
   if (!dataset.ok()) {
     remove_all(staging);
     const Status& s = dataset.status();

@@ -105,11 +105,13 @@ Result<std::shared_ptr<const DatasetIndex>> DatasetLibrary::index(int64_t id) {
   Result<DatasetRecord> row = store_.dataset(id);
   if (!row.ok()) return row.status();
   auto index = std::make_shared<DatasetIndex>();
-  Result<Dataset> header =
-      read_dataset_streamed(folder(id), [&](const Dataset&, size_t, const Trajectory& t) {
+  Result<Dataset> header = read_dataset_streamed(
+      folder(id),
+      [&](const Dataset&, size_t, const Trajectory& t) {
         index->steps.push_back(t.obs.rows());
         return Status::Ok();
-      });
+      },
+      MissingNormalization::kLeaveEmpty);  // the routes show values as stored
   if (!header.ok()) return unreadable(id, header.status());
   index->header = std::move(*header);
   return keep_cached(indexes_, id, std::shared_ptr<const DatasetIndex>(std::move(index)));

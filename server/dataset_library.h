@@ -18,7 +18,8 @@
 
 namespace phri::server {
 
-// A dataset without its values: the manifest's fields and entries, and each trajectory's steps.
+// A dataset without its values: the manifest's fields and entries (a normalization only where
+// the manifest has one), and each trajectory's steps.
 struct DatasetIndex {
   Dataset header;
   std::vector<int64_t> steps;

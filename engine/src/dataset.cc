@@ -524,12 +524,13 @@ Result<Dataset> read_dataset(const std::string& dir) {
   return ds;
 }
 
-Result<Dataset> read_dataset_streamed(const std::string& dir, const TrajectorySink& sink) {
+Result<Dataset> read_dataset_streamed(const std::string& dir, const TrajectorySink& sink,
+                                      MissingNormalization missing) {
   Dataset ds;
   bool has_normalization = false;
   if (Status s = read_manifest(dir, &ds, &has_normalization); !s.ok()) return s;
   const fs::path root(dir);
-  if (!has_normalization) {
+  if (!has_normalization && missing == MissingNormalization::kCompute) {
     const std::vector<int> train = split_indices(ds, "train");
     auto n = normalization_of(ds.obs_dim, ds.act_dim,
                               [&](const std::function<void(const Trajectory&)>& f) {

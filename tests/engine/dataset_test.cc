@@ -100,6 +100,29 @@ TEST_F(DatasetFolder, ReadsOneTrajectoryFromTheHeader) {
   EXPECT_EQ(read_trajectory(dir_.string(), *header, 1).status().code(), Status::Code::kNotFound);
 }
 
+// A streamed read may leave a missing normalization uncomputed; the sink still sees every
+// trajectory, and the files are still validated.
+TEST_F(DatasetFolder, StreamedReadCanLeaveTheNormalizationEmpty) {
+  write_good(manifest());
+  std::vector<Index> steps;
+  auto header = read_dataset_streamed(
+      dir_.string(),
+      [&](const Dataset&, size_t, const Trajectory& t) {
+        steps.push_back(t.obs.rows());
+        return Status::Ok();
+      },
+      MissingNormalization::kLeaveEmpty);
+  ASSERT_TRUE(header.ok()) << header.status().message();
+  EXPECT_EQ(header->normalization.obs_mean.size(), 0);
+  EXPECT_EQ(steps, (std::vector<Index>{3, 2}));
+  write("t1.csv", "o0,o1,a0\n1,x,2\n3,4,5\n");
+  EXPECT_FALSE(read_dataset_streamed(
+                   dir_.string(),
+                   [](const Dataset&, size_t, const Trajectory&) { return Status::Ok(); },
+                   MissingNormalization::kLeaveEmpty)
+                   .ok());
+}
+
 TEST_F(DatasetFolder, ConstantColumnGetsUnitStd) {
   write_good(manifest());
   write("t0.csv", "o0,o1,a0\n1,2,0.5\n1,4,0.5\n");

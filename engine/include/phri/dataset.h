@@ -47,10 +47,16 @@ Result<Dataset> read_dataset(const std::string& dir);
 using TrajectorySink =
     std::function<Status(const Dataset& header, size_t index, const Trajectory& trajectory)>;
 
+// Whether a streamed read computes the normalization a manifest lacks.
+enum class MissingNormalization { kCompute, kLeaveEmpty };
+
 // Reads and validates the folder as read_dataset does, one trajectory in memory at a time: each
 // goes to sink in manifest order, then is dropped. Returns the header (no values). Without a
-// normalization in the manifest, the training CSVs are read twice more to compute it.
-Result<Dataset> read_dataset_streamed(const std::string& dir, const TrajectorySink& sink);
+// normalization in the manifest, kCompute reads the training CSVs twice more to compute it
+// before the sink sees any trajectory; kLeaveEmpty leaves the header's normalization empty.
+Result<Dataset> read_dataset_streamed(
+    const std::string& dir, const TrajectorySink& sink,
+    MissingNormalization missing = MissingNormalization::kCompute);
 
 // The values of trajectory `index` of the folder whose header (as read_dataset_streamed returns
 // it) is given, read from its CSV and validated as read_dataset does. InvalidArgument for an
