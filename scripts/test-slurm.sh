@@ -6,7 +6,8 @@
 #     `phri serve --executor slurm` and again on the local executor, and requires every job to
 #     succeed with identical metrics (each epoch's loss and val, and test) per condition × seed.
 #  3. Reconciliation: a longer job whose Slurm job is cancelled (scancel) mid-training must go
-#     back to the queue, resume from its last uploaded epoch, succeed and equal the local run.
+#     back to the queue, resume from its last uploaded epoch, succeed and equal the local run;
+#     every worker, the cancelled one too, removes its work folder.
 # Everything (servers, Slurm daemons, munged, the folder) is stopped and removed on exit.
 # Usage: scripts/test-slurm.sh [--cluster-only] [--epochs N] [--timeout S] [--binary PATH] [--keep]
 #
@@ -240,8 +241,9 @@ start() {
     for a in "$@"; do extra+=("${a//@URL@/http://127.0.0.1:$port}"); done
     : >"$tmp/$name.log"
     # Its own working folder: nothing Slurm or the server writes lands in the repository.
-    mkdir -p "$tmp/$name.cwd"
-    (cd "$tmp/$name.cwd" && exec "$bin" serve --data "$tmp/$name" --host 127.0.0.1 \
+    mkdir -p "$tmp/$name.cwd" "$tmp/$name.tmp"
+    # TMPDIR, which sbatch passes on to the jobs: where their workers make their work folders.
+    (cd "$tmp/$name.cwd" && TMPDIR="$tmp/$name.tmp" exec "$bin" serve --data "$tmp/$name" --host 127.0.0.1 \
       --port "$port" --token "$token" --web "$root/web" --migrations "$root/migrations" \
       "${extra[@]}") >>"$tmp/$name.log" 2>&1 &
     p=$!
@@ -412,6 +414,14 @@ ${missing:-none}; repeated: ${repeated:-none} (resumed at epoch $resumed_at; the
 job's log: $(tail -n 2 "$tmp/slurm/jobs/$long_job/slurm-$slurm_job.out" 2>/dev/null | tr '\n' ' '))"
 fi
 same "$tmp/local.long" "$tmp/slurm.long" "requeued job: Slurm and local metrics differ"
+# Every worker removed its work folder, the cancelled one too (it stopped at scancel's SIGTERM).
+left=""
+for _ in $(seq 50); do
+  left=$(ls -A "$tmp/slurm.tmp")
+  [ -z "$left" ] && break
+  sleep 0.2
+done
+[ -z "$left" ] || die "workers left their work folders behind: $left"
 log "ok: cancelled Slurm job $slurm_job, phri job $long_job resumed at epoch ${resumed_at:-?} (attempts $attempts) and equals the local run"
 
 echo "test-slurm: ok in $(($(date +%s) - t_start)) s: single-node Slurm on $host; smoke sweep 4/4 succeeded via sbatch (${smoke_s} s), metrics identical to the local executor; scancel (job at epoch $epoch/$epochs), requeued, resumed at epoch ${resumed_at:-?} (attempts $attempts), metrics identical"

@@ -1,6 +1,9 @@
 #include "worker.h"
 
+#include <signal.h>
 #include <unistd.h>
+
+#include <cerrno>
 
 #include <atomic>
 #include <chrono>
@@ -26,6 +29,8 @@ using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
 constexpr auto kProgressPeriod = std::chrono::seconds(2);
+// A work folder under $TMPDIR: phri-worker-<job id>-<process id>.
+constexpr char kWorkFolderPrefix[] = "phri-worker-";
 
 struct Answer {
   int status = 0;
@@ -146,7 +151,8 @@ bool says_cancel(const Answer& a) {
 
 class Worker {
  public:
-  explicit Worker(const WorkerOptions& o) : options_(o), session_(o) {}
+  Worker(const WorkerOptions& o, const std::atomic<bool>* interrupted)
+      : options_(o), session_(o), interrupted_(interrupted) {}
 
   Status run(const std::string& work) {
     Result<Answer> start = session_.call("POST", "/start", "{}");
@@ -168,6 +174,7 @@ class Worker {
     if (!flags.ok()) return report_failure(flags.status());
 
     const std::string checkpoint = (fs::path(work) / "model.safetensors").string();
+    check_interrupted();
     Result<TrainOutcome> outcome = train_reporting(
         *dataset, *config, *flags, job["seed"].get<uint64_t>(), state_dir, checkpoint);
     if (!outcome.ok() && outcome.status().code() == Status::Code::kCancelled) {
@@ -219,6 +226,15 @@ class Worker {
     report_error_ = error;
   }
 
+  // Stops when told to from outside.
+  void check_interrupted() {
+    if (interrupted_ && interrupted_->load()) {
+      stop("interrupted by a signal",
+           Status::Cancelled("interrupted by a signal before job " +
+                             std::to_string(options_.job_id) + " ended"));
+    }
+  }
+
   // An answer to a report: go on, or stop because the server says so or refuses.
   void check_report(const std::string& what, const Result<Answer>& a) {
     if (!a.ok()) return stop("the server is unreachable", a.status());
@@ -243,6 +259,7 @@ class Worker {
     hooks.checkpoint_path = checkpoint;
     hooks.threads = options_.threads;
     hooks.on_progress = [&](int epoch, long step, long steps_per_epoch, double) {
+      check_interrupted();
       if (steps_per_epoch > 0) unreported += per_epoch / static_cast<double>(steps_per_epoch);
       if (Clock::now() - last < kProgressPeriod) return;
       last = Clock::now();
@@ -293,19 +310,55 @@ class Worker {
 
   const WorkerOptions& options_;
   Session session_;
+  const std::atomic<bool>* interrupted_;
   std::atomic<bool> stop_{false};
   std::string stop_reason_;
   Status report_error_;
 };
 
+// False once process pid has ended (a zombie, ended but not yet reaped, counts as ended); true
+// while it runs or when that cannot be told (another user's process).
+bool process_running(pid_t pid) {
+  if (::kill(pid, 0) != 0 && errno == ESRCH) return false;
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  std::string stat;
+  std::getline(in, stat);
+  const size_t name_end = stat.rfind(')');  // the state follows the (name)
+  if (name_end == std::string::npos || name_end + 2 >= stat.size()) return true;
+  const char state = stat[name_end + 2];
+  return state != 'Z' && state != 'X';
+}
+
+// Removes the work folders an earlier worker of the same job left under tmp when it was
+// killed outright (SIGKILL, the out-of-memory killer): those named for a process that is gone.
+void remove_orphaned_work_folders(const fs::path& tmp, int64_t job_id) {
+  const std::string prefix = kWorkFolderPrefix + std::to_string(job_id) + "-";
+  std::error_code ec;
+  for (const fs::directory_entry& entry : fs::directory_iterator(tmp, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind(prefix, 0) != 0) continue;
+    const std::string pid_text = name.substr(prefix.size());
+    if (pid_text.empty() || pid_text.find_first_not_of("0123456789") != std::string::npos) {
+      continue;
+    }
+    const pid_t pid = static_cast<pid_t>(std::stol(pid_text));
+    if (pid == ::getpid() || process_running(pid)) continue;
+    std::cerr << "phri worker: removing " << entry.path().string()
+              << ", left by an earlier worker of this job\n";
+    remove_all(entry.path().string());
+  }
+}
+
 }  // namespace
 
-Status run_worker(const WorkerOptions& options) {
+Status run_worker(const WorkerOptions& options, const std::atomic<bool>* interrupted) {
   std::string work = options.work_dir;
   if (work.empty()) {
     const char* tmp = std::getenv("TMPDIR");
-    work = (fs::path(tmp && *tmp ? tmp : "/tmp") /
-            ("phri-worker-" + std::to_string(options.job_id) + "-" + std::to_string(::getpid())))
+    const fs::path root = tmp && *tmp ? tmp : "/tmp";
+    remove_orphaned_work_folders(root, options.job_id);
+    work = (root /
+            (kWorkFolderPrefix + std::to_string(options.job_id) + "-" + std::to_string(::getpid())))
                .string();
   }
   std::error_code ec;
@@ -315,7 +368,7 @@ Status run_worker(const WorkerOptions& options) {
   }
   Status s = make_dirs(work);
   if (!s.ok()) return s;
-  Worker worker(options);
+  Worker worker(options, interrupted);
   Status result;
   try {
     result = worker.run(work);

@@ -1,7 +1,6 @@
 // phri serve: the experiment server (SPEC §8) in the foreground. SIGINT or SIGTERM stops it
 // cleanly: no new requests, running jobs back to the queue (they resume at the next start),
 // the database flushed.
-#include <pthread.h>
 #include <signal.h>
 
 #include <cstdlib>
@@ -14,6 +13,7 @@
 
 #include "cli/commands.h"
 #include "cli/exit_code.h"
+#include "cli/stop_signals.h"
 #include "service.h"
 
 namespace phri::cli {
@@ -56,25 +56,15 @@ int serve(const ServeArgs& args) {
   // Beyond a file size limit (ulimit -f) a write fails with EFBIG, an error like a full disk,
   // instead of the signal ending the process.
   signal(SIGXFSZ, SIG_IGN);
-  // Signals go to one watcher thread: block them before any other thread exists.
-  sigset_t stop_signals;
-  sigemptyset(&stop_signals);
-  sigaddset(&stop_signals, SIGINT);
-  sigaddset(&stop_signals, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+  // Signals go to one watcher thread: blocked before any other thread exists.
+  StopSignals stop_signals;
 
   Result<std::unique_ptr<server::Service>> service = server::Service::open(options);
   if (!service.ok()) return exit_code_for(service.status());
   server::Service* svc = service->get();
-  std::thread watcher([svc, stop_signals] {
-    int signal = 0;
-    sigwait(&stop_signals, &signal);
-    svc->stop();
-  });
+  stop_signals.watch([svc] { svc->stop(); });
   Status s = svc->run();
-  // Wakes the watcher if run() ended without a signal.
-  pthread_kill(watcher.native_handle(), SIGTERM);
-  watcher.join();
+  stop_signals.unwatch();
   service->reset();
   return exit_code_for(s);
 }

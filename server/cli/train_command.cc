@@ -4,7 +4,6 @@
 
 #include <atomic>
 #include <chrono>
-#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -12,6 +11,7 @@
 
 #include "cli/commands.h"
 #include "cli/exit_code.h"
+#include "cli/stop_signals.h"
 #include "phri/checkpoint.h"
 #include "phri/job_data.h"
 #include "phri/resume_state.h"
@@ -32,13 +32,6 @@ struct TrainArgs {
   int threads = 1;
   bool quiet = false;
 };
-
-// Set by SIGINT/SIGTERM; the job stops between steps and can be resumed.
-std::atomic<bool> g_interrupted{false};
-
-void on_signal(int) {
-  g_interrupted.store(true);
-}
 
 Status check_output_dir(const std::string& dir) {
   namespace fs = std::filesystem;
@@ -88,6 +81,10 @@ Status write_text(const std::string& path, const std::string& text) {
 }
 
 int run_train(const TrainArgs& a) {
+  // SIGINT or SIGTERM stops the job between two steps; it can be resumed.
+  std::atomic<bool> interrupted{false};
+  StopSignals stop_signals;
+  stop_signals.watch([&interrupted] { interrupted.store(true); });
   Result<Flags> flags = parse_flags(a.flags);
   if (!flags.ok()) return exit_code_for(flags.status());
   Result<TrainConfig> preset = preset_config(a.preset);
@@ -120,7 +117,7 @@ int run_train(const TrainArgs& a) {
   }
   TrainHooks hooks;
   hooks.threads = a.threads;
-  hooks.cancel = &g_interrupted;
+  hooks.cancel = &interrupted;
   hooks.state_dir = a.out;
   hooks.resume = a.resume;
   hooks.checkpoint_path = (fs::path(a.out) / "checkpoint.safetensors").string();
@@ -138,11 +135,7 @@ int run_train(const TrainArgs& a) {
     if (Status s = write_text(metrics_path, m.dump(2) + "\n"); !s.ok()) write_status = s;
   };
 
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
   Result<TrainOutcome> outcome = train(*data, config, *flags, a.seed, hooks);
-  std::signal(SIGINT, SIG_DFL);
-  std::signal(SIGTERM, SIG_DFL);
   if (!outcome.ok()) {
     if (outcome.status().code() == Status::Code::kCancelled) {
       std::fprintf(stderr, "\nphri: %s; continue with --resume\n",

@@ -1,10 +1,12 @@
 // phri worker: runs one job for a phri server that handed it to a cluster scheduler (the
 // Slurm executor writes this command into each job's batch script).
+#include <atomic>
 #include <cstdlib>
 #include <memory>
 
 #include "cli/commands.h"
 #include "cli/exit_code.h"
+#include "cli/stop_signals.h"
 #include "worker.h"
 
 namespace phri::cli {
@@ -37,7 +39,12 @@ void register_worker(CLI::App& app, int* exit_code) {
           exit_code_for(Status::InvalidArgument("a worker needs --token or $PHRI_WORKER_TOKEN"));
       return;
     }
-    *exit_code = exit_code_for(server::run_worker(o));
+    // SIGTERM (scancel, a time limit) or SIGINT: stop at the next step and remove the work
+    // folder; the server queues the job again and it resumes from its last epoch.
+    std::atomic<bool> interrupted{false};
+    StopSignals stop_signals;
+    stop_signals.watch([&interrupted] { interrupted.store(true); });
+    *exit_code = exit_code_for(server::run_worker(o, &interrupted));
   });
 }
 

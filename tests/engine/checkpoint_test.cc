@@ -1,7 +1,6 @@
 #include "phri/checkpoint.h"
 
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <cstring>
 #include <filesystem>
@@ -10,15 +9,10 @@
 #include <sstream>
 
 #include "phri/resume_state.h"
+#include "scratch_dir.h"
 
 namespace phri {
 namespace {
-
-std::string temp_dir() {
-  std::string dir = ::testing::TempDir() + "checkpoint_test_" + std::to_string(::getpid());
-  std::filesystem::create_directories(dir);
-  return dir;
-}
 
 std::string read_bytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -125,7 +119,8 @@ TEST(Safetensors, RoundTripAndValidation) {
 }
 
 TEST(Safetensors, AtomicWriteAndRead) {
-  const std::string path = temp_dir() + "/t.safetensors";
+  const testing::ScratchDir scratch("checkpoint-atomic");
+  const std::string path = scratch.file("t.safetensors");
   SafetensorsFile f;
   const float x = 3.5f;
   f.add_f32("x", {1}, &x);
@@ -134,7 +129,7 @@ TEST(Safetensors, AtomicWriteAndRead) {
   ASSERT_TRUE(back.ok());
   EXPECT_EQ(back->find("x")->values<float>()[0], 3.5f);
   EXPECT_EQ(read_safetensors(path + ".missing").status().code(), Status::Code::kNotFound);
-  for (const auto& e : std::filesystem::directory_iterator(temp_dir())) {
+  for (const auto& e : std::filesystem::directory_iterator(scratch.path())) {
     EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos);
   }
 }
@@ -150,7 +145,8 @@ TEST(Checkpoint, ModelTensorsFollowSpec) {
   Rng init(1), rs(2), ra(3);
   PhriModel<float> model(shape, Flags{}, init, rs, ra);
   const nlohmann::json config = {{"flags", "+D+A+C"}, {"seed", 1}, {"obs_dim", 5}};
-  const std::string path = temp_dir() + "/model.safetensors";
+  const testing::ScratchDir scratch("checkpoint-model");
+  const std::string path = scratch.file("model.safetensors");
   ASSERT_TRUE(write_safetensors(path, model_checkpoint(model, config)).ok());
 
   RawFile raw = parse_independently(read_bytes(path));
@@ -246,7 +242,8 @@ TEST(ResumeState, RoundTripIsExact) {
   s.shuffle_rng = rng.state();
   s.noise_rng = Rng(5).state();
 
-  const std::string path = temp_dir() + "/resume.safetensors";
+  const testing::ScratchDir scratch("checkpoint-resume");
+  const std::string path = scratch.file("resume.safetensors");
   ASSERT_TRUE(write_resume_state(path, s).ok());
   Result<ResumeState> back = read_resume_state(path);
   ASSERT_TRUE(back.ok()) << back.status().message();

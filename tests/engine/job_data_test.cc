@@ -8,28 +8,12 @@
 #include <optional>
 
 #include "phri/rng.h"
+#include "scratch_dir.h"
 
 namespace phri {
 namespace {
 
 namespace fs = std::filesystem;
-
-// A fresh, empty folder under the test's temporary folder, removed at the end.
-class Folder {
- public:
-  explicit Folder(const std::string& name)
-      : path_(fs::path(::testing::TempDir()) / ("job-data-" + name)) {
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~Folder() { fs::remove_all(path_); }
-  std::string str() const { return path_.string(); }
-  const fs::path& path() const { return path_; }
-  bool empty() const { return fs::is_empty(path_); }
-
- private:
-  fs::path path_;
-};
 
 Dataset random_dataset(int count, int steps) {
   Dataset d;
@@ -78,7 +62,7 @@ void expect_staged(const Dataset& d, const JobData& data) {
 }
 
 TEST(JobData, StagedValuesAreTheZScoreInFloat) {
-  Folder scratch("values");
+  testing::ScratchDir scratch("job-data-values");
   const Dataset d = random_dataset(5, 300);  // more than one write of rows per trajectory
   Result<JobData> data = stage_dataset(d, scratch.str());
   ASSERT_TRUE(data.ok()) << data.status().message();
@@ -95,20 +79,20 @@ TEST(JobData, StagedValuesAreTheZScoreInFloat) {
 }
 
 TEST(JobData, TheScratchFileIsGoneOnceOpenAndCopiesShareIt) {
-  Folder scratch("unlinked");
+  testing::ScratchDir scratch("job-data-unlinked");
   const Dataset d = random_dataset(3, 20);
   std::optional<JobData> copy;
   {
     Result<JobData> data = stage_dataset(d, scratch.str());
     ASSERT_TRUE(data.ok()) << data.status().message();
-    EXPECT_TRUE(scratch.empty());
+    EXPECT_TRUE(fs::is_empty(scratch.path()));
     copy = *data;
   }
   expect_staged(d, *copy);
 }
 
 TEST(JobData, FolderStagedEqualsTheDatasetInMemory) {
-  Folder scratch("scratch"), folder("folder");
+  testing::ScratchDir scratch("job-data-scratch"), folder("job-data-folder");
   const Dataset d = random_dataset(6, 50);
   ASSERT_TRUE(write_dataset(d, folder.str()).ok());
   Result<Dataset> read = read_dataset(folder.str());
@@ -138,11 +122,11 @@ TEST(JobData, FolderStagedEqualsTheDatasetInMemory) {
   EXPECT_EQ(streamed_computed->fingerprint(),
             stage_dataset(*computed, scratch.str())->fingerprint());
   expect_staged(*computed, *streamed_computed);
-  EXPECT_TRUE(scratch.empty());
+  EXPECT_TRUE(fs::is_empty(scratch.path()));
 }
 
 TEST(JobData, DifferentDataDifferentFingerprint) {
-  Folder scratch("fingerprint");
+  testing::ScratchDir scratch("job-data-fingerprint");
   Dataset d = random_dataset(3, 20);
   const uint64_t before = stage_dataset(d, scratch.str())->fingerprint();
   d.trajectories[1].act(7, 1) += 1e-9;
@@ -153,7 +137,7 @@ TEST(JobData, DifferentDataDifferentFingerprint) {
 }
 
 TEST(JobData, BadInputIsRefusedByName) {
-  Folder scratch("errors");
+  testing::ScratchDir scratch("job-data-errors");
   Dataset d = random_dataset(3, 20);
   d.trajectories[1].act = MatrixD::Zero(20, 3);
   Result<JobData> shape = stage_dataset(d, scratch.str());
@@ -176,14 +160,14 @@ TEST(JobData, BadInputIsRefusedByName) {
   ASSERT_FALSE(no_scratch.ok());
   EXPECT_EQ(no_scratch.status().code(), Status::Code::kIoError);
 
-  Folder folder("missing-csv");
+  testing::ScratchDir folder("job-data-missing-csv");
   ASSERT_TRUE(write_dataset(random_dataset(3, 20), folder.str()).ok());
   fs::remove(folder.path() / "traj_2.csv");
   Result<JobData> missing = stage_dataset_folder(folder.str(), scratch.str());
   ASSERT_FALSE(missing.ok());
   EXPECT_EQ(missing.status().code(), Status::Code::kNotFound);
   EXPECT_NE(missing.status().message().find("traj_2.csv"), std::string::npos);
-  EXPECT_TRUE(scratch.empty());
+  EXPECT_TRUE(fs::is_empty(scratch.path()));
 }
 
 }  // namespace

@@ -1,7 +1,6 @@
 #include "phri/trainer.h"
 
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <atomic>
 #include <cstdlib>
@@ -11,6 +10,7 @@
 #include "engine/periodic_dataset.h"
 #include "phri/checkpoint.h"
 #include "phri/resume_state.h"
+#include "scratch_dir.h"
 
 namespace phri {
 namespace {
@@ -26,14 +26,6 @@ TrainConfig tiny_config(int epochs) {
   c.hidden = 8;
   c.history_dim = 4;
   return c;
-}
-
-std::string temp_dir(const std::string& name) {
-  const std::string dir =
-      ::testing::TempDir() + "trainer_test_" + std::to_string(::getpid()) + "_" + name;
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
 }
 
 void expect_same_metrics(const SplitMetrics& a, const SplitMetrics& b) {
@@ -67,7 +59,8 @@ TEST(Trainer, RunsEpochsAndReportsEverySplit) {
     ++calls;
   };
   hooks.on_epoch = [&](const EpochRecord& r) { epochs_seen = r.epoch; };
-  hooks.checkpoint_path = temp_dir("run") + "/checkpoint.safetensors";
+  const testing::ScratchDir scratch("trainer-run");
+  hooks.checkpoint_path = scratch.file("checkpoint.safetensors");
   Result<TrainOutcome> out = train(d, tiny_config(2), Flags{}, 3, hooks);
   ASSERT_TRUE(out.ok()) << out.status().message();
   ASSERT_EQ(out->epochs.size(), 2u);
@@ -132,7 +125,8 @@ TEST(Trainer, ResumeAfterInterruptionGivesTheSameResult) {
   // Interrupted after epoch 1: the cancel flag is raised once its state is on disk.
   std::atomic<bool> cancel{false};
   TrainHooks first;
-  first.state_dir = temp_dir("resume");
+  const testing::ScratchDir scratch("trainer-resume");
+  first.state_dir = scratch.str();
   first.cancel = &cancel;
   first.on_epoch = [&](const EpochRecord& r) {
     EXPECT_TRUE(std::filesystem::exists(first.state_dir + "/" + kResumeStateFile));

@@ -45,21 +45,21 @@ void expect_guarded(const ServerProcess& server, const std::string& token) {
 }
 
 TEST(ApiAuth, TokenFromTheCommandLine) {
-  TempDir dir("auth-flag");
+  ScratchDir dir("auth-flag");
   ServerProcess server(dir.path() / "data", {"--token", "s3cret-flag", "--jobs", "1"});
   ASSERT_TRUE(server.start()) << server.log();
   expect_guarded(server, "s3cret-flag");
 }
 
 TEST(ApiAuth, TokenFromTheEnvironment) {
-  TempDir dir("auth-env");
+  ScratchDir dir("auth-env");
   ServerProcess server(dir.path() / "data", {"--jobs", "1"}, {"PHRI_TOKEN=env-token-42"});
   ASSERT_TRUE(server.start()) << server.log();
   expect_guarded(server, "env-token-42");
 }
 
 TEST(ApiAuth, NoTokenMeansOpenOnLoopback) {
-  TempDir dir("auth-none");
+  ScratchDir dir("auth-none");
   ServerProcess server(dir.path() / "data", {"--jobs", "1"});
   ASSERT_TRUE(server.start()) << server.log();
   EXPECT_EQ(server.post("/api/v1/datasets", tiny_dataset(20)).status, 201);
@@ -68,7 +68,7 @@ TEST(ApiAuth, NoTokenMeansOpenOnLoopback) {
 
 TEST(ApiAuth, RefusesToListenBeyondLoopbackWithoutAToken) {
   for (const char* host : {"0.0.0.0", "::", "192.0.2.1"}) {
-    TempDir dir("auth-host");
+    ScratchDir dir("auth-host");
     ServerProcess server(dir.path() / "data", {"--host", host});
     EXPECT_FALSE(server.start(20)) << host;
     EXPECT_EQ(server.wait_exit(), 2) << host;
@@ -77,7 +77,7 @@ TEST(ApiAuth, RefusesToListenBeyondLoopbackWithoutAToken) {
 }
 
 TEST(ServeOptions, OneServerPerDataFolder) {
-  TempDir dir("one-per-folder");
+  ScratchDir dir("one-per-folder");
   ServerProcess first(dir.path() / "data", {"--jobs", "1"});
   ASSERT_TRUE(first.start()) << first.log();
   ServerProcess second(dir.path() / "data", {"--jobs", "1"});

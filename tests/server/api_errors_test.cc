@@ -51,7 +51,7 @@ class ApiErrorsTest : public ::testing::Test {
     return body.dump();
   }
 
-  TempDir dir_{"api-errors"};
+  ScratchDir dir_{"api-errors"};
   std::unique_ptr<ServerProcess> server_;
   int64_t dataset_ = 0;
 };

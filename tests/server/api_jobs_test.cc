@@ -35,7 +35,7 @@ class JobsTest : public ::testing::Test {
     return "/api/v1/jobs/" + std::to_string(sweep["jobs"][i].get<int64_t>());
   }
 
-  TempDir dir_{"jobs"};
+  ScratchDir dir_{"jobs"};
   std::unique_ptr<ServerProcess> server_;
   int64_t dataset_ = 0;
 };

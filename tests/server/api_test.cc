@@ -74,7 +74,7 @@ class ApiTest : public ::testing::Test {
     EXPECT_EQ(r.status, 201) << r.body;
     return r.parsed().value("id", int64_t{0});
   }
-  TempDir dir_{"api"};
+  ScratchDir dir_{"api"};
   std::unique_ptr<ServerProcess> server_;
 };
 

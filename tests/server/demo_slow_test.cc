@@ -9,7 +9,7 @@ namespace phri::testing {
 namespace {
 
 TEST(Demo, SeedsAnEmptyDataFolderOnce) {
-  TempDir dir("demo");
+  ScratchDir dir("demo");
   const fs::path data = dir.path() / "data";
   ServerProcess server(data, {"--demo", "--jobs", "1"});
   ASSERT_TRUE(server.start(300)) << server.log();
@@ -35,7 +35,7 @@ TEST(Demo, SeedsAnEmptyDataFolderOnce) {
 }
 
 TEST(Demo, SmokeSweepOfEveryConditionAndTwoSeeds) {
-  TempDir dir("smoke-8x2");
+  ScratchDir dir("smoke-8x2");
   ServerProcess server(dir.path() / "data", {"--jobs", "2"});
   ASSERT_TRUE(server.start()) << server.log();
   Reply d =

@@ -157,7 +157,7 @@ bool log_has(const ServerProcess& server, const std::vector<std::string>& parts,
 
 TEST(Faults, FullDiskFailsTheJobAndTheDatasetAndDamagesNothing) {
   if (std::string why = private_mounts(); !why.empty()) GTEST_SKIP() << why;
-  TempDir dir("faults-full");
+  ScratchDir dir("faults-full");
   const fs::path data = dir.path() / "data";
   Mount disk("tmpfs", data, "tmpfs", 0, "size=48m");
   if (!disk.error().empty()) GTEST_SKIP() << "cannot mount a tmpfs: " << disk.error();
@@ -222,7 +222,7 @@ TEST(Faults, FullDiskFailsTheJobAndTheDatasetAndDamagesNothing) {
 }
 
 TEST(Faults, ReadOnlyDataFolderIsRefusedAtStart) {
-  TempDir dir("faults-readonly");
+  ScratchDir dir("faults-readonly");
   const fs::path data = dir.path() / "data";
   {
     ServerProcess first(data);
@@ -271,7 +271,7 @@ TEST(Faults, ReadOnlyDataFolderIsRefusedAtStart) {
 }
 
 TEST(Faults, CorruptDatabaseIsRefusedAndLeftUnchanged) {
-  TempDir dir("faults-corrupt-db");
+  ScratchDir dir("faults-corrupt-db");
   const fs::path good_data = dir.path() / "good";
   {
     ServerProcess first(good_data, {"--jobs", "1"});
@@ -313,7 +313,7 @@ TEST(Faults, CorruptDatabaseIsRefusedAndLeftUnchanged) {
 }
 
 TEST(Faults, DamagedCheckpointIsNotServed) {
-  TempDir dir("faults-checkpoint");
+  ScratchDir dir("faults-checkpoint");
   const fs::path data = dir.path() / "data";
   ServerProcess server(data, {"--jobs", "1"});
   ASSERT_TRUE(server.start()) << server.log();
@@ -349,7 +349,7 @@ TEST(Faults, DamagedCheckpointIsNotServed) {
 }
 
 TEST(Faults, CorruptResumeStateStartsTheJobOverFromEpochZero) {
-  TempDir dir("faults-resume");
+  ScratchDir dir("faults-resume");
   const fs::path data = dir.path() / "data";
   ServerProcess server(data, {"--jobs", "1"});
   ASSERT_TRUE(server.start()) << server.log();

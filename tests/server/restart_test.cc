@@ -21,7 +21,7 @@ std::string job_path(const json& sweep, int i) {
 }
 
 TEST(Restart, KilledJobResumesFromItsLastEpochWithTheSameResult) {
-  TempDir dir("restart-resume");
+  ScratchDir dir("restart-resume");
   const fs::path data = dir.path() / "data";
   ServerProcess server(data, {"--jobs", "2"});
   ASSERT_TRUE(server.start()) << server.log();
@@ -62,7 +62,7 @@ TEST(Restart, KilledJobResumesFromItsLastEpochWithTheSameResult) {
 }
 
 TEST(Restart, NothingFinishedIsLostOrTrainedAgain) {
-  TempDir dir("restart-finished");
+  ScratchDir dir("restart-finished");
   const fs::path data = dir.path() / "data";
   ServerProcess server(data, {"--jobs", "1"});
   ASSERT_TRUE(server.start()) << server.log();
@@ -96,7 +96,7 @@ TEST(Restart, NothingFinishedIsLostOrTrainedAgain) {
 }
 
 TEST(Restart, SigtermStopsCleanlyAndRequeuesRunningJobs) {
-  TempDir dir("restart-sigterm");
+  ScratchDir dir("restart-sigterm");
   const fs::path data = dir.path() / "data";
   ServerProcess server(data, {"--jobs", "1"});
   ASSERT_TRUE(server.start()) << server.log();

@@ -40,7 +40,7 @@ bool is_mutating(const std::string& method) {
 class SecurityTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = new TempDir("security");
+    dir_ = new ScratchDir("security");
     fs::create_directories(dir_->path() / "data");
     std::ofstream(dir_->path() / "canary.csv") << kCanary;
     std::ofstream(dir_->path() / "data" / "canary.csv") << kCanary;
@@ -65,10 +65,10 @@ class SecurityTest : public ::testing::Test {
     EXPECT_EQ(r.body.find("root:"), std::string::npos) << what;
   }
 
-  static TempDir* dir_;
+  static ScratchDir* dir_;
   static ServerProcess* server_;
 };
-TempDir* SecurityTest::dir_ = nullptr;
+ScratchDir* SecurityTest::dir_ = nullptr;
 ServerProcess* SecurityTest::server_ = nullptr;
 
 TEST_F(SecurityTest, EveryMutatingRouteNeedsTheToken) {
@@ -291,7 +291,7 @@ TEST_F(SecurityTest, NumberOverflowInABodyIsInvalidJson) {
 }
 
 TEST(QueueLimit, SweepsBeyondTheLimitGet429) {
-  TempDir dir("queue-limit");
+  ScratchDir dir("queue-limit");
   ServerProcess server(dir.path() / "data", {"--jobs", "1", "--max-queued-jobs", "3"});
   ASSERT_TRUE(server.start()) << server.log();
   ASSERT_EQ(server.post("/api/v1/datasets", tiny_dataset(20)).status, 201);

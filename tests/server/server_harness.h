@@ -1,6 +1,6 @@
 // Starts the real phri binary (phri_binary()) as `phri serve --port 0` on a temporary data folder
 // and talks to it over HTTP on 127.0.0.1, for the API tests. Each ServerProcess owns its child
-// and kills it when destroyed; each TempDir removes its folder.
+// and kills it when destroyed; each ScratchDir (scratch_dir.h) removes its folder.
 #pragma once
 
 #include <fcntl.h>
@@ -22,6 +22,7 @@
 
 #include "http.h"
 #include "phri_binary.h"
+#include "scratch_dir.h"
 
 namespace phri::testing {
 
@@ -32,25 +33,6 @@ namespace fs = std::filesystem;
 inline double slowdown() {
   return std::getenv("PHRI_SANITIZED") ? 6.0 : 1.0;
 }
-
-class TempDir {
- public:
-  explicit TempDir(const std::string& stem) {
-    static int counter = 0;
-    path_ = fs::temp_directory_path() /
-            ("phri-" + stem + "-" + std::to_string(::getpid()) + "-" + std::to_string(++counter));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
 
 struct Reply {
   int status = 0;  // 0: no answer

@@ -27,23 +27,45 @@ std::string job_path(int64_t id) {
   return "/api/v1/jobs/" + std::to_string(id);
 }
 
-// A Slurm-executor server on its own data folder with its own fake scheduler state.
+// A Slurm-executor server on its own data folder with its own fake scheduler state; its
+// workers make their work folders under its own temporary folder (TMPDIR).
 class SlurmServer {
  public:
   explicit SlurmServer(const std::string& stem)
       : dir_(stem),
         slurm_dir_(dir_.path() / "slurm"),
+        worker_tmp_(dir_.path() / "tmp"),
         server_(dir_.path() / "data",
                 {"--executor", "slurm", "--slurm-bin", kFakeSlurm, "--slurm-poll", "1"},
-                {"FAKE_SLURM_DIR=" + slurm_dir_.string()}) {
+                {"FAKE_SLURM_DIR=" + slurm_dir_.string(), "TMPDIR=" + worker_tmp_.string()}) {
     fs::create_directories(slurm_dir_);
+    fs::create_directories(worker_tmp_);
   }
+  // The jobs end as scancel ends them (SIGTERM to the job and its worker), and their workers
+  // have a moment to remove their work folders.
   ~SlurmServer() {
     server_.kill9();
+    std::string ids;
+    for (pid_t pid : jobs()) ids += " " + std::to_string(pid);
+    if (!ids.empty()) std::system((kFakeSlurm + "/scancel" + ids).c_str());
+    leftover_work_folders(10);
     for (pid_t pid : jobs()) ::kill(pid, SIGKILL);
   }
   ServerProcess& server() { return server_; }
   const fs::path& data() const { return data_; }
+  // The work folders workers left, waiting up to seconds for them to go: "" once none is left.
+  std::string leftover_work_folders(double seconds) const {
+    const auto deadline = std::chrono::steady_clock::now() +
+                          std::chrono::milliseconds(static_cast<int>(seconds * 1000 * slowdown()));
+    while (!fs::is_empty(worker_tmp_) && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    std::string names;
+    for (const fs::directory_entry& e : fs::directory_iterator(worker_tmp_)) {
+      names += (names.empty() ? "" : " ") + e.path().filename().string();
+    }
+    return names;
+  }
   void flag(const std::string& name, bool on) {
     if (on)
       std::ofstream(slurm_dir_ / name) << "1";
@@ -69,8 +91,9 @@ class SlurmServer {
   }
 
  private:
-  TempDir dir_;
+  ScratchDir dir_;
   fs::path slurm_dir_;
+  fs::path worker_tmp_;
   fs::path data_ = dir_.path() / "data";
   ServerProcess server_;
 };
@@ -102,7 +125,7 @@ void expect_all_succeed(ServerProcess& s, const std::vector<int64_t>& jobs, doub
 TEST(SlurmExecutor, WorkersGiveTheLocalExecutorsNumbers) {
   SlurmServer slurm("slurm-same");
   ASSERT_TRUE(slurm.server().start()) << slurm.server().log();
-  TempDir local_dir("slurm-same-local");
+  ScratchDir local_dir("slurm-same-local");
   ServerProcess local(local_dir.path() / "data", {"--jobs", "2"});
   ASSERT_TRUE(local.start()) << local.log();
   const json body =
@@ -146,6 +169,8 @@ TEST(SlurmExecutor, LostSlurmJobResumesFromItsLastEpoch) {
   EXPECT_EQ(numbers(s.get(job_path(job) + "/metrics").parsed()),
             numbers(s.get(job_path(again) + "/metrics").parsed()));
   EXPECT_EQ(s.get(job_path(job) + "/checkpoint").body, s.get(job_path(again) + "/checkpoint").body);
+  // The lost job's worker, refused by the server once the job was queued again, ended too.
+  EXPECT_EQ(slurm.leftover_work_folders(60), "") << s.log();
 }
 
 TEST(SlurmExecutor, CancelEndsTheSlurmJobAndRetryRunsItAgain) {
@@ -173,6 +198,8 @@ TEST(SlurmExecutor, CancelEndsTheSlurmJobAndRetryRunsItAgain) {
     if (!gone) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   EXPECT_TRUE(gone);
+  // The worker took scancel's SIGTERM, stopped at a step and removed its work folder.
+  EXPECT_EQ(slurm.leftover_work_folders(20), "") << s.log();
   EXPECT_EQ(s.post(job_path(job) + "/cancel", json::object()).status, 409);
   Reply r = s.post(job_path(job) + "/retry", json::object());
   ASSERT_EQ(r.status, 200) << r.body;
@@ -266,7 +293,7 @@ TEST(WorkerRoutes, NeedTheLeaseAndTakeRepeatedReportsOnce) {
   EXPECT_EQ(early.parsed()["error"]["field"], "checkpoint");
 
   // The real worker with that lease trains the job to the end (from epoch 1: no state was sent).
-  TempDir work("slurm-routes-work");
+  ScratchDir work("slurm-routes-work");
   const std::string command =
       phri_binary() + " worker --server http://127.0.0.1:" + std::to_string(s.port()) + " --job " +
       std::to_string(job) + " --token " + token + " --work-dir " + (work.path() / "w").string() +

@@ -39,7 +39,7 @@ double seconds_since(std::chrono::steady_clock::time_point t) {
 class StaticFilesTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = new TempDir("static");
+    dir_ = new ScratchDir("static");
     const fs::path root = dir_->path() / "web";
     write_file(root / "index.html", "<!doctype html><title>t</title>");
     write_file(root / "js" / "app.js", "export const x = 1;\n");
@@ -63,10 +63,10 @@ class StaticFilesTest : public ::testing::Test {
     delete server_;
     delete dir_;
   }
-  static TempDir* dir_;
+  static ScratchDir* dir_;
   static ServerProcess* server_;
 };
-TempDir* StaticFilesTest::dir_ = nullptr;
+ScratchDir* StaticFilesTest::dir_ = nullptr;
 ServerProcess* StaticFilesTest::server_ = nullptr;
 
 TEST_F(StaticFilesTest, ServesFilesWithTheirTypes) {
@@ -307,7 +307,7 @@ TEST_F(StaticFilesTest, NoOtherOriginIsAllowed) {
 }
 
 TEST(StaticFilesToken, CrossOriginRefusedEvenWithTheToken) {
-  TempDir dir("static-token");
+  ScratchDir dir("static-token");
   ServerProcess server(dir.path() / "data", {"--jobs", "1", "--token", "tok"});
   ASSERT_TRUE(server.start()) << server.log();
   Reply r = server.post("/api/v1/datasets", tiny_dataset(20),

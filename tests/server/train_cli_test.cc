@@ -21,19 +21,12 @@
 #include "phri/resume_state.h"
 #include "phri/trainer.h"
 #include "phri_binary.h"
+#include "scratch_dir.h"
 
 namespace phri {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::string temp_dir(const std::string& name) {
-  const std::string dir =
-      ::testing::TempDir() + "train_cli_test_" + std::to_string(::getpid()) + "_" + name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
 
 std::string read_text(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -82,9 +75,8 @@ pid_t spawn_phri(const std::vector<std::string>& args) {
   return pid;
 }
 
-// A small dataset folder (train 8, val 2, test 2 trajectories).
-std::string write_small_dataset(int steps) {
-  const std::string dir = temp_dir("data_" + std::to_string(steps));
+// A small dataset folder (train 8, val 2, test 2 trajectories) written into dir.
+std::string write_small_dataset(const std::string& dir, int steps) {
   const Dataset d = testing::periodic_dataset(8, 2, 2, steps, 11);
   EXPECT_TRUE(write_dataset(d, dir).ok());
   return dir;
@@ -106,8 +98,9 @@ nlohmann::json without_seconds(nlohmann::json m) {
 }
 
 TEST(TrainCli, WritesMetricsLatentsAndCheckpoint) {
-  const std::string data = write_small_dataset(20);
-  const std::string out = temp_dir("out");
+  const testing::ScratchDir scratch("train-cli");
+  const std::string data = write_small_dataset(scratch.folder("data"), 20);
+  const std::string out = scratch.folder("out");
   RunResult r = run_phri(with({"train", "--data", data, "--flags", "+D-A+C", "--seed", "4", "--set",
                                "epochs=2", "--out", out},
                               kSmall));
@@ -137,8 +130,9 @@ TEST(TrainCli, WritesMetricsLatentsAndCheckpoint) {
 }
 
 TEST(TrainCli, BadInputExitsWithCodeTwo) {
-  const std::string data = write_small_dataset(10);
-  const std::string out = temp_dir("bad");
+  const testing::ScratchDir scratch("train-cli-bad");
+  const std::string data = write_small_dataset(scratch.folder("data"), 10);
+  const std::string out = scratch.folder("out");
   const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
       {{"--flags", "+D+X+C"}, "flags"}, {{"--set", "bogus=1"}, "bogus"},
       {{"--set", "lr=-1"}, "lr"},       {{"--set", "epochs=zero"}, "epochs"},
@@ -156,14 +150,15 @@ TEST(TrainCli, BadInputExitsWithCodeTwo) {
 }
 
 TEST(TrainCli, KilledAfterFirstEpochAndResumedMatchesUninterrupted) {
-  const std::string data = write_small_dataset(120);
+  const testing::ScratchDir scratch("train-cli-resume");
+  const std::string data = write_small_dataset(scratch.folder("data"), 120);
   const std::vector<std::string> job = with(
       {"train", "--data", data, "--flags", "+D+A+C", "--seed", "9", "--set", "epochs=4"}, kSmall);
-  const std::string full = temp_dir("full");
+  const std::string full = scratch.folder("full");
   RunResult r = run_phri(with(job, {"--out", full}));
   ASSERT_EQ(r.exit_code, 0) << r.output;
 
-  const std::string cut = temp_dir("cut");
+  const std::string cut = scratch.folder("cut");
   const std::string state = cut + "/" + kResumeStateFile;
   const pid_t pid = spawn_phri(with(job, {"--out", cut}));
   ASSERT_GT(pid, 0);
@@ -187,6 +182,34 @@ TEST(TrainCli, KilledAfterFirstEpochAndResumedMatchesUninterrupted) {
   EXPECT_EQ(read_text(full + "/latent.csv"), read_text(cut + "/latent.csv"));
   EXPECT_EQ(read_text(full + "/checkpoint.safetensors"),
             read_text(cut + "/checkpoint.safetensors"));
+}
+
+TEST(TrainCli, SigtermStopsBetweenStepsAndTheRunResumes) {
+  const testing::ScratchDir scratch("train-cli-sigterm");
+  const std::string data = write_small_dataset(scratch.folder("data"), 120);
+  const std::string out = scratch.folder("out");
+  const std::vector<std::string> job = with(
+      {"train", "--data", data, "--flags", "+D+A+C", "--seed", "2", "--set", "epochs=4"}, kSmall);
+  const pid_t pid = spawn_phri(with(job, {"--out", out}));
+  ASSERT_GT(pid, 0);
+  const std::string state = out + "/" + kResumeStateFile;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (!fs::exists(state) && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+  ASSERT_TRUE(fs::exists(state));
+  ::kill(pid, SIGTERM);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  // Ended by itself, not by the signal: exit code 1, its state in order.
+  ASSERT_TRUE(WIFEXITED(status)) << "ended by signal " << WTERMSIG(status);
+  EXPECT_EQ(WEXITSTATUS(status), 1);
+  Result<ResumeState> saved = read_resume_state(state);
+  ASSERT_TRUE(saved.ok()) << saved.status().message();
+  EXPECT_LT(saved->epoch, 4) << "the run ended before the signal";
+  RunResult resumed = run_phri(with(job, {"--out", out, "--resume"}));
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+  EXPECT_EQ(nlohmann::json::parse(read_text(out + "/metrics.json"))["epochs"].size(), 4u);
 }
 
 TEST(BenchCli, PrintsOneJsonLine) {
