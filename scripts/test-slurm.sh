@@ -374,6 +374,9 @@ while :; do
   [ "$(date +%s)" -lt "$deadline" ] || die "job $long_job did not reach epoch 1 on Slurm"
   sleep 0.2
 done
+# The worker trains in a work folder under the TMPDIR the server passed on.
+compgen -G "$tmp/slurm.tmp/phri-worker-$long_job-*" >/dev/null ||
+  die "no work folder of job $long_job under the server's TMPDIR: $(ls -A "$tmp/slurm.tmp")"
 log "cancelling Slurm job $slurm_job (phri job $long_job at epoch $epoch of $epochs)"
 scancel "$slurm_job"
 # The server must notice, put the job back in the queue and submit it again (a new Slurm job
