@@ -1,7 +1,6 @@
 // /api/v1/jobs: list, read, cancel, retry, metrics, latents, checkpoint.
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <set>
 
@@ -285,22 +284,8 @@ void Api::job_checkpoint(const httplib::Request& req, httplib::Response& res, co
   res.set_header("Content-Disposition", "attachment; filename=\"phri-job-" +
                                             std::to_string(job.id) + "-seed" +
                                             std::to_string(job.seed) + ".safetensors\"");
-  auto file = std::make_shared<std::ifstream>(path, std::ios::binary);
-  if (!*file) {
-    return write_error(res, ApiError::from(Status::IoError("cannot open the checkpoint")));
-  }
-  res.status = 200;
-  res.set_content_provider(static_cast<size_t>(size), "application/octet-stream",
-                           [file](size_t offset, size_t length, httplib::DataSink& sink) {
-                             char buf[1 << 16];
-                             file->seekg(static_cast<std::streamoff>(offset));
-                             const size_t n = std::min(length, sizeof buf);
-                             file->read(buf, static_cast<std::streamsize>(n));
-                             const std::streamsize got = file->gcount();
-                             if (got <= 0) return false;
-                             sink.write(buf, static_cast<size_t>(got));
-                             return true;
-                           });
+  Status sent = write_file_body(res, path, static_cast<size_t>(size), "application/octet-stream");
+  if (!sent.ok()) return write_error(res, ApiError::from(sent));
 }
 
 }  // namespace phri::server

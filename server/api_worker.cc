@@ -6,7 +6,6 @@
 
 #include "api.h"
 #include "api_json.h"
-#include "archive_export.h"
 #include "clock.h"
 #include "file_io.h"
 #include "http_reply.h"
@@ -88,10 +87,14 @@ void Api::worker_dataset(const httplib::Request& req, httplib::Response& res, co
   if (Refusal r = check_query(req, {})) return write_error(res, *r);
   JobRecord job;
   if (Refusal r = worker_job(req, p, &job)) return write_error(res, *r);
-  Result<std::string> tar = pack_folder(datasets_.folder(job.dataset_id));
+  // One archive on disk for all the jobs of the dataset, sent as it is read.
+  Result<std::string> tar = datasets_.archive(job.dataset_id);
   if (!tar.ok()) return write_error(res, ApiError::from(tar.status()));
-  res.status = 200;
-  res.set_content(*tar, "application/x-tar");
+  std::error_code ec;
+  const uintmax_t size = std::filesystem::file_size(*tar, ec);
+  if (ec) return write_error(res, ApiError::from(Status::IoError(*tar + ": " + ec.message())));
+  Status sent = write_file_body(res, *tar, static_cast<size_t>(size), "application/x-tar");
+  if (!sent.ok()) return write_error(res, ApiError::from(sent));
 }
 
 void Api::worker_get_state(const httplib::Request& req, httplib::Response& res, const Params& p) {

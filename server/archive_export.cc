@@ -4,7 +4,9 @@
 #include <archive_entry.h>
 
 #include <algorithm>
+#include <cstdint>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <vector>
 
@@ -22,19 +24,52 @@ struct EntryCloser {
   void operator()(archive_entry* e) const { archive_entry_free(e); }
 };
 
-la_ssize_t append(archive*, void* out, const void* data, size_t size) {
-  static_cast<std::string*>(out)->append(static_cast<const char*>(data), size);
-  return static_cast<la_ssize_t>(size);
-}
-
 Status archive_error(archive* a, const std::string& what) {
   const char* why = archive_error_string(a);
   return Status::IoError("cannot pack " + what + (why ? std::string(": ") + why : ""));
 }
 
+// Copies the file at path into the archive's current entry, a chunk at a time.
+Status copy_into(archive* a, const fs::path& path, const std::string& name) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status::IoError("cannot read " + path.string());
+  std::vector<char> chunk(1 << 16);
+  while (in) {
+    in.read(chunk.data(), static_cast<std::streamsize>(chunk.size()));
+    const auto got = static_cast<size_t>(in.gcount());
+    if (got > 0 && archive_write_data(a, chunk.data(), got) != static_cast<la_ssize_t>(got)) {
+      return archive_error(a, name);
+    }
+  }
+  if (in.bad()) return Status::IoError("cannot read " + path.string());
+  return Status::Ok();
+}
+
+Status write_archive(archive* a, const std::string& dir, const std::vector<fs::path>& paths) {
+  for (const fs::path& path : paths) {
+    const std::string name = fs::relative(path, dir).generic_string();
+    std::unique_ptr<archive_entry, EntryCloser> entry(archive_entry_new());
+    archive_entry_set_pathname(entry.get(), name.c_str());
+    const bool folder = fs::is_directory(path);
+    std::error_code ec;
+    const uintmax_t size = folder ? 0 : fs::file_size(path, ec);
+    if (ec) return Status::IoError("cannot read " + path.string() + ": " + ec.message());
+    archive_entry_set_filetype(entry.get(), folder ? AE_IFDIR : AE_IFREG);
+    archive_entry_set_perm(entry.get(), folder ? 0755 : 0644);
+    if (!folder) archive_entry_set_size(entry.get(), static_cast<la_int64_t>(size));
+    if (archive_write_header(a, entry.get()) != ARCHIVE_OK) return archive_error(a, name);
+    if (!folder) {
+      Status s = copy_into(a, path, name);
+      if (!s.ok()) return s;
+    }
+  }
+  if (archive_write_close(a) != ARCHIVE_OK) return archive_error(a, dir);
+  return Status::Ok();
+}
+
 }  // namespace
 
-Result<std::string> pack_folder(const std::string& dir) {
+Status pack_folder(const std::string& dir, const std::string& path) {
   std::vector<fs::path> paths;
   std::error_code ec;
   for (fs::recursive_directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
@@ -43,39 +78,15 @@ Result<std::string> pack_folder(const std::string& dir) {
   if (ec) return Status::IoError("cannot list " + dir + ": " + ec.message());
   std::sort(paths.begin(), paths.end());
 
-  std::string bytes;
   std::unique_ptr<archive, WriterCloser> a(archive_write_new());
   archive_write_set_format_pax_restricted(a.get());
   archive_write_set_bytes_in_last_block(a.get(), 1);
-  if (archive_write_open(a.get(), &bytes, nullptr, append, nullptr) != ARCHIVE_OK) {
-    return archive_error(a.get(), dir);
-  }
-  for (const fs::path& path : paths) {
-    const std::string name = fs::relative(path, dir).generic_string();
-    std::unique_ptr<archive_entry, EntryCloser> entry(archive_entry_new());
-    archive_entry_set_pathname(entry.get(), name.c_str());
-    std::string content;
-    if (fs::is_directory(path)) {
-      archive_entry_set_filetype(entry.get(), AE_IFDIR);
-      archive_entry_set_perm(entry.get(), 0755);
-    } else {
-      Result<std::string> file = read_file(path.string());
-      if (!file.ok()) return file.status();
-      content = std::move(*file);
-      archive_entry_set_filetype(entry.get(), AE_IFREG);
-      archive_entry_set_perm(entry.get(), 0644);
-      archive_entry_set_size(entry.get(), static_cast<la_int64_t>(content.size()));
-    }
-    if (archive_write_header(a.get(), entry.get()) != ARCHIVE_OK) {
-      return archive_error(a.get(), name);
-    }
-    if (!content.empty() && archive_write_data(a.get(), content.data(), content.size()) !=
-                                static_cast<la_ssize_t>(content.size())) {
-      return archive_error(a.get(), name);
-    }
-  }
-  if (archive_write_close(a.get()) != ARCHIVE_OK) return archive_error(a.get(), dir);
-  return bytes;
+  Status s = archive_write_open_filename(a.get(), path.c_str()) == ARCHIVE_OK
+                 ? write_archive(a.get(), dir, paths)
+                 : archive_error(a.get(), dir);
+  a.reset();  // closes the file
+  if (!s.ok()) fs::remove(path, ec);
+  return s;
 }
 
 }  // namespace phri::server

@@ -1,6 +1,7 @@
-// Packing a folder (a SPEC §7 dataset) into a tar archive in memory, the form
-// unpack_dataset_archive reads back: regular files and folders only, paths relative to the
-// folder, in sorted order so that the same folder always gives the same bytes. Stateless.
+// Packing a folder (a SPEC §7 dataset) into a tar archive on disk, the form
+// unpack_dataset_archive_file reads back: regular files and folders only, paths relative to the
+// folder, in sorted order so that the same folder always gives the same bytes. Files are copied
+// a chunk at a time: packing needs no memory in proportion to the folder. Stateless.
 #pragma once
 
 #include <string>
@@ -9,7 +10,8 @@
 
 namespace phri::server {
 
-// The tar archive of everything under dir. IoError naming the file that cannot be read.
-Result<std::string> pack_folder(const std::string& dir);
+// Writes the tar archive of everything under dir to a new file at path (replaced if it
+// exists). IoError naming the file that cannot be read or written; path is then removed.
+Status pack_folder(const std::string& dir, const std::string& path);
 
 }  // namespace phri::server

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 
+#include "archive_export.h"
 #include "clock.h"
 #include "file_io.h"
 
@@ -122,6 +123,25 @@ Result<Trajectory> DatasetLibrary::trajectory(int64_t id, const DatasetIndex& in
   Result<Trajectory> t = read_trajectory(folder(id), index.header, i);
   if (!t.ok()) return unreadable(id, t.status());
   return t;
+}
+
+Result<std::string> DatasetLibrary::archive(int64_t id) {
+  std::lock_guard<std::mutex> lock(archive_mu_);
+  const std::string path =
+      (fs::path(data_dir_) / "tmp" / ("dataset-" + std::to_string(id) + ".tar")).string();
+  std::error_code ec;
+  if (fs::exists(path, ec)) return path;
+  Result<DatasetRecord> row = store_.dataset(id);
+  if (!row.ok()) return row.status();
+  // Packed under another name first: a request never finds a half-written archive.
+  const std::string partial = temp_path("dataset-" + std::to_string(id) + "-tar");
+  Status s = pack_folder(folder(id), partial);
+  if (s.ok()) s = rename_durable(partial, path);
+  if (!s.ok()) {
+    remove_all(partial);
+    return s;
+  }
+  return path;
 }
 
 Result<std::shared_ptr<const JobData>> DatasetLibrary::load_job_data(int64_t id) {

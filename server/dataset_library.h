@@ -1,6 +1,7 @@
 // The data folder's datasets: SPEC §7 folders at <data>/datasets/<id>/, each with its row in the
 // store; for the few last used, their index (manifest and step counts, for downloads) and their
-// data staged for jobs (datasets never change once added). Thread-safe.
+// data staged for jobs and their folders packed for workers (datasets never change once added).
+// Thread-safe.
 #pragma once
 
 #include <cstdint>
@@ -46,6 +47,11 @@ class DatasetLibrary {
   // all the jobs that train on it while it is among the last used. NotFound as load.
   Result<std::shared_ptr<const JobData>> load_job_data(int64_t id);
 
+  // The path of the dataset's folder packed as a tar archive (archive_export.h), for workers
+  // to fetch: packed on the first call into <data>/tmp and kept there while the server runs.
+  // NotFound (field "id") for an unknown id; IoError when it cannot be packed.
+  Result<std::string> archive(int64_t id);
+
   std::string folder(int64_t id) const;
   // A fresh, not yet existing path under <data>/tmp for partial work.
   std::string temp_path(const std::string& stem);
@@ -69,6 +75,7 @@ class DatasetLibrary {
   Store& store_;
   const std::string data_dir_;
   std::mutex mu_;
+  std::mutex archive_mu_;  // one archive packed at a time, outside mu_
   uint64_t temp_counter_ = 0;
   Cache<DatasetIndex> indexes_;
   Cache<JobData> staged_;

@@ -1,12 +1,14 @@
 // Writing API answers: JSON bodies (invalid UTF-8 in echoed input is replaced, never thrown)
-// and error bodies. Stateless; safe from several threads.
+// error bodies, and files sent as they are read. Stateless; safe from several threads.
 #pragma once
 
+#include <cstddef>
 #include <nlohmann/json.hpp>
 #include <string>
 
 #include "http.h"
 #include "http_errors.h"
+#include "phri/status.h"
 
 namespace phri::server {
 
@@ -18,5 +20,10 @@ void write_json(httplib::Response& res, int status, const nlohmann::json& body);
 
 // Sets the error's status and body and, for 401, WWW-Authenticate.
 void write_error(httplib::Response& res, const ApiError& error);
+
+// Sets status 200 and a body of the file's first size bytes, read from it a chunk at a time
+// as the answer goes out (never whole in memory). IoError when the file cannot be opened.
+Status write_file_body(httplib::Response& res, const std::string& path, size_t size,
+                       const std::string& type);
 
 }  // namespace phri::server

@@ -261,6 +261,10 @@ TEST(WorkerRoutes, NeedTheLeaseAndTakeRepeatedReportsOnce) {
   Reply tar = s.get(base + "/dataset", lease);
   ASSERT_EQ(tar.status, 200);
   EXPECT_EQ(tar.header("Content-Type"), "application/x-tar");
+  EXPECT_NE(tar.body.find("manifest.json"), std::string::npos);
+  // Packed once into the data folder's tmp and sent from there to every worker of the dataset.
+  EXPECT_EQ(fs::file_size(slurm.data() / "tmp" / "dataset-1.tar"), tar.body.size());
+  EXPECT_EQ(s.get(base + "/dataset", lease).body, tar.body);
   EXPECT_EQ(s.get(base + "/state", lease).status, 404);
 
   // The same epoch twice is one record.
