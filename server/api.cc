@@ -193,12 +193,12 @@ const std::vector<Api::Route>& Api::routes() {
       {"POST", "/api/v1/worker/jobs/{id}/start", &Api::worker_start, Access::kLeaseToken},
       {"GET", "/api/v1/worker/jobs/{id}/dataset", &Api::worker_dataset, Access::kLeaseToken},
       {"GET", "/api/v1/worker/jobs/{id}/state", &Api::worker_get_state, Access::kLeaseToken},
-      {"PUT", "/api/v1/worker/jobs/{id}/state", &Api::worker_put_state, Access::kLeaseToken,
-       Body::kUpload},
+      {"PUT", "/api/v1/worker/jobs/{id}/state", nullptr, Access::kLeaseToken, Body::kUpload,
+       &Api::worker_put_state},
       {"POST", "/api/v1/worker/jobs/{id}/epochs", &Api::worker_epoch, Access::kLeaseToken},
       {"POST", "/api/v1/worker/jobs/{id}/progress", &Api::worker_progress, Access::kLeaseToken},
-      {"PUT", "/api/v1/worker/jobs/{id}/checkpoint", &Api::worker_put_checkpoint,
-       Access::kLeaseToken, Body::kUpload},
+      {"PUT", "/api/v1/worker/jobs/{id}/checkpoint", nullptr, Access::kLeaseToken, Body::kUpload,
+       &Api::worker_put_checkpoint},
       {"POST", "/api/v1/worker/jobs/{id}/finish", &Api::worker_finish, Access::kLeaseToken,
        Body::kUpload},
       {"POST", "/api/v1/worker/jobs/{id}/fail", &Api::worker_fail, Access::kLeaseToken},
@@ -331,6 +331,25 @@ void Api::dispatch(const httplib::Request& req, httplib::Response& res,
   telemetry_.observe_request(label, req.method, res.status, seconds);
 }
 
+namespace {
+
+// A route's path template as the regular expression httplib matches a whole path with.
+std::string httplib_pattern(const std::string& path) {
+  std::string out;
+  for (size_t i = 0; i < path.size(); ++i) {
+    if (path[i] == '{') {
+      out += "[^/]+";
+      i = path.find('}', i);
+    } else {
+      if (path[i] == '.') out += '\\';
+      out += path[i];
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
 void Api::install(httplib::Server& server) {
   server.set_payload_max_length(std::max(options_.max_upload_bytes, options_.max_json_bytes));
   server.set_read_timeout(options_.read_timeout_s, 0);
@@ -376,11 +395,16 @@ void Api::install(httplib::Server& server) {
     dispatch(req, res);
   };
   // A stream route's body is left to its handler; without a body it comes to `handler`.
+  const auto stream = [this](const httplib::Request& req, httplib::Response& res,
+                             const httplib::ContentReader& body) { dispatch(req, res, &body); };
   for (const Route& route : routes()) {
     if (route.stream == nullptr) continue;
-    server.Post(route.path,
-                [this](const httplib::Request& req, httplib::Response& res,
-                       const httplib::ContentReader& body) { dispatch(req, res, &body); });
+    const std::string pattern = httplib_pattern(route.path);
+    if (std::string(route.method) == "PUT") {
+      server.Put(pattern, stream);
+    } else {
+      server.Post(pattern, stream);
+    }
   }
   server.Get(".*", handler);
   server.Post(".*", handler);

@@ -32,7 +32,7 @@ bool same_secret(const std::string& a, const std::string& b);
 struct ApiOptions {
   std::string token;                          // empty: no authentication
   size_t max_json_bytes = size_t{1} << 20;    // JSON request bodies
-  size_t max_upload_bytes = size_t{1} << 30;  // POST /datasets/import
+  size_t max_upload_bytes = size_t{1} << 30;  // POST /datasets/import, workers' PUTs
   std::string web_dir;                        // the dashboard; empty or missing: none
   std::string data_dir;                       // downloads never read outside it
   int read_timeout_s = 30;                    // per read, while a request is being received
@@ -61,7 +61,7 @@ class Api {
     Handler handler;
     Access access = Access::kServerToken;
     Body body = Body::kJson;
-    StreamHandler stream = nullptr;  // instead of handler (POST routes only)
+    StreamHandler stream = nullptr;  // instead of handler (POST and PUT routes only)
   };
 
   Api(Store& store, DatasetLibrary& datasets, JobExecutor& executor, Telemetry& telemetry,
@@ -124,10 +124,15 @@ class Api {
   void worker_start(const httplib::Request&, httplib::Response&, const Params&);
   void worker_dataset(const httplib::Request&, httplib::Response&, const Params&);
   void worker_get_state(const httplib::Request&, httplib::Response&, const Params&);
-  void worker_put_state(const httplib::Request&, httplib::Response&, const Params&);
+  // The job of a worker request to a running job: the query empty, the lease token right, the
+  // job running (409 otherwise).
+  Refusal running_worker_job(const httplib::Request& req, const Params& p, JobRecord* job) const;
+  void worker_put_state(const httplib::Request&, httplib::Response&, const Params&,
+                        const httplib::ContentReader& body);
   void worker_epoch(const httplib::Request&, httplib::Response&, const Params&);
   void worker_progress(const httplib::Request&, httplib::Response&, const Params&);
-  void worker_put_checkpoint(const httplib::Request&, httplib::Response&, const Params&);
+  void worker_put_checkpoint(const httplib::Request&, httplib::Response&, const Params&,
+                             const httplib::ContentReader& body);
   void worker_finish(const httplib::Request&, httplib::Response&, const Params&);
   void worker_fail(const httplib::Request&, httplib::Response&, const Params&);
   // --- the rest (api_system.cc)

@@ -1,7 +1,8 @@
 // /api/v1/worker/jobs/{id}/…: what a `phri worker` started by the Slurm executor asks and
 // reports. Every request carries the job's lease token (not the server's token). Reports are
 // idempotent: an epoch sent twice replaces itself, the state and the checkpoint are replaced
-// whole, and a finish repeated after success answers as the first one did.
+// whole (streamed to a file as they arrive, never held in memory), and a finish repeated after
+// success answers as the first one did.
 #include <filesystem>
 
 #include "api.h"
@@ -9,6 +10,7 @@
 #include "clock.h"
 #include "file_io.h"
 #include "http_reply.h"
+#include "http_upload.h"
 #include "job_files.h"
 #include "job_outcome.h"
 #include "phri/checkpoint.h"
@@ -28,13 +30,24 @@ ApiError not_running(const JobRecord& job) {
       "id"};
 }
 
-// A body written to "<path>.upload", checked by `valid`, then renamed over path.
-Refusal put_checked_file(const std::string& path, const std::string& body,
+// The body streamed to "<path>.upload" as it arrives, checked by `valid`, then renamed over
+// path: an upload is never held in memory.
+Refusal put_checked_file(const httplib::ContentReader& body, size_t max_bytes,
+                         const std::string& path, httplib::Response& res,
                          const std::function<Status(const std::string&)>& valid) {
   const std::string upload = path + ".upload";
   Status s = make_dirs(std::filesystem::path(path).parent_path().string());
-  if (s.ok()) s = write_file_atomic(upload, body);
-  if (!s.ok()) return ApiError::from(s);
+  if (!s.ok()) {
+    discard_body(body);
+    return ApiError::from(s);
+  }
+  Result<ReceivedBody> received =
+      receive_body_to_file(body, upload, static_cast<int64_t>(max_bytes));
+  if (!received.ok()) return ApiError::from(received.status());
+  if (received->too_large) {
+    res.set_header("Connection", "close");  // the rest of the body is left unread
+    return ApiError::payload_too_large(max_bytes);
+  }
   Status check = valid(upload);
   if (!check.ok()) {
     remove_all(upload);
@@ -112,13 +125,24 @@ void Api::worker_get_state(const httplib::Request& req, httplib::Response& res, 
   res.set_content(*state, "application/octet-stream");
 }
 
-void Api::worker_put_state(const httplib::Request& req, httplib::Response& res, const Params& p) {
-  if (Refusal r = check_query(req, {})) return write_error(res, *r);
+Refusal Api::running_worker_job(const httplib::Request& req, const Params& p,
+                                JobRecord* job) const {
+  if (Refusal r = check_query(req, {})) return r;
+  if (Refusal r = worker_job(req, p, job)) return r;
+  if (job->state != JobState::kRunning) return not_running(*job);
+  return std::nullopt;
+}
+
+void Api::worker_put_state(const httplib::Request& req, httplib::Response& res, const Params& p,
+                           const httplib::ContentReader& body) {
   JobRecord job;
-  if (Refusal r = worker_job(req, p, &job)) return write_error(res, *r);
-  if (job.state != JobState::kRunning) return write_error(res, not_running(job));
+  if (Refusal r = running_worker_job(req, p, &job)) {
+    discard_body(body);
+    return write_error(res, *r);
+  }
   std::vector<EpochRecord> epochs;
-  Refusal r = put_checked_file(resume_state_path(options_.data_dir, job.id), req.body,
+  Refusal r = put_checked_file(body, options_.max_upload_bytes,
+                               resume_state_path(options_.data_dir, job.id), res,
                                [&epochs](const std::string& path) {
                                  Result<ResumeState> state = read_resume_state(path);
                                  if (!state.ok()) return state.status();
@@ -134,10 +158,8 @@ void Api::worker_put_state(const httplib::Request& req, httplib::Response& res, 
 }
 
 void Api::worker_epoch(const httplib::Request& req, httplib::Response& res, const Params& p) {
-  if (Refusal r = check_query(req, {})) return write_error(res, *r);
   JobRecord job;
-  if (Refusal r = worker_job(req, p, &job)) return write_error(res, *r);
-  if (job.state != JobState::kRunning) return write_error(res, not_running(job));
+  if (Refusal r = running_worker_job(req, p, &job)) return write_error(res, *r);
   json body;
   if (Refusal r = parse_json_object(req.body, &body)) return write_error(res, *r);
   double progress = 0;
@@ -174,12 +196,14 @@ void Api::worker_progress(const httplib::Request& req, httplib::Response& res, c
 }
 
 void Api::worker_put_checkpoint(const httplib::Request& req, httplib::Response& res,
-                                const Params& p) {
-  if (Refusal r = check_query(req, {})) return write_error(res, *r);
+                                const Params& p, const httplib::ContentReader& body) {
   JobRecord job;
-  if (Refusal r = worker_job(req, p, &job)) return write_error(res, *r);
-  if (job.state != JobState::kRunning) return write_error(res, not_running(job));
-  Refusal r = put_checked_file(checkpoint_path(options_.data_dir, job.id) + ".partial", req.body,
+  if (Refusal r = running_worker_job(req, p, &job)) {
+    discard_body(body);
+    return write_error(res, *r);
+  }
+  Refusal r = put_checked_file(body, options_.max_upload_bytes,
+                               checkpoint_path(options_.data_dir, job.id) + ".partial", res,
                                [](const std::string& path) {
                                  Result<SafetensorsFile> file = read_safetensors(path);
                                  return file.ok() ? Status::Ok() : file.status();

@@ -196,7 +196,7 @@ class Worker {
   // The job's dataset, unpacked into work and staged there one trajectory at a time.
   Result<JobData> fetch_dataset(const std::string& work) {
     // Downloaded to a file and unpacked from it: no copy of the whole dataset in memory.
-    const std::string archive = (fs::path(work) / "dataset.tar.gz").string();
+    const std::string archive = (fs::path(work) / "dataset.tar").string();
     Result<Answer> tar = session_.download("/dataset", archive);
     if (!tar.ok()) return tar.status();
     if (tar->status != 200) return refusal("fetching the dataset", *tar);

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <regex>
 
+#include "raw_http.h"
 #include "server_harness.h"
 
 namespace phri::testing {
@@ -31,12 +32,12 @@ std::string job_path(int64_t id) {
 // workers make their work folders under its own temporary folder (TMPDIR).
 class SlurmServer {
  public:
-  explicit SlurmServer(const std::string& stem)
+  // extra: more arguments of phri serve.
+  explicit SlurmServer(const std::string& stem, const std::vector<std::string>& extra = {})
       : dir_(stem),
         slurm_dir_(dir_.path() / "slurm"),
         worker_tmp_(dir_.path() / "tmp"),
-        server_(dir_.path() / "data",
-                {"--executor", "slurm", "--slurm-bin", kFakeSlurm, "--slurm-poll", "1"},
+        server_(dir_.path() / "data", slurm_args(extra),
                 {"FAKE_SLURM_DIR=" + slurm_dir_.string(), "TMPDIR=" + worker_tmp_.string()}) {
     fs::create_directories(slurm_dir_);
     fs::create_directories(worker_tmp_);
@@ -53,6 +54,12 @@ class SlurmServer {
   }
   ServerProcess& server() { return server_; }
   const fs::path& data() const { return data_; }
+  static std::vector<std::string> slurm_args(std::vector<std::string> extra) {
+    const std::vector<std::string> args = {"--executor", "slurm",        "--slurm-bin",
+                                           kFakeSlurm,   "--slurm-poll", "1"};
+    extra.insert(extra.begin(), args.begin(), args.end());
+    return extra;
+  }
   // The work folders workers left, waiting up to seconds for them to go: "" once none is left.
   std::string leftover_work_folders(double seconds) const {
     const auto deadline = std::chrono::steady_clock::now() +
@@ -223,7 +230,7 @@ TEST(SlurmExecutor, SubmissionRefusedKeepsTheJobQueued) {
 }
 
 TEST(WorkerRoutes, NeedTheLeaseAndTakeRepeatedReportsOnce) {
-  SlurmServer slurm("slurm-routes");
+  SlurmServer slurm("slurm-routes", {"--max-upload-mb", "1"});
   slurm.flag("hold", true);  // the Slurm job never runs: this test is the worker
   ASSERT_TRUE(slurm.server().start()) << slurm.server().log();
   ServerProcess& s = slurm.server();
@@ -289,6 +296,21 @@ TEST(WorkerRoutes, NeedTheLeaseAndTakeRepeatedReportsOnce) {
         s.request("PUT", base + what, "not a safetensors file", "application/octet-stream", lease);
     EXPECT_EQ(g.status, 400) << what << " " << g.body;
   }
+  EXPECT_EQ(s.get(base + "/state", lease).status, 404);
+  // Uploads stream to a file: one beyond --max-upload-mb is cut off with 413, and one with the
+  // wrong token is read and refused; nothing is kept, and the server goes on.
+  std::string chunked = "PUT " + base + "/state HTTP/1.1\r\nHost: 127.0.0.1\r\n" +
+                        "Authorization: Bearer " + token +
+                        "\r\nContent-Type: application/octet-stream\r\n" +
+                        "Transfer-Encoding: chunked\r\nConnection: close\r\n\r\n";
+  for (int i = 0; i < 40; ++i) chunked += "10000\r\n" + std::string(0x10000, 'x') + "\r\n";
+  RawReply big = raw_request(s.port(), chunked + "0\r\n\r\n");
+  EXPECT_EQ(big.status, 413) << big.head;
+  const httplib::Headers wrong = {{"Authorization", "Bearer " + token + "0"}};
+  EXPECT_EQ(s.request("PUT", base + "/checkpoint", std::string(1000, 'x'),
+                      "application/octet-stream", wrong)
+                .status,
+            401);
   EXPECT_EQ(s.get(base + "/state", lease).status, 404);
   Reply early = s.request("POST", base + "/finish", R"({"test":{"obs_mse":1,"action_mse":1,
       "policy_mse":1},"latents":[]})",
