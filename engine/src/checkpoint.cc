@@ -326,10 +326,22 @@ Result<SafetensorsFile> read_safetensors(const std::string& path) {
   if (!std::filesystem::exists(path, ec)) return Status::NotFound(path + ": file not found");
   std::ifstream in(path, std::ios::binary);
   if (!in) return Status::IoError(path + ": cannot open for reading");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) return Status::IoError(path + ": read error");
-  Result<SafetensorsFile> file = decode_safetensors(ss.str());
+  const uintmax_t size = std::filesystem::file_size(path, ec);
+  if (ec) return Status::IoError(path + ": " + ec.message());
+  // The header length first: a file that is not safetensors is refused before it is read.
+  uint64_t n = 0;
+  if (size >= 8 && in.read(reinterpret_cast<char*>(&n), 8) && (n > kMaxHeader || n > size - 8)) {
+    return Status::InvalidArgument(path + ": safetensors: header length out of range");
+  }
+  // Read once into a buffer of the file's size (no stream buffer growing and copied).
+  std::string bytes(static_cast<size_t>(size), '\0');
+  in.clear();
+  in.seekg(0);
+  in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  if (in.bad() || static_cast<uintmax_t>(in.gcount()) != size) {
+    return Status::IoError(path + ": read error");
+  }
+  Result<SafetensorsFile> file = decode_safetensors(bytes);
   if (!file.ok()) return Status::InvalidArgument(path + ": " + file.status().message());
   return file;
 }
