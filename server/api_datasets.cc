@@ -181,10 +181,15 @@ void Api::import_dataset(const httplib::Request& req, httplib::Response& res, co
   }
   Result<std::string> folder = unpack_dataset_archive_file(upload, staging);
   remove_all(upload);
-  const auto keep_nothing = [](const Dataset&, size_t, const Trajectory&) { return Status::Ok(); };
-  // Jobs compute the normalization when they stage the data; validation does not need it.
+  // Validation keeps the step counts only, for the dataset's index. Jobs compute the
+  // normalization when they stage the data; validation does not need it.
+  std::vector<int64_t> steps;
+  const auto count_steps = [&steps](const Dataset&, size_t, const Trajectory& t) {
+    steps.push_back(t.obs.rows());
+    return Status::Ok();
+  };
   Result<Dataset> dataset =
-      folder.ok() ? read_dataset_streamed(*folder, keep_nothing, MissingNormalization::kLeaveEmpty)
+      folder.ok() ? read_dataset_streamed(*folder, count_steps, MissingNormalization::kLeaveEmpty)
                   : Result<Dataset>(folder.status());
   if (!dataset.ok()) {
     remove_all(staging);
@@ -197,8 +202,9 @@ void Api::import_dataset(const httplib::Request& req, httplib::Response& res, co
                                    "body"));
   }
   const json params = {{"manifest_name", dataset->name}, {"archive_bytes", received->bytes}};
+  DatasetIndex index{*dataset, std::move(steps)};  // as the folder has it, before the renaming
   if (!name.empty()) dataset->name = name;
-  Result<DatasetRecord> record = datasets_.add_folder(*folder, *dataset, params);
+  Result<DatasetRecord> record = datasets_.add_folder(*folder, *dataset, params, std::move(index));
   remove_all(staging);
   if (!record.ok()) return write_error(res, ApiError::from(record.status()));
   res.set_header("Location", "/api/v1/datasets/" + std::to_string(record->id));

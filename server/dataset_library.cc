@@ -97,8 +97,12 @@ Result<DatasetRecord> DatasetLibrary::add(const Dataset& dataset, const std::str
 }
 
 Result<DatasetRecord> DatasetLibrary::add_folder(const std::string& folder, const Dataset& dataset,
-                                                 const nlohmann::json& params) {
-  return insert(folder, dataset, "import", params);
+                                                 const nlohmann::json& params, DatasetIndex index) {
+  Result<DatasetRecord> record = insert(folder, dataset, "import", params);
+  if (record.ok()) {
+    keep_cached(indexes_, record->id, std::make_shared<const DatasetIndex>(std::move(index)));
+  }
+  return record;
 }
 
 Result<std::shared_ptr<const DatasetIndex>> DatasetLibrary::index(int64_t id) {

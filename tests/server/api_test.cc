@@ -173,6 +173,30 @@ TEST_F(ApiTest, SimulatedDatasetListReadDownload) {
   EXPECT_NE(file.header("Content-Disposition").find(".csv"), std::string::npos);
 }
 
+// An import keeps the index its validation read: what the trajectory routes answer from it
+// equals what they answer from the folder after a restart.
+TEST_F(ApiTest, AnImportsIndexEqualsTheFoldersAfterARestart) {
+  Reply r = server_->request(
+      "POST", "/api/v1/datasets/import?name=renamed",
+      tar_gz({{"manifest.json", manifest()}, {"a.csv", csv(5, 1.0)}, {"b.csv", csv(4, -2.0)}}),
+      "application/gzip");
+  ASSERT_EQ(r.status, 201) << r.body;
+  const std::string base = "/api/v1/datasets/" + std::to_string(r.parsed()["id"].get<int64_t>());
+  const std::vector<std::string> paths = {base + "/trajectories", base + "/trajectories/0",
+                                          base + "/trajectories/1", base + "/trajectories/1.csv"};
+  std::vector<std::string> primed;
+  for (const std::string& path : paths) {
+    Reply a = server_->get(path);
+    EXPECT_EQ(a.status, 200) << path << " " << a.body;
+    primed.push_back(a.body);
+  }
+  ASSERT_EQ(server_->terminate(), 0);
+  ASSERT_TRUE(server_->start()) << server_->log();
+  for (size_t i = 0; i < paths.size(); ++i) {
+    EXPECT_EQ(server_->get(paths[i]).body, primed[i]) << paths[i];
+  }
+}
+
 TEST_F(ApiTest, ImportsAFolderSentAsTarGz) {
   const std::string a = csv(5, 1.0);
   const std::string body =
