@@ -123,6 +123,20 @@ void Api::create_dataset(const httplib::Request& req, httplib::Response& res, co
   if (Refusal r = parse_json_object(req.body, &body)) return write_error(res, *r);
   SimulationOptions options;
   if (Refusal r = read_simulation(body, &options)) return write_error(res, *r);
+  IdempotencyKey key;
+  if (Refusal r = read_idempotency_key(req, body, &key)) return write_error(res, *r);
+  if (!key.key.empty()) {
+    // A retry of a request that made its dataset gets that dataset, simulated once.
+    Result<std::optional<int64_t>> made = store_.dataset_for_key(key);
+    if (!made.ok()) return write_error(res, ApiError::from(made.status()));
+    if (made->has_value()) {
+      Result<DatasetRecord> d = store_.dataset(**made);
+      if (!d.ok()) return write_error(res, ApiError::from(d.status()));
+      res.set_header("Idempotent-Replayed", "true");
+      res.set_header("Location", "/api/v1/datasets/" + std::to_string(d->id));
+      return write_json(res, 201, to_json(*d));
+    }
+  }
   Result<Dataset> dataset = simulate_rope_dataset(options);
   if (!dataset.ok()) {
     Status s = dataset.status();
@@ -133,7 +147,8 @@ void Api::create_dataset(const httplib::Request& req, httplib::Response& res, co
     return write_error(res, ApiError::from(s));
   }
   dataset->name = options.name;
-  Result<DatasetRecord> record = datasets_.add(*dataset, "simulator", simulation_params(options));
+  Result<DatasetRecord> record =
+      datasets_.add(*dataset, "simulator", simulation_params(options), key);
   if (!record.ok()) return write_error(res, ApiError::from(record.status()));
   res.set_header("Location", "/api/v1/datasets/" + std::to_string(record->id));
   write_json(res, 201, to_json(*record));

@@ -16,16 +16,6 @@ using nlohmann::json;
 constexpr size_t kMaxName = 100;
 constexpr int64_t kMaxSeeds = 1000;
 constexpr int64_t kMaxSeed = (int64_t{1} << 53) - 1;  // exact in a JSON number
-constexpr size_t kMaxIdempotencyKey = 200;
-
-uint64_t fnv1a(const std::string& bytes) {
-  uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : bytes) {
-    h ^= c;
-    h *= 1099511628211ull;
-  }
-  return h;
-}
 
 Refusal read_conditions(const json* value, std::vector<std::string>* out) {
   if (value == nullptr) {
@@ -129,13 +119,10 @@ void Api::create_sweep(const httplib::Request& req, httplib::Response& res, cons
   if (Refusal r = parse_json_object(req.body, &body)) return write_error(res, *r);
   NewSweep sweep;
   if (Refusal r = read_sweep(body, &sweep)) return write_error(res, *r);
-  if (req.has_header("Idempotency-Key")) {
-    if (Refusal r = json_string(req.get_header_value("Idempotency-Key"), "Idempotency-Key", 1,
-                                kMaxIdempotencyKey, &sweep.idempotency_key)) {
-      return write_error(res, *r);
-    }
-    sweep.request_hash = std::to_string(fnv1a(body.dump()));
-  }
+  IdempotencyKey key;
+  if (Refusal r = read_idempotency_key(req, body, &key)) return write_error(res, *r);
+  sweep.idempotency_key = key.key;
+  sweep.request_hash = key.request_hash;
   sweep.created_at = unix_now();
   Result<CreatedSweep> created = store_.create_sweep(sweep);
   if (!created.ok()) return write_error(res, ApiError::from(created.status()));

@@ -61,7 +61,8 @@ Status DatasetLibrary::clear_temp() {
 
 Result<DatasetRecord> DatasetLibrary::insert(const std::string& staged, const Dataset& dataset,
                                              const std::string& source,
-                                             const nlohmann::json& params) {
+                                             const nlohmann::json& params,
+                                             const IdempotencyKey& key) {
   DatasetRecord record = describe_dataset(dataset);
   record.source = source;
   record.params = params;
@@ -70,12 +71,15 @@ Result<DatasetRecord> DatasetLibrary::insert(const std::string& staged, const Da
   if (!s.ok()) return s;
   // The folder is renamed into place inside the row's transaction: a crash leaves either both
   // or a folder without a row, which the next dataset of that id replaces.
-  Result<int64_t> id = store_.insert_dataset(record, [&](int64_t new_id) {
-    const std::string target = folder(new_id);
-    Status r = remove_all(target);
-    if (!r.ok()) return r;
-    return rename_durable(staged, target);
-  });
+  Result<int64_t> id = store_.insert_dataset(
+      record,
+      [&](int64_t new_id) {
+        const std::string target = folder(new_id);
+        Status r = remove_all(target);
+        if (!r.ok()) return r;
+        return rename_durable(staged, target);
+      },
+      key);
   if (!id.ok()) {
     remove_all(staged);
     return id.status();
@@ -85,7 +89,7 @@ Result<DatasetRecord> DatasetLibrary::insert(const std::string& staged, const Da
 }
 
 Result<DatasetRecord> DatasetLibrary::add(const Dataset& dataset, const std::string& source,
-                                          const nlohmann::json& params) {
+                                          const nlohmann::json& params, const IdempotencyKey& key) {
   const std::string staged = temp_path("dataset");
   Status s = make_dirs(staged);
   if (s.ok()) s = write_dataset(dataset, staged);
@@ -93,7 +97,7 @@ Result<DatasetRecord> DatasetLibrary::add(const Dataset& dataset, const std::str
     remove_all(staged);
     return s;
   }
-  return insert(staged, dataset, source, params);
+  return insert(staged, dataset, source, params, key);
 }
 
 Result<DatasetRecord> DatasetLibrary::add_folder(const std::string& folder, const Dataset& dataset,

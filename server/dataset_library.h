@@ -32,9 +32,10 @@ class DatasetLibrary {
   DatasetLibrary(Store& store, std::string data_dir);
 
   // Writes the dataset as a new folder (through a temporary folder renamed into place) and adds
-  // its row; source is "simulator" or "import", params what made it.
+  // its row; source is "simulator" or "import", params what made it; a key is recorded with the
+  // row (Store::insert_dataset).
   Result<DatasetRecord> add(const Dataset& dataset, const std::string& source,
-                            const nlohmann::json& params);
+                            const nlohmann::json& params, const IdempotencyKey& key = {});
   // Adds an already written and validated folder (an unpacked import) by moving it into place,
   // and keeps the index its validation read (as index() would read it from the folder).
   Result<DatasetRecord> add_folder(const std::string& folder, const Dataset& dataset,
@@ -61,7 +62,8 @@ class DatasetLibrary {
 
  private:
   Result<DatasetRecord> insert(const std::string& staged, const Dataset& dataset,
-                               const std::string& source, const nlohmann::json& params);
+                               const std::string& source, const nlohmann::json& params,
+                               const IdempotencyKey& key = {});
 
   template <typename T>
   using Cache = std::list<std::pair<int64_t, std::shared_ptr<const T>>>;  // most recent first

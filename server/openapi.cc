@@ -46,6 +46,13 @@ json query_param(const std::string& name, const json& schema, const std::string&
   return {{"name", name}, {"in", "query"}, {"description", description}, {"schema", schema}};
 }
 
+json idempotency_key(const std::string& description) {
+  return {{"name", "Idempotency-Key"},
+          {"in", "header"},
+          {"description", description},
+          {"schema", {{"type", "string"}, {"maxLength", 200}}}};
+}
+
 json paging() {
   return json::array(
       {query_param("limit",
@@ -281,13 +288,14 @@ std::map<std::string, Operation> operations() {
       "This document", none, nullptr, 200, "OK", json_body({{"type", "object"}}), {}};
   ops["GET /api/v1/datasets"] = {
       "List datasets", paging(), nullptr, 200, "OK", json_body(list_of("Dataset")), {400}};
-  ops["POST /api/v1/datasets"] = {"Simulate a dataset (SPEC §7)",
-                                  none,
-                                  json_body(ref("DatasetCreate")),
-                                  201,
-                                  "Created",
-                                  json_body(ref("Dataset")),
-                                  {400, 401, 413, 507}};
+  ops["POST /api/v1/datasets"] = {
+      "Simulate a dataset (SPEC §7)",
+      json::array({idempotency_key("a retried POST with the same key returns the same dataset")}),
+      json_body(ref("DatasetCreate")),
+      201,
+      "Created (or replayed, with Idempotent-Replayed: true)",
+      json_body(ref("Dataset")),
+      {400, 401, 409, 413, 507}};
   ops["POST /api/v1/datasets/import"] = {
       "Import a SPEC §7 folder sent as a .tar.gz body",
       json::array({query_param("name", string(), "the dataset's name (default: the manifest's)")}),
@@ -319,10 +327,7 @@ std::map<std::string, Operation> operations() {
       query_param("state", state_enum(), "only sweeps in this state"));
   ops["POST /api/v1/sweeps"] = {
       "Create a sweep: one job per condition × seed",
-      json::array({{{"name", "Idempotency-Key"},
-                    {"in", "header"},
-                    {"description", "a retried POST with the same key returns the same sweep"},
-                    {"schema", {{"type", "string"}, {"maxLength", 200}}}}}),
+      json::array({idempotency_key("a retried POST with the same key returns the same sweep")}),
       json_body(ref("SweepCreate")),
       201,
       "Created (or replayed, with Idempotent-Replayed: true)",

@@ -202,4 +202,29 @@ Refusal path_id(const std::string& text, const std::string& what, int64_t* out) 
   return std::nullopt;
 }
 
+namespace {
+
+uint64_t fnv1a(const std::string& bytes) {
+  uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : bytes) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+}  // namespace
+
+Refusal read_idempotency_key(const httplib::Request& req, const nlohmann::json& body,
+                             IdempotencyKey* out) {
+  constexpr size_t kMaxIdempotencyKey = 200;
+  if (!req.has_header("Idempotency-Key")) return std::nullopt;
+  if (Refusal r = json_string(req.get_header_value("Idempotency-Key"), "Idempotency-Key", 1,
+                              kMaxIdempotencyKey, &out->key)) {
+    return r;
+  }
+  out->request_hash = std::to_string(fnv1a(body.dump()));
+  return std::nullopt;
+}
+
 }  // namespace phri::server

@@ -486,11 +486,55 @@ Result<std::vector<int>> Store::schema_versions() {
 
 // --- datasets ---------------------------------------------------------------------------------
 
+namespace {
+
+Status key_in_use(const std::string& message) {
+  return Status::FailedPrecondition(message).with_field("Idempotency-Key");
+}
+
+// The request hash and dataset id recorded for key, or nullopt.
+Result<std::optional<std::pair<std::string, int64_t>>> find_dataset_key(sqlite3* db,
+                                                                        const std::string& key) {
+  Stmt st(db, "SELECT request_hash, dataset_id FROM dataset_idempotency_keys WHERE key = ?");
+  if (!st.prepared()) return st.error();
+  st.bind(1, key);
+  const int rc = st.step();
+  if (rc == SQLITE_DONE) return std::optional<std::pair<std::string, int64_t>>();
+  if (rc != SQLITE_ROW) return st.error();
+  return std::optional<std::pair<std::string, int64_t>>(std::make_pair(st.text(0), st.i64(1)));
+}
+
+}  // namespace
+
+Result<std::optional<int64_t>> Store::dataset_for_key(const IdempotencyKey& key) {
+  auto r = reader();
+  if (!r.ok()) return r.status();
+  Result<std::optional<std::pair<std::string, int64_t>>> found =
+      find_dataset_key((*r)->db(), key.key);
+  if (!found.ok()) return found.status();
+  if (!found->has_value()) return std::optional<int64_t>();
+  if ((*found)->first != key.request_hash) {
+    return key_in_use("this Idempotency-Key was used before with a different request");
+  }
+  return std::optional<int64_t>((*found)->second);
+}
+
 Result<int64_t> Store::insert_dataset(const DatasetRecord& d,
-                                      const std::function<Status(int64_t)>& place) {
+                                      const std::function<Status(int64_t)>& place,
+                                      const IdempotencyKey& key) {
   std::lock_guard<std::mutex> lock(write_mu_);
   Transaction tx(writer_);
   if (!tx.status().ok()) return tx.status();
+  if (!key.key.empty()) {
+    Result<std::optional<std::pair<std::string, int64_t>>> found =
+        find_dataset_key(writer_, key.key);
+    if (!found.ok()) return found.status();
+    if (found->has_value()) {
+      return key_in_use(
+          "a request with this Idempotency-Key was made at the same time; send this one again "
+          "for that request's answer");
+    }
+  }
   Stmt st(writer_,
           "INSERT INTO datasets(name, source, params, dt, obs_dim, act_dim, trajectories, "
           "splits, created_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)");
@@ -506,6 +550,13 @@ Result<int64_t> Store::insert_dataset(const DatasetRecord& d,
   Status s = st.run();
   if (!s.ok()) return s;
   const int64_t id = sqlite3_last_insert_rowid(writer_);
+  if (!key.key.empty()) {
+    Stmt k(writer_,
+           "INSERT INTO dataset_idempotency_keys(key, request_hash, dataset_id, created_at) "
+           "VALUES (?, ?, ?, ?)");
+    s = k.bind(1, key.key).bind(2, key.request_hash).bind(3, id).bind(4, d.created_at).run();
+    if (!s.ok()) return s;
+  }
   if (place) {
     s = place(id);
     if (!s.ok()) return s;

@@ -87,6 +87,12 @@ struct JobRecord {
   std::optional<SplitMetrics> test;
 };
 
+// A creating request's Idempotency-Key and a hash of what it asked for (both empty: none).
+struct IdempotencyKey {
+  std::string key;
+  std::string request_hash;
+};
+
 struct NewSweep {
   std::string name;
   int64_t dataset_id = 0;
@@ -150,8 +156,15 @@ class Store {
   // Inserts the record (its id is ignored) and, inside the same transaction, calls place(id) so
   // that the dataset's files are in place before the row is committed; an error from place
   // rolls the row back. Returns the new id.
+  // With a key, the key is recorded in the same transaction; FailedPrecondition (field
+  // "Idempotency-Key") when it was recorded meanwhile, by a request at the same time.
   Result<int64_t> insert_dataset(const DatasetRecord& record,
-                                 const std::function<Status(int64_t)>& place);
+                                 const std::function<Status(int64_t)>& place,
+                                 const IdempotencyKey& key = {});
+  // The dataset a POST /datasets with this key made: nullopt when the key is new, the id when
+  // it was used with the same request_hash, FailedPrecondition (field "Idempotency-Key") when
+  // with another.
+  Result<std::optional<int64_t>> dataset_for_key(const IdempotencyKey& key);
   Result<DatasetRecord> dataset(int64_t id);
   Result<Listing<DatasetRecord>> datasets(const Page& page);
 

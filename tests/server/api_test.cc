@@ -419,6 +419,35 @@ TEST_F(ApiTest, SmokeSweepRunsToTheEndAndItsResultsDownload) {
   EXPECT_EQ(prom.find("phri_training_sample_steps_total 0\n"), std::string::npos);
 }
 
+TEST_F(ApiTest, IdempotencyKeyReturnsTheSameDataset) {
+  const httplib::Headers key = {{"Idempotency-Key", "sim-7"}};
+  Reply first = server_->post("/api/v1/datasets", tiny_dataset(30), key);
+  ASSERT_EQ(first.status, 201) << first.body;
+  EXPECT_EQ(first.header("Idempotent-Replayed"), "");
+  Reply again = server_->post("/api/v1/datasets", tiny_dataset(30), key);
+  ASSERT_EQ(again.status, 201) << again.body;
+  EXPECT_EQ(again.header("Idempotent-Replayed"), "true");
+  EXPECT_EQ(again.parsed(), first.parsed());
+  EXPECT_EQ(again.header("Location"), first.header("Location"));
+  Reply conflict = server_->post("/api/v1/datasets", tiny_dataset(31), key);
+  EXPECT_EQ(conflict.status, 409) << conflict.body;
+  EXPECT_EQ(conflict.parsed()["error"]["field"], "Idempotency-Key");
+  Reply too_long = server_->post("/api/v1/datasets", tiny_dataset(30),
+                                 {{"Idempotency-Key", std::string(201, 'k')}});
+  EXPECT_EQ(too_long.status, 400);
+  EXPECT_EQ(too_long.parsed()["error"]["field"], "Idempotency-Key");
+  EXPECT_EQ(server_->get("/api/v1/datasets").parsed()["total"], 1);
+  // The key outlives the process.
+  ASSERT_EQ(server_->terminate(), 0);
+  ASSERT_TRUE(server_->start()) << server_->log();
+  Reply later = server_->post("/api/v1/datasets", tiny_dataset(30), key);
+  EXPECT_EQ(later.status, 201);
+  EXPECT_EQ(later.parsed()["id"], first.parsed()["id"]);
+  Reply fresh = server_->post("/api/v1/datasets", tiny_dataset(30));  // no key: a new dataset
+  EXPECT_NE(fresh.parsed()["id"], first.parsed()["id"]);
+  EXPECT_EQ(server_->get("/api/v1/datasets").parsed()["total"], 2);
+}
+
 TEST_F(ApiTest, IdempotencyKeyReturnsTheSameSweep) {
   const int64_t ds = tiny();
   const json body = {{"dataset_id", ds},

@@ -184,6 +184,35 @@ TEST_F(StoreTest, IdempotencyKeyReplaysTheSameSweep) {
   EXPECT_EQ(conflict.status().code(), Status::Code::kFailedPrecondition);
 }
 
+TEST_F(StoreTest, DatasetIdempotencyKeyIsRecordedWithTheRow) {
+  auto store = open_store(migrations_);
+  const IdempotencyKey key{"sim-1", "abc"};
+  Result<std::optional<int64_t>> unused = store->dataset_for_key(key);
+  ASSERT_TRUE(unused.ok()) << unused.status().message();
+  EXPECT_FALSE(unused->has_value());
+  DatasetRecord d;
+  d.name = "rope";
+  d.source = "simulator";
+  d.splits = {{"train", 1}, {"val", 1}, {"test", 1}};
+  // A failure to place the files rolls back the key with the row.
+  Result<int64_t> failed = store->insert_dataset(
+      d, [](int64_t) { return Status::IoError("disk full"); }, key);
+  ASSERT_FALSE(failed.ok());
+  EXPECT_FALSE(store->dataset_for_key(key)->has_value());
+  Result<int64_t> id = store->insert_dataset(d, nullptr, key);
+  ASSERT_TRUE(id.ok()) << id.status().message();
+  EXPECT_EQ(*store->dataset_for_key(key), std::optional<int64_t>(*id));
+  // The same key again: by another request (a different hash) or one at the same time.
+  Result<std::optional<int64_t>> other = store->dataset_for_key({"sim-1", "different"});
+  ASSERT_FALSE(other.ok());
+  EXPECT_EQ(other.status().code(), Status::Code::kFailedPrecondition);
+  EXPECT_EQ(other.status().field(), "Idempotency-Key");
+  Result<int64_t> twice = store->insert_dataset(d, nullptr, key);
+  ASSERT_FALSE(twice.ok());
+  EXPECT_EQ(twice.status().field(), "Idempotency-Key");
+  EXPECT_EQ(store->datasets(Page{})->total, 1);
+}
+
 TEST_F(StoreTest, ClaimsFifoBySweepThenJob) {
   auto store = open_store(migrations_);
   const int64_t ds = add_dataset(*store);
