@@ -104,6 +104,27 @@ json rows_of(const MatrixD& m) {
   return out;
 }
 
+// A key used before answers for the request: with the dataset it made (replayed) or, when it
+// came with another request, 409. True when the answer is written; false for a new key or none.
+bool answered_by_key(Store& store, const IdempotencyKey& key, httplib::Response& res) {
+  if (key.key.empty()) return false;
+  Result<std::optional<int64_t>> made = store.dataset_for_key(key);
+  if (!made.ok()) {
+    write_error(res, ApiError::from(made.status()));
+    return true;
+  }
+  if (!made->has_value()) return false;
+  Result<DatasetRecord> d = store.dataset(**made);
+  if (!d.ok()) {
+    write_error(res, ApiError::from(d.status()));
+    return true;
+  }
+  res.set_header("Idempotent-Replayed", "true");
+  res.set_header("Location", "/api/v1/datasets/" + std::to_string(d->id));
+  write_json(res, 201, to_json(*d));
+  return true;
+}
+
 }  // namespace
 
 void Api::list_datasets(const httplib::Request& req, httplib::Response& res, const Params&) {
@@ -124,19 +145,8 @@ void Api::create_dataset(const httplib::Request& req, httplib::Response& res, co
   SimulationOptions options;
   if (Refusal r = read_simulation(body, &options)) return write_error(res, *r);
   IdempotencyKey key;
-  if (Refusal r = read_idempotency_key(req, body, &key)) return write_error(res, *r);
-  if (!key.key.empty()) {
-    // A retry of a request that made its dataset gets that dataset, simulated once.
-    Result<std::optional<int64_t>> made = store_.dataset_for_key(key);
-    if (!made.ok()) return write_error(res, ApiError::from(made.status()));
-    if (made->has_value()) {
-      Result<DatasetRecord> d = store_.dataset(**made);
-      if (!d.ok()) return write_error(res, ApiError::from(d.status()));
-      res.set_header("Idempotent-Replayed", "true");
-      res.set_header("Location", "/api/v1/datasets/" + std::to_string(d->id));
-      return write_json(res, 201, to_json(*d));
-    }
-  }
+  if (Refusal r = read_idempotency_key(req, body.dump(), &key)) return write_error(res, *r);
+  if (answered_by_key(store_, key, res)) return;  // simulated once, for the first request
   Result<Dataset> dataset = simulate_rope_dataset(options);
   if (!dataset.ok()) {
     Status s = dataset.status();
@@ -194,6 +204,23 @@ void Api::import_dataset(const httplib::Request& req, httplib::Response& res, co
                                 "invalid_archive",
                                 "the body is empty; send a .tar.gz of a dataset folder", "body"));
   }
+  // A retried upload (the same key, name and bytes) gets the dataset the first one made.
+  IdempotencyKey key;
+  if (req.has_header("Idempotency-Key")) {
+    Result<std::string> digest = file_digest(upload);
+    if (!digest.ok()) {
+      remove_all(upload);
+      return write_error(res, ApiError::from(digest.status()));
+    }
+    if (Refusal r = read_idempotency_key(req, "import\n" + name + "\n" + *digest, &key)) {
+      remove_all(upload);
+      return write_error(res, *r);
+    }
+    if (answered_by_key(store_, key, res)) {
+      remove_all(upload);
+      return;
+    }
+  }
   Result<std::string> folder = unpack_dataset_archive_file(upload, staging);
   remove_all(upload);
   // Validation keeps the step counts only, for the dataset's index. Jobs compute the
@@ -219,7 +246,8 @@ void Api::import_dataset(const httplib::Request& req, httplib::Response& res, co
   const json params = {{"manifest_name", dataset->name}, {"archive_bytes", received->bytes}};
   DatasetIndex index{*dataset, std::move(steps)};  // as the folder has it, before the renaming
   if (!name.empty()) dataset->name = name;
-  Result<DatasetRecord> record = datasets_.add_folder(*folder, *dataset, params, std::move(index));
+  Result<DatasetRecord> record =
+      datasets_.add_folder(*folder, *dataset, params, std::move(index), key);
   remove_all(staging);
   if (!record.ok()) return write_error(res, ApiError::from(record.status()));
   res.set_header("Location", "/api/v1/datasets/" + std::to_string(record->id));

@@ -120,7 +120,7 @@ void Api::create_sweep(const httplib::Request& req, httplib::Response& res, cons
   NewSweep sweep;
   if (Refusal r = read_sweep(body, &sweep)) return write_error(res, *r);
   IdempotencyKey key;
-  if (Refusal r = read_idempotency_key(req, body, &key)) return write_error(res, *r);
+  if (Refusal r = read_idempotency_key(req, body.dump(), &key)) return write_error(res, *r);
   sweep.idempotency_key = key.key;
   sweep.request_hash = key.request_hash;
   sweep.created_at = unix_now();

@@ -101,8 +101,9 @@ Result<DatasetRecord> DatasetLibrary::add(const Dataset& dataset, const std::str
 }
 
 Result<DatasetRecord> DatasetLibrary::add_folder(const std::string& folder, const Dataset& dataset,
-                                                 const nlohmann::json& params, DatasetIndex index) {
-  Result<DatasetRecord> record = insert(folder, dataset, "import", params);
+                                                 const nlohmann::json& params, DatasetIndex index,
+                                                 const IdempotencyKey& key) {
+  Result<DatasetRecord> record = insert(folder, dataset, "import", params, key);
   if (record.ok()) {
     keep_cached(indexes_, record->id, std::make_shared<const DatasetIndex>(std::move(index)));
   }

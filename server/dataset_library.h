@@ -39,7 +39,8 @@ class DatasetLibrary {
   // Adds an already written and validated folder (an unpacked import) by moving it into place,
   // and keeps the index its validation read (as index() would read it from the folder).
   Result<DatasetRecord> add_folder(const std::string& folder, const Dataset& dataset,
-                                   const nlohmann::json& params, DatasetIndex index);
+                                   const nlohmann::json& params, DatasetIndex index,
+                                   const IdempotencyKey& key = {});
   // The dataset's index, read once from its folder (every file validated, one trajectory in
   // memory at a time). NotFound (field "id") for an unknown id.
   Result<std::shared_ptr<const DatasetIndex>> index(int64_t id);

@@ -298,12 +298,14 @@ std::map<std::string, Operation> operations() {
       {400, 401, 409, 413, 507}};
   ops["POST /api/v1/datasets/import"] = {
       "Import a SPEC §7 folder sent as a .tar.gz body",
-      json::array({query_param("name", string(), "the dataset's name (default: the manifest's)")}),
+      json::array({query_param("name", string(), "the dataset's name (default: the manifest's)"),
+                   idempotency_key("a retried upload of the same bytes and name with the same "
+                                   "key returns the same dataset")}),
       {{"application/gzip", {{"schema", {{"type", "string"}, {"format", "binary"}}}}}},
       201,
-      "Created",
+      "Created (or replayed, with Idempotent-Replayed: true)",
       json_body(ref("Dataset")),
-      {400, 401, 413, 415, 507}};
+      {400, 401, 409, 413, 415, 507}};
   ops["GET /api/v1/datasets/{id}"] = {"One dataset", json::array({id}),        nullptr, 200,
                                       "OK",          json_body(ref("Dataset"))};
   json with_paging = paging();

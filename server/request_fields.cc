@@ -215,7 +215,7 @@ uint64_t fnv1a(const std::string& bytes) {
 
 }  // namespace
 
-Refusal read_idempotency_key(const httplib::Request& req, const nlohmann::json& body,
+Refusal read_idempotency_key(const httplib::Request& req, const std::string& request,
                              IdempotencyKey* out) {
   constexpr size_t kMaxIdempotencyKey = 200;
   if (!req.has_header("Idempotency-Key")) return std::nullopt;
@@ -223,7 +223,7 @@ Refusal read_idempotency_key(const httplib::Request& req, const nlohmann::json& 
                               kMaxIdempotencyKey, &out->key)) {
     return r;
   }
-  out->request_hash = std::to_string(fnv1a(body.dump()));
+  out->request_hash = std::to_string(fnv1a(request));
   return std::nullopt;
 }
 

@@ -61,9 +61,10 @@ Refusal query_page(const httplib::Request& req, Page* out);
 // A resource id from the path: a positive decimal integer, else 404 naming "id".
 Refusal path_id(const std::string& text, const std::string& what, int64_t* out);
 
-// A creating POST's Idempotency-Key header (1 … 200 bytes) and a hash of its JSON body
-// (body.dump(): the same body gives the same hash), both left empty without such a header.
-Refusal read_idempotency_key(const httplib::Request& req, const nlohmann::json& body,
+// A creating POST's Idempotency-Key header (1 … 200 bytes) and a hash of what it asks for
+// (request: its JSON body's dump(), or what identifies an upload), both left empty without
+// such a header.
+Refusal read_idempotency_key(const httplib::Request& req, const std::string& request,
                              IdempotencyKey* out);
 
 }  // namespace phri::server

@@ -448,6 +448,32 @@ TEST_F(ApiTest, IdempotencyKeyReturnsTheSameDataset) {
   EXPECT_EQ(server_->get("/api/v1/datasets").parsed()["total"], 2);
 }
 
+TEST_F(ApiTest, IdempotencyKeyReturnsTheSameImport) {
+  const std::string body =
+      tar_gz({{"manifest.json", manifest()}, {"a.csv", csv(5, 1.0)}, {"b.csv", csv(4, -2.0)}});
+  const httplib::Headers key = {{"Idempotency-Key", "upload-1"}};
+  const auto import = [&](const std::string& query, const std::string& bytes) {
+    return server_->request("POST", "/api/v1/datasets/import" + query, bytes, "application/gzip",
+                            key);
+  };
+  Reply first = import("?name=one", body);
+  ASSERT_EQ(first.status, 201) << first.body;
+  Reply again = import("?name=one", body);
+  ASSERT_EQ(again.status, 201) << again.body;
+  EXPECT_EQ(again.header("Idempotent-Replayed"), "true");
+  EXPECT_EQ(again.parsed(), first.parsed());
+  // Other bytes, or the same bytes under another name, with that key.
+  const std::string other =
+      tar_gz({{"manifest.json", manifest()}, {"a.csv", csv(5, 2.0)}, {"b.csv", csv(4, -2.0)}});
+  EXPECT_EQ(import("?name=one", other).status, 409);
+  Reply renamed = import("?name=two", body);
+  EXPECT_EQ(renamed.status, 409);
+  EXPECT_EQ(renamed.parsed()["error"]["field"], "Idempotency-Key");
+  EXPECT_EQ(server_->get("/api/v1/datasets").parsed()["total"], 1);
+  // Nothing of the refused uploads is left behind.
+  EXPECT_TRUE(fs::is_empty(dir_.path() / "data" / "tmp"));
+}
+
 TEST_F(ApiTest, IdempotencyKeyReturnsTheSameSweep) {
   const int64_t ds = tiny();
   const json body = {{"dataset_id", ds},
