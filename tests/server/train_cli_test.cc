@@ -75,6 +75,22 @@ pid_t spawn_phri(const std::vector<std::string>& args) {
   return pid;
 }
 
+// Runs phri with args, sends it sig as soon as the resume state file appears (after its first
+// epoch) and returns its wait status; -1 when it did not start or the file never appeared.
+int signal_once_saved(const std::vector<std::string>& args, const std::string& state, int sig) {
+  const pid_t pid = spawn_phri(args);
+  if (pid <= 0) return -1;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (!fs::exists(state) && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+  const bool saved = fs::exists(state);
+  ::kill(pid, saved ? sig : SIGKILL);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return saved ? status : -1;
+}
+
 // A small dataset folder (train 8, val 2, test 2 trajectories) written into dir.
 std::string write_small_dataset(const std::string& dir, int steps) {
   const Dataset d = testing::periodic_dataset(8, 2, 2, steps, 11);
@@ -160,16 +176,7 @@ TEST(TrainCli, KilledAfterFirstEpochAndResumedMatchesUninterrupted) {
 
   const std::string cut = scratch.folder("cut");
   const std::string state = cut + "/" + kResumeStateFile;
-  const pid_t pid = spawn_phri(with(job, {"--out", cut}));
-  ASSERT_GT(pid, 0);
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-  while (!fs::exists(state) && std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::microseconds(200));
-  }
-  ASSERT_TRUE(fs::exists(state));
-  ::kill(pid, SIGKILL);
-  int status = 0;
-  ::waitpid(pid, &status, 0);
+  ASSERT_NE(signal_once_saved(with(job, {"--out", cut}), state, SIGKILL), -1);
   Result<ResumeState> saved = read_resume_state(state);
   ASSERT_TRUE(saved.ok()) << saved.status().message();
   EXPECT_LT(saved->epoch, 4) << "the run ended before it was killed";
@@ -190,17 +197,9 @@ TEST(TrainCli, SigtermStopsBetweenStepsAndTheRunResumes) {
   const std::string out = scratch.folder("out");
   const std::vector<std::string> job = with(
       {"train", "--data", data, "--flags", "+D+A+C", "--seed", "2", "--set", "epochs=4"}, kSmall);
-  const pid_t pid = spawn_phri(with(job, {"--out", out}));
-  ASSERT_GT(pid, 0);
   const std::string state = out + "/" + kResumeStateFile;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-  while (!fs::exists(state) && std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::microseconds(200));
-  }
-  ASSERT_TRUE(fs::exists(state));
-  ::kill(pid, SIGTERM);
-  int status = 0;
-  ::waitpid(pid, &status, 0);
+  const int status = signal_once_saved(with(job, {"--out", out}), state, SIGTERM);
+  ASSERT_NE(status, -1);
   // Ended by itself, not by the signal: exit code 1, its state in order.
   ASSERT_TRUE(WIFEXITED(status)) << "ended by signal " << WTERMSIG(status);
   EXPECT_EQ(WEXITSTATUS(status), 1);
