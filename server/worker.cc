@@ -3,9 +3,9 @@
 #include <signal.h>
 #include <unistd.h>
 
-#include <cerrno>
-
 #include <atomic>
+#include <cerrno>
+#include <charconv>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -334,18 +334,18 @@ bool process_running(pid_t pid) {
 void remove_orphaned_work_folders(const fs::path& tmp, int64_t job_id) {
   const std::string prefix = kWorkFolderPrefix + std::to_string(job_id) + "-";
   std::error_code ec;
-  for (const fs::directory_entry& entry : fs::directory_iterator(tmp, ec)) {
-    const std::string name = entry.path().filename().string();
+  for (fs::directory_iterator it(tmp, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
     if (name.rfind(prefix, 0) != 0) continue;
-    const std::string pid_text = name.substr(prefix.size());
-    if (pid_text.empty() || pid_text.find_first_not_of("0123456789") != std::string::npos) {
-      continue;
-    }
-    const pid_t pid = static_cast<pid_t>(std::stol(pid_text));
+    const char* first = name.data() + prefix.size();
+    const char* last = name.data() + name.size();
+    pid_t pid = 0;
+    const auto [stop, error] = std::from_chars(first, last, pid);
+    if (first == last || error != std::errc() || stop != last || pid <= 0) continue;
     if (pid == ::getpid() || process_running(pid)) continue;
-    std::cerr << "phri worker: removing " << entry.path().string()
+    std::cerr << "phri worker: removing " << it->path().string()
               << ", left by an earlier worker of this job\n";
-    remove_all(entry.path().string());
+    remove_all(it->path().string());
   }
 }
 
