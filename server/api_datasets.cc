@@ -193,7 +193,10 @@ void Api::import_dataset(const httplib::Request& req, httplib::Response& res, co
   }
   Result<ReceivedBody> received =
       receive_body_to_file(body, upload, static_cast<int64_t>(options_.max_upload_bytes));
-  if (!received.ok()) return write_error(res, ApiError::from(received.status()));
+  if (!received.ok()) {
+    res.set_header("Connection", "close");  // the rest of the body may be unread
+    return write_error(res, ApiError::from(received.status()));
+  }
   if (received->too_large) {
     res.set_header("Connection", "close");  // the rest of the body is left unread
     return write_error(res, ApiError::payload_too_large(options_.max_upload_bytes));

@@ -30,20 +30,24 @@ ApiError not_running(const JobRecord& job) {
       "id"};
 }
 
-// The body streamed to "<path>.upload" as it arrives, checked by `valid`, then renamed over
-// path: an upload is never held in memory.
+// The body streamed to upload (a fresh path in the data folder's tmp) as it arrives, checked by
+// `valid`, then renamed over path: an upload is never held in memory, and one cut off by a
+// crash is cleared with tmp at the next start.
 Refusal put_checked_file(const httplib::ContentReader& body, size_t max_bytes,
-                         const std::string& path, httplib::Response& res,
+                         const std::string& upload, const std::string& path, httplib::Response& res,
                          const std::function<Status(const std::string&)>& valid) {
-  const std::string upload = path + ".upload";
   Status s = make_dirs(std::filesystem::path(path).parent_path().string());
+  if (s.ok()) s = make_dirs(std::filesystem::path(upload).parent_path().string());
   if (!s.ok()) {
     discard_body(body);
     return ApiError::from(s);
   }
   Result<ReceivedBody> received =
       receive_body_to_file(body, upload, static_cast<int64_t>(max_bytes));
-  if (!received.ok()) return ApiError::from(received.status());
+  if (!received.ok()) {
+    res.set_header("Connection", "close");  // the rest of the body may be unread
+    return ApiError::from(received.status());
+  }
   if (received->too_large) {
     res.set_header("Connection", "close");  // the rest of the body is left unread
     return ApiError::payload_too_large(max_bytes);
@@ -141,7 +145,7 @@ void Api::worker_put_state(const httplib::Request& req, httplib::Response& res, 
     return write_error(res, *r);
   }
   std::vector<EpochRecord> epochs;
-  Refusal r = put_checked_file(body, options_.max_upload_bytes,
+  Refusal r = put_checked_file(body, options_.max_upload_bytes, datasets_.temp_path("state-upload"),
                                resume_state_path(options_.data_dir, job.id), res,
                                [&epochs](const std::string& path) {
                                  Result<ResumeState> state = read_resume_state(path);
@@ -202,12 +206,12 @@ void Api::worker_put_checkpoint(const httplib::Request& req, httplib::Response& 
     discard_body(body);
     return write_error(res, *r);
   }
-  Refusal r = put_checked_file(body, options_.max_upload_bytes,
-                               checkpoint_path(options_.data_dir, job.id) + ".partial", res,
-                               [](const std::string& path) {
-                                 Result<SafetensorsFile> file = read_safetensors(path);
-                                 return file.ok() ? Status::Ok() : file.status();
-                               });
+  Refusal r = put_checked_file(
+      body, options_.max_upload_bytes, datasets_.temp_path("checkpoint-upload"),
+      checkpoint_path(options_.data_dir, job.id) + ".partial", res, [](const std::string& path) {
+        Result<SafetensorsFile> file = read_safetensors(path);
+        return file.ok() ? Status::Ok() : file.status();
+      });
   if (r) return write_error(res, *r);
   res.status = 204;
 }
