@@ -40,9 +40,11 @@ struct Answer {
 // One server, one job: requests with the lease token, retried while the fault is not ours.
 class Session {
  public:
-  explicit Session(const WorkerOptions& o)
+  // interrupted (may be null): when set, a retry's wait ends at once with Cancelled.
+  Session(const WorkerOptions& o, const std::atomic<bool>* interrupted)
       : client_(o.server_url),
         options_(o),
+        interrupted_(interrupted),
         prefix_("/api/v1/worker/jobs/" + std::to_string(o.job_id)) {
     client_.set_bearer_token_auth(o.token.c_str());
     client_.set_connection_timeout(10, 0);
@@ -109,7 +111,12 @@ class Session {
       }
       if (Clock::now() + wait > give_up) return Status::IoError(why + "; giving up");
       std::cerr << "phri worker: " << why << "; retrying in " << wait.count() << " s\n";
-      std::this_thread::sleep_for(wait);
+      for (const Clock::time_point until = Clock::now() + wait; Clock::now() < until;) {
+        if (interrupted_ && interrupted_->load()) {
+          return Status::Cancelled("interrupted by a signal while retrying: " + why);
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      }
       wait = std::min(wait * 2, std::chrono::seconds(30));
     }
   }
@@ -123,6 +130,7 @@ class Session {
 
   httplib::Client client_;
   const WorkerOptions& options_;
+  const std::atomic<bool>* interrupted_;
   const std::string prefix_;
 };
 
@@ -152,7 +160,7 @@ bool says_cancel(const Answer& a) {
 class Worker {
  public:
   Worker(const WorkerOptions& o, const std::atomic<bool>* interrupted)
-      : options_(o), session_(o), interrupted_(interrupted) {}
+      : options_(o), session_(o, interrupted), interrupted_(interrupted) {}
 
   Status run(const std::string& work) {
     Result<Answer> start = session_.call("POST", "/start", "{}");

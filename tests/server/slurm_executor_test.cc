@@ -229,6 +229,50 @@ TEST(SlurmExecutor, SubmissionRefusedKeepsTheJobQueued) {
   expect_all_succeed(s, {job}, 120);
 }
 
+// A worker that cannot reach its server waits between retries; SIGTERM ends the wait at once,
+// and the worker still removes its work folder.
+TEST(Worker, SigtermEndsItsRetriesAndRemovesItsFolder) {
+  ScratchDir dir("worker-sigterm");
+  const std::string work = (dir.path() / "w").string();
+  std::vector<std::string> args = {phri_binary(), "worker", "--server",        "http://127.0.0.1:1",
+                                   "--job",       "1",      "--token",         "t",
+                                   "--work-dir",  work,     "--retry-seconds", "600"};
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int null = ::open("/dev/null", O_WRONLY);
+    ::dup2(null, 2);
+    std::vector<char*> argv;
+    for (std::string& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  ASSERT_GT(pid, 0);
+  for (int i = 0; i < 100 && !fs::exists(work); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_TRUE(fs::exists(work));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // into its first retry's wait
+  const auto sent = std::chrono::steady_clock::now();
+  ::kill(pid, SIGTERM);
+  // It ends within seconds, not after the 600 s of retries.
+  const auto deadline = sent + std::chrono::milliseconds(static_cast<int>(5000 * slowdown()));
+  int status = 0;
+  bool ended = false;
+  while (!(ended = ::waitpid(pid, &status, WNOHANG) == pid) &&
+         std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  if (!ended) {
+    ::kill(pid, SIGKILL);
+    ::waitpid(pid, &status, 0);
+  }
+  ASSERT_TRUE(ended) << "the worker went on retrying after SIGTERM";
+  ASSERT_TRUE(WIFEXITED(status)) << "ended by signal " << WTERMSIG(status);
+  EXPECT_EQ(WEXITSTATUS(status), 1);
+  EXPECT_FALSE(fs::exists(work));
+}
+
 TEST(WorkerRoutes, NeedTheLeaseAndTakeRepeatedReportsOnce) {
   SlurmServer slurm("slurm-routes", {"--max-upload-mb", "1"});
   slurm.flag("hold", true);  // the Slurm job never runs: this test is the worker
