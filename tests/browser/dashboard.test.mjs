@@ -114,7 +114,12 @@ describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
     await form.getByLabel("val", { exact: true }).fill("1");
     await form.getByLabel("test", { exact: true }).fill("1");
     await form.getByLabel("Steps per trajectory", { exact: true }).fill("60");
+    // The POST carries an Idempotency-Key, so that sending it again after a lost answer makes
+    // no second dataset.
+    const posted = page.waitForRequest((r) => r.method() === "POST" && r.url().endsWith("/api/v1/datasets"));
     await form.getByLabel("Steps per trajectory", { exact: true }).press("Enter"); // keyboard submit
+    const key = (await posted).headers()["idempotency-key"];
+    assert.ok(key && key.length >= 8, `an Idempotency-Key header (got ${key})`);
     await page.waitForURL(/#\/datasets\/[^/?]+/, { timeout: 120000 });
     state.datasetId = decodeURIComponent(page.url().match(/#\/datasets\/([^/?]+)/)[1]);
     const actions = await waitTraces("preview-actions", 3);

@@ -106,6 +106,26 @@ export function onSubmit(form, submit) {
   });
 }
 
+// The Idempotency-Key of a form's creating POST: the same while the form is unchanged, so that a
+// submit sent again after a lost answer makes nothing twice; a new one once the form is edited
+// or the POST succeeded (done()).
+export function idempotencyKeys(form) {
+  let key = null;
+  form.addEventListener("input", () => { key = null; });
+  return {
+    current() {
+      key = key || newKey();
+      return key;
+    },
+    done() { key = null; },
+  };
+}
+
+function newKey() {
+  if (crypto.randomUUID) return crypto.randomUUID();
+  return `${Date.now()}-${Math.random().toString(16).slice(2)}`;
+}
+
 // A client-side error shaped like the API's, for input that cannot even be sent.
 export function clientError(field, message) {
   const err = new Error(message);

@@ -1,7 +1,7 @@
 // #/datasets: the datasets, and the form that generates one with the rope simulator (SPEC §7).
 import * as api from "../api.js";
 import { h, when } from "../dom.js";
-import { field, onSubmit, submitRow } from "../forms.js";
+import { field, idempotencyKeys, onSubmit, submitRow } from "../forms.js";
 import { datasetHref, go } from "../nav.js";
 
 export function render(view, _params, _query, scope) {
@@ -63,6 +63,7 @@ function generateForm() {
             input: numberInput("steps", 900) }),
     submitRow("Generate dataset"),
   );
+  const keys = idempotencyKeys(form);
   onSubmit(form, async () => {
     const data = new FormData(form);
     const n = (k) => {
@@ -72,7 +73,8 @@ function generateForm() {
     const created = await api.post("/datasets", {
       name: String(data.get("name") || "").trim(),
       simulator: { seed: n("seed"), per_condition: [n("per_train"), n("per_val"), n("per_test")], steps: n("steps") },
-    });
+    }, { "Idempotency-Key": keys.current() });
+    keys.done();
     go(datasetHref(created.id));
   });
   return form;

@@ -1,7 +1,7 @@
 // #/sweeps: every sweep with live progress, and the form that submits a new one.
 import * as api from "../api.js";
 import { duration, h, progressBar, replace, setProgress, stateBadge, when } from "../dom.js";
-import { checkedValues, choices, clientError, field, onSubmit, submitRow } from "../forms.js";
+import { checkedValues, choices, clientError, field, idempotencyKeys, onSubmit, submitRow } from "../forms.js";
 import { datasetHref, go, sweepHref } from "../nav.js";
 import { CONDITIONS } from "../plots.js";
 
@@ -186,8 +186,7 @@ function sweepForm(scope) {
   };
   loadDatasets().catch((err) => scope.onError(err));
 
-  let idempotencyKey = null;
-  form.addEventListener("input", () => { idempotencyKey = null; });
+  const keys = idempotencyKeys(form);
   onSubmit(form, async () => {
     const data = new FormData(form);
     const body = {
@@ -202,15 +201,9 @@ function sweepForm(scope) {
     if (seeds) body.seeds = seeds;
     else if (numSeeds) body.num_seeds = Number(numSeeds);
     body.config = parseConfig(String(data.get("config") || ""));
-    idempotencyKey = idempotencyKey || newKey();
-    const created = await api.post("/sweeps", body, { "Idempotency-Key": idempotencyKey });
-    idempotencyKey = null;
+    const created = await api.post("/sweeps", body, { "Idempotency-Key": keys.current() });
+    keys.done();
     go(sweepHref(created.id));
   });
   return form;
-}
-
-function newKey() {
-  if (crypto.randomUUID) return crypto.randomUUID();
-  return `${Date.now()}-${Math.random().toString(16).slice(2)}`;
 }
