@@ -94,7 +94,8 @@ void register_serve(CLI::App& app, int* exit_code) {
   cmd->add_option("--web", args->options.web_dir, "the dashboard's folder")->capture_default_str();
   cmd->add_option("--migrations", args->options.migrations_dir, "schema migrations folder")
       ->capture_default_str();
-  cmd->add_option("--max-upload-mb", args->max_upload_mb, "largest dataset upload, in MiB")
+  cmd->add_option("--max-upload-mb", args->max_upload_mb,
+                  "largest upload (a dataset import, a worker's state or checkpoint), in MiB")
       ->check(CLI::Range(1, 65536))
       ->capture_default_str();
   cmd->add_option("--max-queued-jobs", args->options.max_queued_jobs,
