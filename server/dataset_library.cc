@@ -135,7 +135,15 @@ Result<Trajectory> DatasetLibrary::trajectory(int64_t id, const DatasetIndex& in
 }
 
 Result<std::string> DatasetLibrary::archive(int64_t id) {
-  std::lock_guard<std::mutex> lock(archive_mu_);
+  std::shared_ptr<std::mutex> dataset_lock;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    std::shared_ptr<std::mutex>& slot = archive_locks_[id];
+    if (!slot) slot = std::make_shared<std::mutex>();
+    dataset_lock = slot;
+  }
+  // The first request packs; the others for that dataset wait for it, then find the file.
+  std::lock_guard<std::mutex> lock(*dataset_lock);
   const std::string path =
       (fs::path(data_dir_) / "tmp" / ("dataset-" + std::to_string(id) + ".tar")).string();
   std::error_code ec;

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <list>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -79,7 +80,8 @@ class DatasetLibrary {
   Store& store_;
   const std::string data_dir_;
   std::mutex mu_;
-  std::mutex archive_mu_;  // one archive packed at a time, outside mu_
+  // One per dataset (under mu_): a dataset's archive is packed once, while another's may be.
+  std::map<int64_t, std::shared_ptr<std::mutex>> archive_locks_;
   uint64_t temp_counter_ = 0;
   Cache<DatasetIndex> indexes_;
   Cache<JobData> staged_;
