@@ -191,17 +191,11 @@ void Api::import_dataset(const httplib::Request& req, httplib::Response& res, co
     discard_body(body);
     return write_error(res, ApiError::from(s));
   }
-  Result<ReceivedBody> received =
-      receive_body_to_file(body, upload, static_cast<int64_t>(options_.max_upload_bytes));
-  if (!received.ok()) {
-    res.set_header("Connection", "close");  // the rest of the body may be unread
-    return write_error(res, ApiError::from(received.status()));
+  int64_t bytes = 0;
+  if (Refusal r = receive_upload(body, upload, options_.max_upload_bytes, res, &bytes)) {
+    return write_error(res, *r);
   }
-  if (received->too_large) {
-    res.set_header("Connection", "close");  // the rest of the body is left unread
-    return write_error(res, ApiError::payload_too_large(options_.max_upload_bytes));
-  }
-  if (received->bytes == 0) {
+  if (bytes == 0) {
     remove_all(upload);
     return write_error(res, ApiError::bad_request(
                                 "invalid_archive",
@@ -246,7 +240,7 @@ void Api::import_dataset(const httplib::Request& req, httplib::Response& res, co
         res, ApiError::bad_request(folder.ok() ? "invalid_dataset" : "invalid_archive", s.message(),
                                    "body"));
   }
-  const json params = {{"manifest_name", dataset->name}, {"archive_bytes", received->bytes}};
+  const json params = {{"manifest_name", dataset->name}, {"archive_bytes", bytes}};
   DatasetIndex index{*dataset, std::move(steps)};  // as the folder has it, before the renaming
   if (!name.empty()) dataset->name = name;
   Result<DatasetRecord> record =

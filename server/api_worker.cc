@@ -42,16 +42,8 @@ Refusal put_checked_file(const httplib::ContentReader& body, size_t max_bytes,
     discard_body(body);
     return ApiError::from(s);
   }
-  Result<ReceivedBody> received =
-      receive_body_to_file(body, upload, static_cast<int64_t>(max_bytes));
-  if (!received.ok()) {
-    res.set_header("Connection", "close");  // the rest of the body may be unread
-    return ApiError::from(received.status());
-  }
-  if (received->too_large) {
-    res.set_header("Connection", "close");  // the rest of the body is left unread
-    return ApiError::payload_too_large(max_bytes);
-  }
+  int64_t bytes = 0;
+  if (Refusal r = receive_upload(body, upload, max_bytes, res, &bytes)) return r;
   Status check = valid(upload);
   if (!check.ok()) {
     remove_all(upload);

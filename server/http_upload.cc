@@ -42,6 +42,16 @@ Result<ReceivedBody> receive_body_to_file(const httplib::ContentReader& body,
   return received;
 }
 
+Refusal receive_upload(const httplib::ContentReader& body, const std::string& path,
+                       size_t max_bytes, httplib::Response& res, int64_t* bytes) {
+  Result<ReceivedBody> received = receive_body_to_file(body, path, static_cast<int64_t>(max_bytes));
+  if (!received.ok() || received->too_large) res.set_header("Connection", "close");
+  if (!received.ok()) return ApiError::from(received.status());
+  if (received->too_large) return ApiError::payload_too_large(max_bytes);
+  *bytes = received->bytes;
+  return std::nullopt;
+}
+
 void discard_body(const httplib::ContentReader& body) {
   body([](const char*, size_t) { return true; });
 }

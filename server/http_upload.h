@@ -6,6 +6,7 @@
 #include <string>
 
 #include "http.h"
+#include "http_errors.h"
 #include "phri/status.h"
 
 namespace phri::server {
@@ -20,6 +21,12 @@ struct ReceivedBody {
 // IoError when the file cannot be written; the file is removed in both cases.
 Result<ReceivedBody> receive_body_to_file(const httplib::ContentReader& body,
                                           const std::string& path, int64_t max_bytes);
+
+// receive_body_to_file as an API answer: the body's size in *bytes, or the refusal (413 beyond
+// max_bytes, the error's status otherwise) with "Connection: close" set on res, since the rest
+// of the body may be left unread.
+Refusal receive_upload(const httplib::ContentReader& body, const std::string& path,
+                       size_t max_bytes, httplib::Response& res, int64_t* bytes);
 
 // Reads and drops the whole body, so that the connection can carry the next request.
 void discard_body(const httplib::ContentReader& body);
