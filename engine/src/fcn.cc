@@ -17,7 +17,17 @@ Fcn<T>::Fcn(Index in, Index hidden, Index out, Rng& rng)
 
 template <typename T>
 const Matrix<T>& Fcn<T>::forward(const Eigen::Ref<const Matrix<T>>& x) {
-  const Matrix<T>& h2 = n1_.forward(l0_.forward(x));
+  return forward_from_first(l0_.forward(x));
+}
+
+template <typename T>
+const Matrix<T>& Fcn<T>::forward_transposed(const Eigen::Ref<const Matrix<T>>& xt) {
+  return forward_from_first(l0_.forward_transposed(xt));
+}
+
+template <typename T>
+const Matrix<T>& Fcn<T>::forward_from_first(const Matrix<T>& y0) {
+  const Matrix<T>& h2 = n1_.forward(y0);
   const Matrix<T>& h5 = n4_.forward(l3_.forward(h2));
   return l6_.forward(h5);
 }

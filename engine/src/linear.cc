@@ -22,22 +22,44 @@ Linear<T>::Linear(Index in, Index out, Rng& rng)
 }
 
 template <typename T>
-const Matrix<T>& Linear<T>::forward(const Eigen::Ref<const Matrix<T>>& x) {
-  eigen_assert(x.cols() == in_dim());
+void Linear<T>::keep_input(const Eigen::Ref<const Matrix<T>>& x, bool transposed) {
   x_data_ = x.data();
   x_rows_ = x.rows();
   x_cols_ = x.cols();
   x_stride_ = x.outerStride();
+  x_transposed_ = transposed;
+}
+
+template <typename T>
+const Matrix<T>& Linear<T>::forward(const Eigen::Ref<const Matrix<T>>& x) {
+  eigen_assert(x.cols() == in_dim());
+  keep_input(x, false);
   y_.resize(x.rows(), out_dim());
   y_.rowwise() = bias_.transpose();
   y_.noalias() += x * weight_.transpose();
   return y_;
 }
 
+// Eigen packs either operand into the same blocks whatever its storage order, and the blocking
+// depends on the shapes alone: the product runs the same kernels on the same values.
+template <typename T>
+const Matrix<T>& Linear<T>::forward_transposed(const Eigen::Ref<const Matrix<T>>& xt) {
+  eigen_assert(xt.rows() == in_dim());
+  keep_input(xt, true);
+  y_.resize(xt.cols(), out_dim());
+  y_.rowwise() = bias_.transpose();
+  y_.noalias() += xt.transpose() * weight_.transpose();
+  return y_;
+}
+
 template <typename T>
 void Linear<T>::backward(const Eigen::Ref<const Matrix<T>>& dy) {
-  eigen_assert(dy.rows() == x_rows_ && dy.cols() == out_dim());
-  weight_grad_.noalias() += dy.transpose() * input();
+  eigen_assert(dy.rows() == batch_rows() && dy.cols() == out_dim());
+  if (x_transposed_) {
+    weight_grad_.noalias() += dy.transpose() * input().transpose();
+  } else {
+    weight_grad_.noalias() += dy.transpose() * input();
+  }
   bias_grad_.noalias() += dy.colwise().sum().transpose();
 }
 

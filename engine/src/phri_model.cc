@@ -77,11 +77,9 @@ void PhriModel<T>::begin_batch(Index batch) {
   ha_.reset(batch, n);
   if (batch == batch_) return;
   batch_ = batch;
-  re_s_f_.resize(batch, n);
-  re_a_f_.resize(batch, n);
   if constexpr (!std::is_same_v<T, float>) {
-    re_s_.resize(batch, n);
-    re_a_.resize(batch, n);
+    re_s_.resize(n, batch);
+    re_a_.resize(n, batch);
   }
   enc_in_.resize(batch, o + f);
   pol_in_.resize(batch, s + f);
@@ -106,19 +104,23 @@ void PhriModel<T>::begin_batch(Index batch) {
 
 // --- forward ------------------------------------------------------------------------------
 
+// Re h_{t-1} [N, B] as the feature layers read it: the state's plane itself in float (the
+// reservoir's next step leaves it unchanged, so it serves the backward too), a copy in T else.
+template <typename T>
+Eigen::Ref<const Matrix<T>> PhriModel<T>::history(const ReservoirState& state, Matrix<T>& copy) {
+  if constexpr (std::is_same_v<T, float>) {
+    return state.re.leftCols(state.batch);
+  } else {
+    copy = state.re.leftCols(state.batch).template cast<T>();
+    return copy;
+  }
+}
+
 // feat_s(Re h^s_{t-1}) → prior_s, and enc_s([o_t, feat_s]) → s_t = μ_q (+ σ_q⊙ε).
 template <typename T>
 void PhriModel<T>::forward_state_branch(const Matrix<T>& obs, const StepNoise<T>* noise) {
   const int o = shape_.obs_dim, s = shape_.state_dim, f = shape_.history_dim;
-  Reservoir::real_part(hs_, re_s_f_);
-  const Matrix<T>* history = nullptr;
-  if constexpr (std::is_same_v<T, float>) {
-    history = &re_s_f_;
-  } else {
-    re_s_ = re_s_f_.template cast<T>();
-    history = &re_s_;
-  }
-  const Matrix<T>& feat = feat_s_.forward(*history);
+  const Matrix<T>& feat = feat_s_.forward_transposed(history(hs_, re_s_));
   prior_s_out_ = &prior_s_.forward(feat);
   enc_in_.leftCols(o) = obs;
   enc_in_.rightCols(f) = feat;
@@ -137,15 +139,7 @@ void PhriModel<T>::forward_state_branch(const Matrix<T>& obs, const StepNoise<T>
 template <typename T>
 void PhriModel<T>::forward_action_branch() {
   const int f = shape_.history_dim;
-  Reservoir::real_part(ha_, re_a_f_);
-  const Matrix<T>* history = nullptr;
-  if constexpr (std::is_same_v<T, float>) {
-    history = &re_a_f_;
-  } else {
-    re_a_ = re_a_f_.template cast<T>();
-    history = &re_a_;
-  }
-  const Matrix<T>& feat = feat_a_.forward(*history);
+  const Matrix<T>& feat = feat_a_.forward_transposed(history(ha_, re_a_));
   prior_a_out_ = &prior_a_.forward(feat);
   pol_in_.rightCols(f) = feat;
 }

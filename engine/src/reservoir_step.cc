@@ -86,13 +86,15 @@ void Reservoir::step(const MatrixF& u, ReservoirState& state) const {
 // Pre-activations x_j = b_j + Σ w_in[i,j]·u_i + Σ w_rc[i,j]·h_i of every neuron first (the
 // sources are read from the old state), each term one fused multiply-add per lane in the order
 // of the entries, summed in registers one block of lanes at a time; then, chunk by chunk, the
-// activation and h ← h + γ·(act − h).
+// activation and h ← h + γ·(act − h), written over the pre-activations, whose planes are then
+// swapped with the state's: the old state is only read, so a reader of it (the feature layers'
+// backward) may run during the step.
 template <bool kComplex>
 void Reservoir::step_lanes(ReservoirState& state) const {
   const Index stride = state.stride();
   const float* __restrict in = state.input.data();
-  float* __restrict h_re = state.re.data();
-  float* __restrict h_im = state.im.data();
+  const float* __restrict h_re = state.re.data();
+  const float* __restrict h_im = state.im.data();
   for (Index j = 0; j < n_; ++j) {
     for (Index l0 = 0; l0 < stride; l0 += kLanes) {
       // One block of lanes summed in registers, stored once.
@@ -134,8 +136,8 @@ void Reservoir::step_lanes(ReservoirState& state) const {
 
   for (Index j0 = 0; j0 < n_; j0 += kChunk) {
     const Index rows = std::min<Index>(kChunk, n_ - j0), count = rows * stride;
-    const float* __restrict xr = state.pre_re.data() + j0 * stride;
-    const float* __restrict xi = state.pre_im.data() + j0 * stride;
+    float* __restrict xr = state.pre_re.data() + j0 * stride;
+    float* __restrict xi = state.pre_im.data() + j0 * stride;
     float* __restrict act = state.activation.data();
     if constexpr (kComplex) {
       // act = tanh(|x|)·e^{i arg x} = x·tanh(|x|)/|x|, and act(0) = 0.
@@ -146,26 +148,29 @@ void Reservoir::step_lanes(ReservoirState& state) const {
       for (Index i = 0; i < count; ++i) act[i] = mag[i] > 0.0f ? act[i] / mag[i] : 0.0f;
       for (Index r = 0; r < rows; ++r) {
         const float gr = g_re_[j0 + r], gi = g_im_[j0 + r];
-        float* __restrict hr = h_re + (j0 + r) * stride;
-        float* __restrict hi = h_im + (j0 + r) * stride;
+        const float* __restrict hr = h_re + (j0 + r) * stride;
+        const float* __restrict hi = h_im + (j0 + r) * stride;
         const Index o = r * stride;
         for (Index l = 0; l < stride; ++l) {
           const float dr = xr[o + l] * act[o + l] - hr[l];
           const float di = xi[o + l] * act[o + l] - hi[l];
-          hr[l] = std::fma(-gi, di, std::fma(gr, dr, hr[l]));
-          hi[l] = std::fma(gi, dr, std::fma(gr, di, hi[l]));
+          xr[o + l] = std::fma(-gi, di, std::fma(gr, dr, hr[l]));
+          xi[o + l] = std::fma(gi, dr, std::fma(gr, di, hi[l]));
         }
       }
     } else {
       AlignedArray(act, count) = ConstAlignedArray(xr, count).tanh();
       for (Index r = 0; r < rows; ++r) {
         const float g = g_re_[j0 + r];
-        float* __restrict hr = h_re + (j0 + r) * stride;
+        const float* __restrict hr = h_re + (j0 + r) * stride;
         const Index o = r * stride;
-        for (Index l = 0; l < stride; ++l) hr[l] = std::fma(g, act[o + l] - hr[l], hr[l]);
+        for (Index l = 0; l < stride; ++l) xr[o + l] = std::fma(g, act[o + l] - hr[l], hr[l]);
       }
     }
   }
+  // The new state was written over the pre-activations: their planes become the state's.
+  state.re.swap(state.pre_re);
+  if constexpr (kComplex) state.im.swap(state.pre_im);
 }
 
 void Reservoir::real_part(const ReservoirState& state, MatrixF& out) {

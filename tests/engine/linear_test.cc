@@ -101,6 +101,28 @@ TEST(Linear, ColumnBlockInputNeedsNoCopyAndGivesTheSameResult) {
   EXPECT_TRUE(MatrixD(dwide.middleCols(2, 3)).isApprox(2 * dx, 1e-14));
 }
 
+TEST(Linear, TransposedInputGivesTheSameBits) {
+  // Float, with batches that take Eigen's GEMM (44), small-GEMM (3) and GEMV (1) paths; the
+  // transposed input is a column block of a wider plane, as a reservoir state's is.
+  for (const Index batch : {44, 3, 1}) {
+    Rng rng(11);
+    Linear<float> a(300, 40, rng);
+    Linear<float> b = a;
+    const MatrixF plane = random_matrix(300, 48, rng).cast<float>();
+    const MatrixF x = plane.leftCols(batch).transpose();
+    const MatrixF r = random_matrix(batch, 40, rng).cast<float>();
+    const MatrixF ya = a.forward_transposed(plane.leftCols(batch));
+    const MatrixF yb = b.forward(x);
+    EXPECT_EQ(ya, yb) << "batch " << batch;
+    MatrixF dxa(batch, 300), dxb(batch, 300);
+    a.backward(r, dxa);
+    b.backward(r, dxb);
+    EXPECT_EQ(a.weight_grad(), b.weight_grad()) << "batch " << batch;
+    EXPECT_EQ(a.bias_grad(), b.bias_grad()) << "batch " << batch;
+    EXPECT_EQ(dxa, dxb) << "batch " << batch;
+  }
+}
+
 TEST(Linear, ParametersHavePyTorchNamesAndShapes) {
   Rng rng(6);
   Linear<float> layer(7, 3, rng);

@@ -332,6 +332,25 @@ TEST(Reservoir, OnlyRealPartLeaves) {
   EXPECT_TRUE(some_imag);  // the imaginary part is there, it just does not leave
 }
 
+TEST(Reservoir, StepOnlyReadsTheOldPlanes) {
+  // The feature layers keep a view of Re h_{t-1} for their backward, which may run while the
+  // reservoir steps: the step must leave that memory as it was.
+  for (bool complex : {false, true}) {
+    Rng rng(12);
+    const Reservoir r = Reservoir::create(100, 3, complex, rng);
+    ReservoirState state;
+    state.reset(4, 100);
+    const MatrixF u = MatrixF::Constant(4, 3, 0.7f);
+    r.step(u, state);
+    const float* old_re = state.re.data();
+    const MatrixF before = state.re;
+    const Matrix<cfloat> h_before = state.h();
+    r.step(u, state);
+    EXPECT_EQ(Eigen::Map<const MatrixF>(old_re, before.rows(), before.cols()), before);
+    EXPECT_NE(state.h(), h_before);  // and the state did move on
+  }
+}
+
 TEST(Reservoir, BatchEqualsSingleRows) {
   for (bool complex : {false, true}) {
     Rng rng(9);

@@ -32,6 +32,9 @@ class Fcn {
   // is passed as a block of the buffer holding it, without a copy). The network keeps a view
   // of x: it must stay alive and unchanged until backward (pass storage, never an expression).
   const Matrix<T>& forward(const Eigen::Ref<const Matrix<T>>& x);
+  // As forward(x) for x = xtᵀ, the input given neuron-major as xt [in, B] (Linear's
+  // forward_transposed): the same numbers, without a transposed copy.
+  const Matrix<T>& forward_transposed(const Eigen::Ref<const Matrix<T>>& xt);
 
   // Given dy = ∂L/∂output [B, out] of the last forward, accumulates parameter gradients.
   // Skips the input gradient (the cheapest call for inputs that are constants).
@@ -53,6 +56,8 @@ class Fcn {
   Linear<T>& linear6() { return l6_; }
 
  private:
+  // Layers 1 … 6 on the output of layer 0.
+  const Matrix<T>& forward_from_first(const Matrix<T>& y0);
   // Backward through layers 6 … 1; leaves ∂L/∂(output of layer 0) in g_b_.
   void backward_to_first(const Eigen::Ref<const Matrix<T>>& dy);
 

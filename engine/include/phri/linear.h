@@ -28,6 +28,10 @@ class Linear {
   // copy). The layer keeps a view of x for backward: x must stay alive and unchanged until
   // then (pass storage, never an expression). Allocates only when B changes.
   const Matrix<T>& forward(const Eigen::Ref<const Matrix<T>>& x);
+  // As forward(x) for x = xtᵀ, with the input given neuron-major: xt is [in, B] (such as the
+  // first B columns of a reservoir plane), read in place without a transposed copy. The
+  // same numbers as forward(xtᵀ) to the bit; the view of xt is kept in the same way.
+  const Matrix<T>& forward_transposed(const Eigen::Ref<const Matrix<T>>& xt);
 
   // Given dy = ∂L/∂y [B, out] of the last forward: dW += dyᵀ·x, db += Σ_rows dy.
   void backward(const Eigen::Ref<const Matrix<T>>& dy);
@@ -49,15 +53,19 @@ class Linear {
 
  private:
   using ConstView = Eigen::Map<const Matrix<T>, 0, Eigen::OuterStride<>>;
+  // The last forward's input as given: x [B, in], or xt [in, B] when x_transposed_.
   ConstView input() const {
     return ConstView(x_data_, x_rows_, x_cols_, Eigen::OuterStride<>(x_stride_));
   }
+  void keep_input(const Eigen::Ref<const Matrix<T>>& x, bool transposed);
+  Index batch_rows() const { return x_transposed_ ? x_cols_ : x_rows_; }
 
   Matrix<T> weight_, weight_grad_;  // [out, in]
   Vector<T> bias_, bias_grad_;      // [out]
   Matrix<T> y_;                     // [B, out]
   const T* x_data_ = nullptr;       // view of the last forward's input
   Index x_rows_ = 0, x_cols_ = 0, x_stride_ = 0;
+  bool x_transposed_ = false;
 };
 
 }  // namespace phri

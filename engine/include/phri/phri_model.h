@@ -112,6 +112,7 @@ class PhriModel {
   const ReservoirState& rc_a_state() const { return ha_; }
 
  private:
+  static Eigen::Ref<const Matrix<T>> history(const ReservoirState& state, Matrix<T>& copy);
   void forward_state_branch(const Matrix<T>& obs, const StepNoise<T>* noise);
   void forward_action_branch();
   void forward_joint();
@@ -134,8 +135,8 @@ class PhriModel {
   Fcn<T> feat_s_, feat_a_, prior_s_, enc_s_, prior_a_, policy_, dyn_, dec_;
 
   // Forward buffers (inputs of the FCNs must outlive their backward).
-  MatrixF re_s_f_, re_a_f_;    // Re h_{t-1} in float, from the reservoirs
-  Matrix<T> re_s_, re_a_;      // the same in T (T = float: unused)
+  // Re h_{t-1} [N, B] in T (T = float: unused, the feature layers read the reservoirs' planes).
+  Matrix<T> re_s_, re_a_;
   Matrix<T> enc_in_;           // [o_t | feat_s]
   Matrix<T> pol_in_;           // [s_t | feat_a]
   Matrix<T> dyn_in_;           // [s_t | ã_t or ones]

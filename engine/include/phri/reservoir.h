@@ -43,8 +43,9 @@ struct ReservoirState {
   // h as [B, N] (a copy, for tests and inspection).
   Matrix<cfloat> h() const;
 
-  // Work space of Reservoir::step (the input transposed, the pre-activations and one chunk of
-  // moduli and activations); sized on the first step and reused, never part of the state proper.
+  // Work space of Reservoir::step (the input transposed, the pre-activations, which become
+  // the new state's planes, and one chunk of moduli and activations); sized on the first step
+  // and reused, never part of the state proper.
   MatrixF input, pre_re, pre_im, modulus, activation;
 };
 
@@ -84,7 +85,9 @@ class Reservoir {
 
   // h ← (1-γ)⊙h + γ⊙act(w_inᵀu + w_rcᵀh + b) for every trajectory; u is [B, n_in]. Every
   // trajectory's numbers are the same whatever the batch and its row in it. Allocates nothing
-  // once the state's work space has its size.
+  // once the state's work space has its size. The old state's planes are only read: the new
+  // state lands in the work space's planes, which are then swapped with them, so a view of
+  // the old state.re taken before the step stays unchanged until the next step begins.
   void step(const MatrixF& u, ReservoirState& state) const;
   // Writes Re(h) [B, N] into out.
   static void real_part(const ReservoirState& state, MatrixF& out);
