@@ -56,10 +56,10 @@ function overview({ sweep, dataset }) {
 }
 
 function resultSection(data) {
-  const t = resultTable(data.table, data.jobs);
+  const t = resultTable(data.table);
   return [
     { h: 'Test MSEs (Table exp_test)' },
-    { p: 'Mean / median / std over seeds of the test MSEs in normalized units (SPEC §5); the smallest mean and median per metric in bold. **action** scores what feeds the dynamics: the mean of π under +D, the ones vector under -D (so every -D row is the same). **policy** scores the mean of π against the true action whatever D is. p: two-sided Mann-Whitney U against +D+A+C (p action and p obs from the table route, p policy computed by the report with the same test).' },
+    { p: 'Mean / median / std over seeds of the test MSEs in normalized units (SPEC §5); the smallest mean and median per metric in bold. **action** scores what feeds the dynamics: the mean of π under +D, the ones vector under -D (so every -D row is the same). **policy** scores the mean of π against the true action whatever D is. p: two-sided Mann-Whitney U against +D+A+C, from the table route.' },
     { table: t },
   ];
 }

@@ -69,7 +69,8 @@ void Api::sweep_table(const httplib::Request& req, httplib::Response& res, const
                     {"obs_mse", to_json(row.obs_mse)},
                     {"policy_mse", to_json(row.policy_mse)},
                     {"p_action", optional_number(row.p_action)},
-                    {"p_obs", optional_number(row.p_obs)}});
+                    {"p_obs", optional_number(row.p_obs)},
+                    {"p_policy", optional_number(row.p_policy)}});
   }
   const auto best = [](const std::string& c) { return c.empty() ? json(nullptr) : json(c); };
   write_json(res, 200,

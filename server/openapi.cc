@@ -232,7 +232,8 @@ json schemas() {
                                                  {"obs_mse", stat()},
                                                  {"policy_mse", stat()},
                                                  {"p_action", nullable(number())},
-                                                 {"p_obs", nullable(number())}}))},
+                                                 {"p_obs", nullable(number())},
+                                                 {"p_policy", nullable(number())}}))},
                        {"best", {{"type", "object"}}}});
   json series = object({{"mean", array_of(number())}, {"std", array_of(number())}});
   s["Curves"] = object({{"conditions", array_of(object({{"condition", condition},

@@ -153,6 +153,7 @@ SweepTable build_sweep_table(const std::vector<JobResult>& results,
     if (condition != SweepTable::kReferenceCondition) {
       row.p_action = p_value(c.action, reference.action);
       row.p_obs = p_value(c.obs, reference.obs);
+      row.p_policy = p_value(c.policy, reference.policy);
     }
     table.rows.push_back(std::move(row));
   }

@@ -1,5 +1,4 @@
 // The report's tables and their numbers, built from API answers (README "API").
-import { mannWhitneyP } from './stats.mjs';
 
 export const REFERENCE = '+D+A+C';
 const NAMES = { '-D-A-C': '-D-A-C (conventional)', '+D+A+C': '+D+A+C (proposed)' };
@@ -29,22 +28,12 @@ function bestOf(values) {
   return values.map((v) => Number.isFinite(v) && Math.abs(v - min) <= 1e-12 * Math.max(1, Math.abs(min)));
 }
 
-// Per condition, the succeeded jobs' test values of one metric.
-export function testValues(jobs, condition, metric) {
-  return jobs.filter((j) => j.state === 'succeeded' && j.condition === condition && j.test).map((j) => j.test[metric]);
-}
-
 // Table exp_test (GET /sweeps/{id}/table): mean / median / std of the test action, policy and
-// observation MSEs, best mean and median in bold, Mann-Whitney p against +D+A+C. The table
-// route gives p for action and observation; p for policy_mse is computed here from the jobs'
-// test metrics with the same test.
-export function resultTable(table, jobs) {
+// observation MSEs, best mean and median in bold, the table route's Mann-Whitney p against
+// +D+A+C for each.
+export function resultTable(table) {
   const metrics = ['action_mse', 'policy_mse', 'obs_mse'];
-  const reference = Object.fromEntries(metrics.map((m) => [m, testValues(jobs, REFERENCE, m)]));
-  const rows = table.rows.map((r) => ({
-    ...r,
-    p_policy: r.condition === REFERENCE ? null : mannWhitneyP(testValues(jobs, r.condition, 'policy_mse'), reference.policy_mse),
-  }));
+  const rows = table.rows;
   const bold = {};
   for (const m of metrics) {
     for (const s of ['mean', 'median']) bold[`${m}.${s}`] = bestOf(rows.map((r) => r[m]?.[s]));

@@ -205,6 +205,12 @@ describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
       for (const v of r.values) assert.ok(Number.isFinite(Number(v)), `${r.condition}: "${v}" is a number`);
     }
     assert.ok(await page.locator("#sweep-table td.best strong").count() >= 2, "best values in bold");
+    // A p-value per metric against +D+A+C, the reference row's shown as a dash.
+    for (const metric of ["p_action", "p_policy", "p_obs"]) {
+      const ps = await page.$$eval(`#sweep-table td.p[data-metric=${metric}]`, (tds) => tds.map((td) => td.textContent.trim()));
+      assert.equal(ps.length, 8, `${metric}: one per row`);
+      assert.equal(ps.filter((p) => p === "—").length, 1, `${metric}: a dash for the reference only`);
+    }
 
     for (const id of ["sweep-curves-action", "sweep-curves-obs"]) {
       const t = await waitTraces(id, 16);

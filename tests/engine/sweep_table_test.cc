@@ -145,17 +145,22 @@ TEST(SweepTable, RowsSummariesBestAndPValues) {
   EXPECT_NEAR(ref.obs_mse.median, 0.21, 1e-12);
   EXPECT_FALSE(ref.p_action.has_value());  // the reference itself
   EXPECT_FALSE(ref.p_obs.has_value());
+  EXPECT_FALSE(ref.p_policy.has_value());
 
   EXPECT_EQ(t.rows[1].n, 0);
   EXPECT_TRUE(std::isnan(t.rows[1].action_mse.mean));
   EXPECT_FALSE(t.rows[1].p_action.has_value());
 
-  // 3 vs 3, complete separation: exact p = 2·1/C(6,3) = 0.1 in both columns.
+  // 3 vs 3, complete separation: exact p = 2·1/C(6,3) = 0.1 in every column (policy below
+  // the reference's, the others above).
   ASSERT_TRUE(t.rows[2].p_action.has_value());
   EXPECT_NEAR(*t.rows[2].p_action, 0.1, 1e-15);
   EXPECT_NEAR(*t.rows[2].p_obs, 0.1, 1e-15);
+  ASSERT_TRUE(t.rows[2].p_policy.has_value());
+  EXPECT_NEAR(*t.rows[2].p_policy, 0.1, 1e-15);
   // 1 vs 3, above all three: p = 2·1/C(4,1) = 0.5.
   EXPECT_NEAR(*t.rows[3].p_action, 0.5, 1e-15);
+  EXPECT_NEAR(*t.rows[3].p_policy, 0.5, 1e-15);
   EXPECT_EQ(t.rows[3].action_mse.std, 0.0);
 
   EXPECT_EQ(t.best_action_mse, "+D+A+C");
@@ -174,6 +179,7 @@ TEST(SweepTable, NoReferenceMeansNoPValues) {
   for (const auto& row : t.rows) {
     EXPECT_FALSE(row.p_action.has_value());
     EXPECT_FALSE(row.p_obs.has_value());
+    EXPECT_FALSE(row.p_policy.has_value());
   }
   EXPECT_EQ(t.best_action_mse, "+D-A+C");
 }

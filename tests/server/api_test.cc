@@ -334,8 +334,10 @@ TEST_F(ApiTest, SmokeSweepRunsToTheEndAndItsResultsDownload) {
       EXPECT_TRUE(rows[0][column][stat].is_number()) << column << " " << stat;
     }
   }
-  EXPECT_TRUE(rows[0]["p_action"].is_number());
-  EXPECT_TRUE(rows[1]["p_action"].is_null());  // +D+A+C is the reference
+  for (const char* p : {"p_action", "p_obs", "p_policy"}) {
+    EXPECT_TRUE(rows[0][p].is_number()) << p;
+    EXPECT_TRUE(rows[1][p].is_null()) << p;  // +D+A+C is the reference
+  }
   EXPECT_TRUE(table.parsed()["best"]["obs_mse"].is_string());
 
   Reply jobs = server_->get("/api/v1/jobs?sweep_id=" + std::to_string(sweep["id"].get<int64_t>()) +

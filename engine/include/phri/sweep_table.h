@@ -56,7 +56,7 @@ struct SweepTableRow {
   SampleSummary action_mse, obs_mse, policy_mse;
   // Against kReferenceCondition; empty for the reference itself, or when either side has no
   // finite values.
-  std::optional<double> p_action, p_obs;
+  std::optional<double> p_action, p_obs, p_policy;
 };
 
 struct SweepTable {

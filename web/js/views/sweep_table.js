@@ -6,7 +6,7 @@ import { byConditionOrder, conditionLabel, PROPOSED } from "../plots.js";
 
 const METRICS = [
   { key: "action_mse", label: "Robot action MSE", p: "p_action" },
-  { key: "policy_mse", label: "Policy MSE", p: null },
+  { key: "policy_mse", label: "Policy MSE", p: "p_policy" },
   { key: "obs_mse", label: "Human observation MSE", p: "p_obs" },
 ];
 const STATS = ["mean", "median", "std"];
