@@ -31,25 +31,27 @@ void Linear<T>::keep_input(const Eigen::Ref<const Matrix<T>>& x, bool transposed
 }
 
 template <typename T>
-const Matrix<T>& Linear<T>::forward(const Eigen::Ref<const Matrix<T>>& x) {
+template <typename X>
+const Matrix<T>& Linear<T>::affine(const X& x) {
   eigen_assert(x.cols() == in_dim());
-  keep_input(x, false);
   y_.resize(x.rows(), out_dim());
   y_.rowwise() = bias_.transpose();
   y_.noalias() += x * weight_.transpose();
   return y_;
 }
 
+template <typename T>
+const Matrix<T>& Linear<T>::forward(const Eigen::Ref<const Matrix<T>>& x) {
+  keep_input(x, false);
+  return affine(x);
+}
+
 // Eigen packs either operand into the same blocks whatever its storage order, and the blocking
 // depends on the shapes alone: the product runs the same kernels on the same values.
 template <typename T>
 const Matrix<T>& Linear<T>::forward_transposed(const Eigen::Ref<const Matrix<T>>& xt) {
-  eigen_assert(xt.rows() == in_dim());
   keep_input(xt, true);
-  y_.resize(xt.cols(), out_dim());
-  y_.rowwise() = bias_.transpose();
-  y_.noalias() += xt.transpose() * weight_.transpose();
-  return y_;
+  return affine(xt.transpose());
 }
 
 template <typename T>

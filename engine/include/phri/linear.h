@@ -58,6 +58,9 @@ class Linear {
     return ConstView(x_data_, x_rows_, x_cols_, Eigen::OuterStride<>(x_stride_));
   }
   void keep_input(const Eigen::Ref<const Matrix<T>>& x, bool transposed);
+  // y = x·Wᵀ + b into y_, for x [B, in] of any storage order.
+  template <typename X>
+  const Matrix<T>& affine(const X& x);
   Index batch_rows() const { return x_transposed_ ? x_cols_ : x_rows_; }
 
   Matrix<T> weight_, weight_grad_;  // [out, in]
