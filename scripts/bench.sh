@@ -240,18 +240,6 @@ for preset in ("quick", "paper"):
     if preset == "paper":
         targets.append(("phri ≥ 6× PyTorch at one thread (paper)", f"{ratio:.2f}×", ratio >= 6))
 w("")
-w("### Efficiency: achieved GFLOP/s over the Eigen GEMM rate at the largest layer")
-w("")
-w("| preset | flop per sample-step | achieved GFLOP/s | GEMM GFLOP/s [B,N]·[N,H] | efficiency |")
-w("|---|---:|---:|---:|---:|")
-for preset in ("quick", "paper"):
-    p = load(f"phri_{preset}.json")
-    w(f"| {preset} | {fmt(p['flop_per_sample_step'])} | {p['achieved_gflops']:.1f} | "
-      f"{p['gemm_gflops']:.1f} | {p['efficiency']:.3f} |")
-    if preset == "paper":
-        targets.append(("efficiency ≥ 0.6 (paper, 1 thread)", f"{p['efficiency']:.3f}",
-                        p["efficiency"] >= 0.6))
-w("")
 rounds = int(read("rounds"))
 
 
@@ -260,6 +248,27 @@ def median(xs):
     n = len(xs)
     return xs[n // 2] if n % 2 else (xs[n // 2 - 1] + xs[n // 2]) / 2
 
+
+w("### Efficiency: achieved GFLOP/s over the Eigen GEMM rate at the largest layer")
+w("")
+w("| preset | flop per sample-step | achieved GFLOP/s | GEMM GFLOP/s [B,N]·[N,H] | efficiency |")
+w("|---|---:|---:|---:|---:|")
+for preset in ("quick", "paper"):
+    p = load(f"phri_{preset}.json")
+    w(f"| {preset} | {fmt(p['flop_per_sample_step'])} | {p['achieved_gflops']:.1f} | "
+      f"{p['gemm_gflops']:.1f} | {p['efficiency']:.3f} |")
+w("")
+# Every single-thread paper run of this report measures efficiency against its own GEMM probe:
+# the run above and each round's lone run below. The target is checked on their median, as
+# the other targets are on the rounds'.
+paper_runs = [load("phri_paper.json")] + [load(f"phri_alone_{r}.json") for r in range(1, rounds + 1)]
+efficiencies = [run["efficiency"] for run in paper_runs]
+w(f"Paper preset, every single-thread phri run of this report (the run above, then each "
+  f"round's lone run below): {', '.join(f'{e:.3f}' for e in efficiencies)}; median "
+  f"{median(efficiencies):.3f}.")
+w("")
+targets.append(("efficiency ≥ 0.6 (paper, 1 thread, median of the runs)",
+                f"{median(efficiencies):.3f}", median(efficiencies) >= 0.6))
 
 def alone_and_pair(name, r):
     alone = load(f"{name}_alone_{r}.json")["sample_steps_per_s"]
