@@ -189,6 +189,7 @@ const std::vector<Api::Route>& Api::routes() {
       {"GET", "/api/v1/jobs/{id}/latent.tsv", &Api::job_latent_tsv},
       {"GET", "/api/v1/jobs/{id}/latent-meta.tsv", &Api::job_latent_meta_tsv},
       {"GET", "/api/v1/jobs/{id}/checkpoint", &Api::job_checkpoint},
+      {"GET", "/api/v1/jobs/{id}/open-loop", &Api::job_open_loop},
       {"GET", "/api/v1/reservoir/free-response", &Api::free_response},
       {"POST", "/api/v1/worker/jobs/{id}/start", &Api::worker_start, Access::kLeaseToken},
       {"GET", "/api/v1/worker/jobs/{id}/dataset", &Api::worker_dataset, Access::kLeaseToken},

@@ -118,6 +118,7 @@ class Api {
   void job_latent_tsv(const httplib::Request&, httplib::Response&, const Params&);
   void job_latent_meta_tsv(const httplib::Request&, httplib::Response&, const Params&);
   void job_checkpoint(const httplib::Request&, httplib::Response&, const Params&);
+  void job_open_loop(const httplib::Request&, httplib::Response&, const Params&);
   // --- /worker (api_worker.cc)
   // The job of the path's {id} when the request carries its lease token, or a refusal (401).
   Refusal worker_job(const httplib::Request& req, const Params& p, JobRecord* job) const;

@@ -1,4 +1,4 @@
-// /api/v1/jobs: list, read, cancel, retry, metrics, latents, checkpoint.
+// /api/v1/jobs: list, read, cancel, retry, metrics, latents, checkpoint, open-loop paths.
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -9,6 +9,8 @@
 #include "file_io.h"
 #include "http_reply.h"
 #include "job_files.h"
+#include "phri/checkpoint.h"
+#include "phri/open_loop.h"
 #include "request_fields.h"
 
 namespace phri::server {
@@ -155,11 +157,18 @@ void Api::job_metrics_csv(const httplib::Request& req, httplib::Response& res, c
   if (Refusal r = find_job(store_, p, &job)) return write_error(res, *r);
   Result<std::vector<EpochRecord>> epochs = store_.epochs(job.id);
   if (!epochs.ok()) return write_error(res, ApiError::from(epochs.status()));
-  std::string csv = "epoch,loss,val_obs_mse,val_action_mse,val_policy_mse,seconds\n";
+  std::string csv = "epoch,loss,val_obs_mse,val_action_mse,val_policy_mse,seconds";
+  for (const char* name : {"rollout_obs_mse", "dyn_rollout_obs_mse"}) {
+    for (int k : kReportedHorizons) csv += ",val_" + std::string(name) + "_k" + std::to_string(k);
+  }
+  csv += "\n";
   for (const EpochRecord& e : *epochs) {
     csv += std::to_string(e.epoch) + "," + number(e.loss) + "," + number(e.val.obs_mse) + "," +
-           number(e.val.action_mse) + "," + number(e.val.policy_mse) + "," + number(e.seconds) +
-           "\n";
+           number(e.val.action_mse) + "," + number(e.val.policy_mse) + "," + number(e.seconds);
+    for (const std::vector<double>* curve : {&e.val.rollout_obs_mse, &e.val.dyn_rollout_obs_mse}) {
+      for (int k : kReportedHorizons) csv += "," + number(at_horizon(*curve, k));
+    }
+    csv += "\n";
   }
   res.set_header("Content-Disposition",
                  "attachment; filename=\"job-" + std::to_string(job.id) + "-metrics.csv\"");
@@ -286,6 +295,109 @@ void Api::job_checkpoint(const httplib::Request& req, httplib::Response& res, co
                                             std::to_string(job.seed) + ".safetensors\"");
   Status sent = write_file_body(res, path, static_cast<size_t>(size), "application/octet-stream");
   if (!sent.ok()) return write_error(res, ApiError::from(sent));
+}
+
+namespace {
+
+// A normalization vector of the checkpoint's config ("obs_mean", …), size n.
+Result<VectorD> normalization_vector(const json& config, const char* key, Index n) {
+  const json& norm = config.contains("normalization") ? config["normalization"] : json();
+  if (!norm.is_object() || !norm.contains(key) || !norm[key].is_array() ||
+      static_cast<Index>(norm[key].size()) != n) {
+    return Status::InvalidArgument(std::string("the checkpoint's normalization has no ") + key);
+  }
+  VectorD v(n);
+  for (Index i = 0; i < n; ++i) v[i] = norm[key][i].is_number() ? norm[key][i].get<double>() : 1;
+  return v;
+}
+
+// (raw − mean) / std, per column, as float.
+MatrixF normalized(const MatrixD& raw, const VectorD& mean, const VectorD& std) {
+  return ((raw.rowwise() - mean.transpose()).array().rowwise() / std.transpose().array())
+      .matrix()
+      .cast<float>();
+}
+
+json rows_json(const MatrixD& m) {
+  json out = json::array();
+  for (Index r = 0; r < m.rows(); ++r) {
+    out.push_back(std::vector<double>(m.row(r).data(), m.row(r).data() + m.cols()));
+  }
+  return out;
+}
+
+}  // namespace
+
+void Api::job_open_loop(const httplib::Request& req, httplib::Response& res, const Params& p) {
+  if (Refusal r = check_query(req, {"trajectory", "start", "horizon", "kind"})) {
+    return write_error(res, *r);
+  }
+  JobRecord job;
+  if (Refusal r = find_job(store_, p, &job)) return write_error(res, *r);
+  const std::string kind_text = req.has_param("kind") ? req.get_param_value("kind") : "memory";
+  if (kind_text != "memory" && kind_text != "dynamics") {
+    return write_error(
+        res, ApiError::bad_request("invalid_argument", "kind must be memory or dynamics", "kind"));
+  }
+  int64_t start = 0, horizon = 0, index = 0;
+  if (Refusal r = query_integer(req, "horizon", 30, 1, 300, &horizon)) return write_error(res, *r);
+  if (Refusal r = query_integer(req, "start", 30, 0, 1000000, &start)) return write_error(res, *r);
+  if (Refusal r = query_integer(req, "trajectory", -1, 0, 1000000, &index)) {
+    return write_error(res, *r);
+  }
+  if (!req.has_param("trajectory")) {
+    return write_error(
+        res, ApiError::bad_request("missing_field", "trajectory (a dataset index) is required",
+                                   "trajectory"));
+  }
+  if (job.state != JobState::kSucceeded) return write_error(res, not_ready(job, "model"));
+  Result<std::shared_ptr<const DatasetIndex>> d = datasets_.index(job.dataset_id);
+  if (!d.ok()) return write_error(res, ApiError::from(d.status()));
+  if (index >= static_cast<int64_t>((*d)->header.trajectories.size())) {
+    return write_error(res, ApiError::not_found("dataset " + std::to_string(job.dataset_id) +
+                                                    " has no trajectory " + std::to_string(index),
+                                                "trajectory"));
+  }
+  Result<SafetensorsFile> file = read_safetensors(checkpoint_path(options_.data_dir, job.id));
+  if (!file.ok()) return write_error(res, ApiError::from(file.status()));
+  Result<CheckpointModel> loaded = model_from_checkpoint(*file);
+  if (!loaded.ok()) return write_error(res, ApiError::from(loaded.status()));
+  Result<Trajectory> t = datasets_.trajectory(job.dataset_id, **d, static_cast<size_t>(index));
+  if (!t.ok()) return write_error(res, ApiError::from(t.status()));
+  const json& config = loaded->config;
+  Result<VectorD> om = normalization_vector(config, "obs_mean", t->obs.cols());
+  Result<VectorD> os = normalization_vector(config, "obs_std", t->obs.cols());
+  Result<VectorD> am = normalization_vector(config, "act_mean", t->act.cols());
+  Result<VectorD> as = normalization_vector(config, "act_std", t->act.cols());
+  for (const Result<VectorD>* v : {&om, &os, &am, &as}) {
+    if (!v->ok()) return write_error(res, ApiError::from(v->status()));
+  }
+  const MatrixF obs = normalized(t->obs, *om, *os);
+  const MatrixF act = normalized(t->act, *am, *as);
+  const OpenLoopKind kind = kind_text == "memory" ? OpenLoopKind::kMemory : OpenLoopKind::kDynamics;
+  Result<MatrixF> pred = predict_open_loop(loaded->model, obs, act, static_cast<int>(start),
+                                           static_cast<int>(horizon), kind);
+  if (!pred.ok()) return write_error(res, ApiError::from(pred.status()));
+  std::vector<double> mse;
+  for (Index k = 0; k < pred->rows(); ++k) {
+    mse.push_back((pred->row(k) - obs.row(start + 1 + k)).cast<double>().squaredNorm() /
+                  static_cast<double>(obs.cols()));
+  }
+  // Back to raw units.
+  const MatrixD raw_pred =
+      (pred->cast<double>().array().rowwise() * os->transpose().array()).matrix().rowwise() +
+      om->transpose();
+  write_json(res, 200,
+             {{"job_id", job.id},
+              {"trajectory", index},
+              {"split", t->split},
+              {"labels", t->labels},
+              {"kind", kind_text},
+              {"start", start},
+              {"horizon", horizon},
+              {"observed", rows_json(t->obs.middleRows(start, horizon + 1))},
+              {"predicted", rows_json(raw_pred)},
+              {"mse", mse}});
 }
 
 }  // namespace phri::server

@@ -291,9 +291,37 @@ constexpr const char* kSweepColumns =
 constexpr const char* kJobSelect = R"SQL(
 SELECT j.id, j.sweep_id, w.dataset_id, j.condition, j.seed, j.state, j.progress, j.epoch,
   j.error, j.attempts, w.config, j.created_at, j.started_at, j.finished_at, j.checkpoint_etag,
-  t.obs_mse, t.action_mse, t.policy_mse, t.job_id
+  t.obs_mse, t.action_mse, t.policy_mse, t.job_id, t.open_loop
 FROM jobs j JOIN sweeps w ON w.id = j.sweep_id LEFT JOIN test_results t ON t.job_id = j.id
 )SQL";
+
+SplitMetrics split_metrics(double obs, double action, double policy) {
+  SplitMetrics m;
+  m.obs_mse = obs;
+  m.action_mse = action;
+  m.policy_mse = policy;
+  return m;
+}
+
+// The open-loop curves of a SplitMetrics as stored (migration 0006), and back. A NULL or
+// unreadable column leaves them empty.
+std::string open_loop_text(const SplitMetrics& m) {
+  const json j = to_json(m);
+  return json{{"rollout_obs_mse", j["rollout_obs_mse"]},
+              {"dyn_rollout_obs_mse", j["dyn_rollout_obs_mse"]}}
+      .dump();
+}
+
+void read_open_loop(const Stmt& st, int column, SplitMetrics& m) {
+  if (st.is_null(column)) return;
+  json j = json::parse(st.text(column), nullptr, false);
+  if (!j.is_object()) return;
+  j["obs_mse"] = m.obs_mse;
+  j["action_mse"] = m.action_mse;
+  j["policy_mse"] = m.policy_mse;
+  Result<SplitMetrics> parsed = split_metrics_from_json(j);
+  if (parsed.ok()) m = std::move(*parsed);
+}
 
 Result<JobRecord> job_row(const Stmt& st) {
   JobRecord j;
@@ -316,7 +344,10 @@ Result<JobRecord> job_row(const Stmt& st) {
   j.started_at = st.opt_f64(12);
   j.finished_at = st.opt_f64(13);
   j.checkpoint_etag = st.text(14);
-  if (!st.is_null(18)) j.test = SplitMetrics{st.metric(15), st.metric(16), st.metric(17)};
+  if (!st.is_null(18)) {
+    j.test = split_metrics(st.metric(15), st.metric(16), st.metric(17));
+    read_open_loop(st, 19, *j.test);
+  }
   return j;
 }
 
@@ -336,14 +367,15 @@ Result<std::vector<JobRecord>> job_rows(Stmt& st) {
 Status insert_epoch(sqlite3* db, int64_t job_id, const EpochRecord& e) {
   Stmt st(db,
           "INSERT OR REPLACE INTO epochs(job_id, epoch, loss, val_obs_mse, val_action_mse, "
-          "val_policy_mse, seconds) VALUES (?, ?, ?, ?, ?, ?, ?)");
+          "val_policy_mse, seconds, val_open_loop) VALUES (?, ?, ?, ?, ?, ?, ?, ?)");
   st.bind(1, job_id)
       .bind(2, e.epoch)
       .bind(3, e.loss)
       .bind(4, e.val.obs_mse)
       .bind(5, e.val.action_mse)
       .bind(6, e.val.policy_mse)
-      .bind(7, e.seconds);
+      .bind(7, e.seconds)
+      .bind(8, open_loop_text(e.val));
   return st.run();
 }
 
@@ -762,8 +794,8 @@ Result<std::vector<JobEpochs>> Store::sweep_epochs(int64_t sweep_id) {
   if (!r.ok()) return r.status();
   Stmt st((*r)->db(),
           "SELECT j.id, j.condition, e.epoch, e.loss, e.val_obs_mse, e.val_action_mse, "
-          "e.val_policy_mse, e.seconds FROM jobs j JOIN epochs e ON e.job_id = j.id "
-          "WHERE j.sweep_id = ? ORDER BY j.id, e.epoch");
+          "e.val_policy_mse, e.seconds, e.val_open_loop FROM jobs j JOIN epochs e "
+          "ON e.job_id = j.id WHERE j.sweep_id = ? ORDER BY j.id, e.epoch");
   if (!st.prepared()) return st.error();
   st.bind(1, sweep_id);
   std::vector<JobEpochs> out;
@@ -775,7 +807,8 @@ Result<std::vector<JobEpochs>> Store::sweep_epochs(int64_t sweep_id) {
     EpochRecord e;
     e.epoch = st.i32(2);
     e.loss = st.metric(3);
-    e.val = {st.metric(4), st.metric(5), st.metric(6)};
+    e.val = split_metrics(st.metric(4), st.metric(5), st.metric(6));
+    read_open_loop(st, 8, e.val);
     e.seconds = st.f64(7);
     out.back().epochs.push_back(e);
   }
@@ -940,12 +973,13 @@ Status Store::finish_succeeded(int64_t job_id, const TrainOutcome& outcome,
   }
   {
     Stmt st(writer_,
-            "INSERT OR REPLACE INTO test_results(job_id, obs_mse, action_mse, policy_mse) "
-            "VALUES (?, ?, ?, ?)");
+            "INSERT OR REPLACE INTO test_results(job_id, obs_mse, action_mse, policy_mse, "
+            "open_loop) VALUES (?, ?, ?, ?, ?)");
     Status s = st.bind(1, job_id)
                    .bind(2, outcome.test.obs_mse)
                    .bind(3, outcome.test.action_mse)
                    .bind(4, outcome.test.policy_mse)
+                   .bind(5, open_loop_text(outcome.test))
                    .run();
     if (!s.ok()) return s;
   }
@@ -1178,8 +1212,8 @@ Result<std::vector<EpochRecord>> Store::epochs(int64_t job_id) {
   auto r = reader();
   if (!r.ok()) return r.status();
   Stmt st((*r)->db(),
-          "SELECT epoch, loss, val_obs_mse, val_action_mse, val_policy_mse, seconds FROM epochs "
-          "WHERE job_id = ? ORDER BY epoch");
+          "SELECT epoch, loss, val_obs_mse, val_action_mse, val_policy_mse, seconds, "
+          "val_open_loop FROM epochs WHERE job_id = ? ORDER BY epoch");
   if (!st.prepared()) return st.error();
   st.bind(1, job_id);
   std::vector<EpochRecord> out;
@@ -1188,7 +1222,8 @@ Result<std::vector<EpochRecord>> Store::epochs(int64_t job_id) {
     EpochRecord e;
     e.epoch = st.i32(0);
     e.loss = st.metric(1);
-    e.val = {st.metric(2), st.metric(3), st.metric(4)};
+    e.val = split_metrics(st.metric(2), st.metric(3), st.metric(4));
+    read_open_loop(st, 6, e.val);
     e.seconds = st.f64(5);
     out.push_back(e);
   }

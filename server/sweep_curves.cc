@@ -1,5 +1,8 @@
 #include "sweep_curves.h"
 
+#include "phri/open_loop.h"
+
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <map>
@@ -30,7 +33,15 @@ json learning_curves(const std::vector<std::string>& conditions,
       {"loss", [](const EpochRecord& e) { return e.loss; }},
       {"action_mse", [](const EpochRecord& e) { return e.val.action_mse; }},
       {"obs_mse", [](const EpochRecord& e) { return e.val.obs_mse; }},
-      {"policy_mse", [](const EpochRecord& e) { return e.val.policy_mse; }}};
+      {"policy_mse", [](const EpochRecord& e) { return e.val.policy_mse; }},
+      {"rollout_obs_mse_k10",
+       [](const EpochRecord& e) { return at_horizon(e.val.rollout_obs_mse, 10); }},
+      {"rollout_obs_mse_k30",
+       [](const EpochRecord& e) { return at_horizon(e.val.rollout_obs_mse, 30); }},
+      {"dyn_rollout_obs_mse_k10",
+       [](const EpochRecord& e) { return at_horizon(e.val.dyn_rollout_obs_mse, 10); }},
+      {"dyn_rollout_obs_mse_k30",
+       [](const EpochRecord& e) { return at_horizon(e.val.dyn_rollout_obs_mse, 30); }}};
   json out = json::array();
   for (const std::string& condition : conditions) {
     std::map<int, std::vector<const EpochRecord*>> by_epoch;
@@ -56,6 +67,43 @@ json learning_curves(const std::vector<std::string>& conditions,
     out.push_back(std::move(entry));
   }
   return {{"conditions", out}};
+}
+
+json open_loop_curves(const std::vector<std::string>& conditions,
+                      const std::vector<JobRecord>& jobs) {
+  size_t horizon = 0;
+  for (const JobRecord& j : jobs) {
+    if (j.state == JobState::kSucceeded && j.test) {
+      horizon =
+          std::max({horizon, j.test->rollout_obs_mse.size(), j.test->dyn_rollout_obs_mse.size()});
+    }
+  }
+  json out = json::array();
+  for (const std::string& condition : conditions) {
+    std::vector<const SplitMetrics*> tests;
+    for (const JobRecord& j : jobs) {
+      if (j.condition == condition && j.state == JobState::kSucceeded && j.test) {
+        tests.push_back(&*j.test);
+      }
+    }
+    json entry = {{"condition", condition}, {"n", tests.size()}};
+    for (const auto& [name, curve] :
+         {std::pair{"rollout_obs_mse", &SplitMetrics::rollout_obs_mse},
+          std::pair{"dyn_rollout_obs_mse", &SplitMetrics::dyn_rollout_obs_mse}}) {
+      json mean = json::array(), std = json::array();
+      for (size_t k = 1; k <= horizon && !tests.empty(); ++k) {
+        std::vector<double> values;
+        for (const SplitMetrics* t : tests)
+          values.push_back(at_horizon(t->*curve, static_cast<int>(k)));
+        const auto [m, s] = mean_std(values);
+        mean.push_back(m);
+        std.push_back(s);
+      }
+      entry[name] = {{"mean", mean}, {"std", std}};
+    }
+    out.push_back(std::move(entry));
+  }
+  return {{"horizon", horizon}, {"conditions", out}};
 }
 
 }  // namespace phri::server

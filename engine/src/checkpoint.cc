@@ -289,6 +289,77 @@ SafetensorsFile model_checkpoint(PhriModel<float>& model, const nlohmann::json& 
   return file;
 }
 
+namespace {
+
+Status same_reservoir(const SafetensorsFile& file, const std::string& name, const Reservoir& r) {
+  for (const char* part : {"real", "imag"}) {
+    const SafeTensor* t = file.find(name + ".gamma." + part);
+    if (t == nullptr || t->dtype != DType::kF32 || t->numel() != r.size()) {
+      return Status::InvalidArgument("the checkpoint has no " + name + ".gamma." + part + " of " +
+                                     std::to_string(r.size()) + " values");
+    }
+    const std::vector<float> stored = t->values<float>();
+    for (int j = 0; j < r.size(); ++j) {
+      const float drawn = part[0] == 'r' ? r.gamma()[j].real() : r.gamma()[j].imag();
+      if (stored[j] != drawn) {
+        return Status::InvalidArgument(name +
+                                       ": the stored reservoir is not the one its seed draws");
+      }
+    }
+  }
+  return Status::Ok();
+}
+
+Result<int> config_int(const nlohmann::json& config, const char* key) {
+  if (!config.contains(key) || !config[key].is_number_integer()) {
+    return Status::InvalidArgument(std::string("the checkpoint's config has no integer ") + key);
+  }
+  return config[key].get<int>();
+}
+
+}  // namespace
+
+Result<CheckpointModel> model_from_checkpoint(const SafetensorsFile& file) {
+  auto format = file.metadata.find("format");
+  auto text = file.metadata.find("config");
+  if (format == file.metadata.end() || format->second != "phri-checkpoint/1" ||
+      text == file.metadata.end()) {
+    return Status::InvalidArgument("not a phri checkpoint (format phri-checkpoint/1)");
+  }
+  nlohmann::json config = nlohmann::json::parse(text->second, nullptr, false);
+  if (!config.is_object()) return Status::InvalidArgument("the checkpoint's config is not JSON");
+  ModelShape shape;
+  int* fields[] = {&shape.obs_dim, &shape.act_dim, &shape.state_dim,
+                   &shape.n_rc,    &shape.hidden,  &shape.history_dim};
+  const char* keys[] = {"obs_dim", "act_dim", "state_dim", "n_rc", "hidden", "history_dim"};
+  for (size_t i = 0; i < std::size(keys); ++i) {
+    Result<int> v = config_int(config, keys[i]);
+    if (!v.ok()) return v.status();
+    *fields[i] = *v;
+  }
+  if (!config.contains("flags") || !config["flags"].is_string() || !config.contains("seed") ||
+      !config["seed"].is_number_unsigned()) {
+    return Status::InvalidArgument("the checkpoint's config needs flags and seed");
+  }
+  Result<Flags> flags = parse_flags(config["flags"].get<std::string>());
+  if (!flags.ok()) return flags.status();
+  CheckpointModel out{job_model<float>(shape, *flags, config["seed"].get<uint64_t>()), config};
+  for (const auto& [name, r] : {std::pair<std::string, const Reservoir*>{"rc_s", &out.model.rc_s()},
+                                {"rc_a", &out.model.rc_a()}}) {
+    Status s = same_reservoir(file, name, *r);
+    if (!s.ok()) return s;
+  }
+  for (const ParameterRef<float>& p : out.model.parameters()) {
+    const SafeTensor* t = file.find(p.name);
+    if (t == nullptr || t->dtype != DType::kF32 || t->shape != p.shape) {
+      return Status::InvalidArgument("the checkpoint has no F32 tensor " + p.name +
+                                     " of the model's shape");
+    }
+    std::memcpy(p.value, t->bytes.data(), static_cast<size_t>(p.size) * sizeof(float));
+  }
+  return out;
+}
+
 Status write_file_atomically(const std::string& path, std::string_view bytes) {
   namespace fs = std::filesystem;
   const fs::path target(path);

@@ -157,7 +157,8 @@ void PhriModel<T>::forward_joint() {
   } else {
     action = pol_out_->leftCols(a);
   }
-  dec_out_ = &dec_.forward(dyn_.forward(dyn_in_));
+  dyn_out_ = &dyn_.forward(dyn_in_);
+  dec_out_ = &dec_.forward(*dyn_out_);
 }
 
 template <typename T>
@@ -168,6 +169,53 @@ void PhriModel<T>::forward(const Matrix<T>& obs, const Matrix<T>& act, const Ste
   run_both(
       parallel_, [&] { forward_state_branch(obs, noise); }, [&] { forward_action_branch(); });
   forward_joint();
+}
+
+template <typename T>
+void PhriModel<T>::forward_open_loop(const Matrix<T>& act, const Matrix<T>* state) {
+  eigen_assert(act.rows() == batch_ && (state == nullptr || state->rows() == batch_));
+  const int s = shape_.state_dim;
+  noise_ = nullptr;
+  rc_in_a_ = act.template cast<float>();
+  run_both(
+      parallel_,
+      [&] {
+        const Matrix<T>& feat = feat_s_.forward_transposed(history(hs_, re_s_));
+        prior_s_out_ = &prior_s_.forward(feat);
+        auto used = pol_in_.leftCols(s);
+        if (state != nullptr) {
+          used = *state;
+        } else {
+          used = prior_s_out_->leftCols(s);
+        }
+        dyn_in_.leftCols(s) = used;
+        rc_in_s_ = used.template cast<float>();
+      },
+      [&] { forward_action_branch(); });
+  forward_joint();
+}
+
+namespace {
+
+void copy_planes(const ReservoirState& from, ReservoirState& to) {
+  to.batch = from.batch;
+  to.re = from.re;
+  to.im = from.im;
+}
+
+}  // namespace
+
+template <typename T>
+void PhriModel<T>::save_memory(ReservoirState& s, ReservoirState& a) const {
+  copy_planes(hs_, s);
+  copy_planes(ha_, a);
+}
+
+template <typename T>
+void PhriModel<T>::restore_memory(const ReservoirState& s, const ReservoirState& a) {
+  eigen_assert(s.batch == batch_ && a.batch == batch_);
+  copy_planes(s, hs_);
+  copy_planes(a, ha_);
 }
 
 // --- loss ---------------------------------------------------------------------------------

@@ -18,6 +18,7 @@
 
 #include "phri/batch.h"
 #include "phri/checkpoint.h"
+#include "phri/open_loop.h"
 #include "phri/phri_model.h"
 #include "phri/resume_state.h"
 #include "phri/td_amsgrad.h"
@@ -130,8 +131,10 @@ class TrainingJob {
   Status train_batch(int epoch, long steps_per_epoch, long& step, double& loss_sum);
   void size_buffers(Index batch);
   void draw_noise();
+  // The split's metrics, with the open-loop errors when open_loop is set; latents, when given,
+  // get μ_q along every trajectory.
   Result<SplitMetrics> evaluate(const std::vector<int>& indices,
-                                std::vector<LatentTrajectory>* latents);
+                                std::vector<LatentTrajectory>* latents, bool open_loop = true);
   Status write_checkpoint();
 
   const JobData& data_;
@@ -154,6 +157,8 @@ class TrainingJob {
 nlohmann::json TrainingJob::identity() const {
   nlohmann::json config = to_json(config_);
   config.erase("epochs");  // a job may be resumed to train for more epochs
+  // Once, at the top level, as before state_dim was a config key: states saved then still match.
+  config.erase("state_dim");
   return {{"config", config},
           {"flags", to_string(flags_)},
           {"seed", seed_},
@@ -289,11 +294,14 @@ Status TrainingJob::train_epoch(int epoch, EpochRecord& record) {
 
 // Every trajectory walked with the means (no sampling), in batches of config.batch.
 Result<SplitMetrics> TrainingJob::evaluate(const std::vector<int>& indices,
-                                           std::vector<LatentTrajectory>* latents) {
+                                           std::vector<LatentTrajectory>* latents,
+                                           bool open_loop_errors) {
   ErrorSums sums;
+  OpenLoopEvaluator open_loop(data_, OpenLoopOptions{});
   const int s_dim = config_.state_dim;
   for (const auto& [begin, end] : cut_batches(static_cast<int>(indices.size()), config_.batch)) {
     batch_.assign(data_, indices.data() + begin, end - begin);
+    if (open_loop_errors) open_loop.begin_batch(indices.data() + begin, end - begin);
     size_buffers(end - begin);
     model_.begin_batch(end - begin);
     const size_t first = latents != nullptr ? latents->size() : 0;
@@ -322,9 +330,15 @@ Result<SplitMetrics> TrainingJob::evaluate(const std::vector<int>& indices,
         if (latents != nullptr) (*latents)[first + b].states.row(t) = model_.state_mean().row(b);
       }
       model_.advance();
+      if (!open_loop_errors) continue;
+      Status s = open_loop.after_step(model_, batch_, t, obs_next_);
+      if (!s.ok()) return s;
     }
   }
-  return sums.metrics();
+  SplitMetrics metrics = sums.metrics();
+  metrics.rollout_obs_mse = open_loop.memory_mse();
+  metrics.dyn_rollout_obs_mse = open_loop.dynamics_mse();
+  return metrics;
 }
 
 Status TrainingJob::write_checkpoint() {
@@ -368,7 +382,7 @@ Result<TrainOutcome> TrainingJob::run() {
   }
   for (const std::vector<int>& rest :
        {split_indices(data_, "train"), split_indices(data_, "val"), other}) {
-    Result<SplitMetrics> done = evaluate(rest, &latents);
+    Result<SplitMetrics> done = evaluate(rest, &latents, false);
     if (!done.ok()) return done.status();
   }
   std::sort(latents.begin(), latents.end(),
@@ -424,7 +438,16 @@ Result<TrainOutcome> train(const Dataset& dataset, const TrainConfig& config, co
 }
 
 nlohmann::json to_json(const SplitMetrics& m) {
-  return {{"obs_mse", m.obs_mse}, {"action_mse", m.action_mse}, {"policy_mse", m.policy_mse}};
+  const auto curve = [](const std::vector<double>& v) {
+    nlohmann::json out = nlohmann::json::array();
+    for (double x : v) out.push_back(std::isfinite(x) ? nlohmann::json(x) : nlohmann::json());
+    return out;
+  };
+  return {{"obs_mse", m.obs_mse},
+          {"action_mse", m.action_mse},
+          {"policy_mse", m.policy_mse},
+          {"rollout_obs_mse", curve(m.rollout_obs_mse)},
+          {"dyn_rollout_obs_mse", curve(m.dyn_rollout_obs_mse)}};
 }
 
 nlohmann::json to_json(const EpochRecord& r) {
@@ -442,6 +465,17 @@ Result<SplitMetrics> split_metrics_from_json(const nlohmann::json& j) {
   m.obs_mse = json_number(j["obs_mse"]);
   m.action_mse = json_number(j["action_mse"]);
   m.policy_mse = json_number(j["policy_mse"]);
+  for (const auto& [key, out] : {std::pair{"rollout_obs_mse", &m.rollout_obs_mse},
+                                 std::pair{"dyn_rollout_obs_mse", &m.dyn_rollout_obs_mse}}) {
+    if (!j.contains(key)) continue;
+    if (!j[key].is_array()) return Status::InvalidArgument(std::string(key) + " must be an array");
+    for (const nlohmann::json& v : j[key]) {
+      if (!(v.is_number() || v.is_null())) {
+        return Status::InvalidArgument(std::string(key) + " must hold numbers");
+      }
+      out->push_back(json_number(v));
+    }
+  }
   return m;
 }
 

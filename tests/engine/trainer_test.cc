@@ -32,6 +32,8 @@ void expect_same_metrics(const SplitMetrics& a, const SplitMetrics& b) {
   EXPECT_EQ(a.obs_mse, b.obs_mse);
   EXPECT_EQ(a.action_mse, b.action_mse);
   EXPECT_EQ(a.policy_mse, b.policy_mse);
+  EXPECT_EQ(a.rollout_obs_mse, b.rollout_obs_mse);
+  EXPECT_EQ(a.dyn_rollout_obs_mse, b.dyn_rollout_obs_mse);
 }
 
 void expect_same_outcome(const TrainOutcome& a, const TrainOutcome& b) {

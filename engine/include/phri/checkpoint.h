@@ -67,4 +67,14 @@ Result<SafetensorsFile> read_safetensors(const std::string& path);
 // Metadata: format "phri-checkpoint/1" and config, the given JSON as a string.
 SafetensorsFile model_checkpoint(PhriModel<float>& model, const nlohmann::json& config);
 
+// The model a checkpoint of model_checkpoint holds, with the config it was written with: the
+// shapes, flags and seed come from the config metadata, the reservoirs are drawn again from
+// the seed (and must equal the stored ones), every FCN tensor is read from the file.
+// InvalidArgument saying what is missing or does not fit.
+struct CheckpointModel {
+  PhriModel<float> model;
+  nlohmann::json config;
+};
+Result<CheckpointModel> model_from_checkpoint(const SafetensorsFile& file);
+
 }  // namespace phri

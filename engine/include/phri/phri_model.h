@@ -89,6 +89,16 @@ class PhriModel {
   // backward() and advance() at once (independent: backward never reads reservoir states).
   void backward_and_advance();
 
+  // The network at step t without reading o_t (open-loop prediction, evaluation only): s_t is
+  // the mean of prior_s(feat_s(h^s_{t-1})) when state is null (memory-driven), else *state
+  // [B, dim s] (dynamics-driven); the rest is forward(·, act, nullptr). state_mean() is not
+  // defined after it; loss() and backward() may not follow it.
+  void forward_open_loop(const Matrix<T>& act, const Matrix<T>* state);
+  // The reservoir states h^s, h^a (what the next step reads), to set back with
+  // restore_memory(): an open-loop run branches off a trajectory and returns to it.
+  void save_memory(ReservoirState& s, ReservoirState& a) const;
+  void restore_memory(const ReservoirState& s, const ReservoirState& a);
+
   // Outputs of the last forward, [B, ·] views valid until the next forward.
   Eigen::Ref<const Matrix<T>> state_mean() const;             // μ_q
   Eigen::Ref<const Matrix<T>> state_used() const;             // s_t fed to policy and dyn
@@ -96,6 +106,7 @@ class PhriModel {
   const Matrix<T>& policy_head() const { return *pol_out_; }  // [μ_π | raw scale]
   Eigen::Ref<const Matrix<T>> action_used() const;            // ã_t or ones, what dyn received
   Eigen::Ref<const Matrix<T>> observation_pred() const;       // Student-t loc of o_{t+1}
+  const Matrix<T>& next_state() const { return *dyn_out_; }   // dyn(s_t, ã_t) [B, dim s]
 
   // Every trainable tensor, module by module in checkpoint order, with PyTorch names
   // ("feat_s.0.weight", ...). Views into this model.
@@ -147,6 +158,7 @@ class PhriModel {
   const Matrix<T>* enc_out_ = nullptr;
   const Matrix<T>* prior_a_out_ = nullptr;
   const Matrix<T>* pol_out_ = nullptr;
+  const Matrix<T>* dyn_out_ = nullptr;
   const Matrix<T>* dec_out_ = nullptr;
 
   // Loss terms per row and gradients at the heads (layouts of the heads).

@@ -26,6 +26,10 @@ struct SplitMetrics {
   double obs_mse = 0;
   double action_mse = 0;  // ã_t (π mean for +D, ones for -D) against a_t
   double policy_mse = 0;  // π mean against a_t, whatever D is
+  // Open-loop MSEs per horizon k = 1 … K (index k − 1; phri/open_loop.h): memory-driven and
+  // dynamics-driven. Empty when no trajectory of the split has a start.
+  std::vector<double> rollout_obs_mse;
+  std::vector<double> dyn_rollout_obs_mse;
 };
 
 struct EpochRecord {
@@ -81,7 +85,8 @@ Result<TrainOutcome> train(const Dataset& dataset, const TrainConfig& config, co
                            uint64_t seed, const TrainHooks& hooks);
 
 // JSON shapes of the results (metrics.json of phri train, the API's metrics): a SplitMetrics is
-// {"obs_mse", "action_mse", "policy_mse"} (NaN, for an empty split, becomes null); an epoch
+// {"obs_mse", "action_mse", "policy_mse", "rollout_obs_mse": [K], "dyn_rollout_obs_mse": [K]}
+// (NaN, for an empty split, becomes null; the rollout arrays may be absent on input); an epoch
 // {"epoch", "loss", "val": {...}, "seconds"}.
 nlohmann::json to_json(const SplitMetrics& metrics);
 nlohmann::json to_json(const EpochRecord& record);
