@@ -172,6 +172,7 @@ const std::vector<Api::Route>& Api::routes() {
       {"GET", "/api/v1/datasets/{id}/trajectories", &Api::list_trajectories},
       {"GET", "/api/v1/datasets/{id}/trajectories/{index}.csv", &Api::get_trajectory_csv},
       {"GET", "/api/v1/datasets/{id}/trajectories/{index}", &Api::get_trajectory},
+      {"GET", "/api/v1/datasets/{id}/baselines", &Api::dataset_baselines},
       {"GET", "/api/v1/sweeps", &Api::list_sweeps},
       {"POST", "/api/v1/sweeps", &Api::create_sweep},
       {"GET", "/api/v1/sweeps/{id}", &Api::get_sweep},

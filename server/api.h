@@ -99,6 +99,8 @@ class Api {
   void list_trajectories(const httplib::Request&, httplib::Response&, const Params&);
   void get_trajectory(const httplib::Request&, httplib::Response&, const Params&);
   void get_trajectory_csv(const httplib::Request&, httplib::Response&, const Params&);
+  // --- /datasets/{id}/baselines (api_baselines.cc)
+  void dataset_baselines(const httplib::Request&, httplib::Response&, const Params&);
   // --- /sweeps (api_sweeps.cc)
   void create_sweep(const httplib::Request&, httplib::Response&, const Params&);
   void list_sweeps(const httplib::Request&, httplib::Response&, const Params&);

@@ -7,6 +7,7 @@
 #include "archive_export.h"
 #include "clock.h"
 #include "file_io.h"
+#include "phri/baselines.h"
 
 namespace phri::server {
 namespace {
@@ -159,6 +160,53 @@ Result<std::string> DatasetLibrary::archive(int64_t id) {
     return s;
   }
   return path;
+}
+
+Result<nlohmann::json> DatasetLibrary::baselines(int64_t id, int state_dim) {
+  if (state_dim < 1 || state_dim > kMaxBaselineStateDim) {
+    return Status::InvalidArgument("state_dim must be an integer in [1, " +
+                                   std::to_string(kMaxBaselineStateDim) + "], got " +
+                                   std::to_string(state_dim))
+        .with_field("state_dim");
+  }
+  Result<DatasetRecord> row = store_.dataset(id);
+  if (!row.ok()) return row.status();
+  std::shared_ptr<std::mutex> size_lock;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    std::shared_ptr<std::mutex>& slot = baseline_locks_[{id, state_dim}];
+    if (!slot) slot = std::make_shared<std::mutex>();
+    size_lock = slot;
+  }
+  // The first request computes; the others for that size wait for it, then read the file.
+  std::lock_guard<std::mutex> lock(*size_lock);
+  const std::string name = "baselines-k" + std::to_string(state_dim) + ".json";
+  const std::string path = (fs::path(folder(id)) / name).string();
+  Result<std::string> kept = read_file(path);
+  if (kept.ok()) {
+    nlohmann::json parsed = nlohmann::json::parse(*kept, nullptr, false);
+    if (!parsed.is_discarded()) return parsed;  // else computed again and replaced
+  } else if (kept.status().code() != Status::Code::kNotFound) {
+    return kept.status();
+  }
+  BaselineOptions options;
+  options.state_dim = state_dim;
+  Result<Baselines> computed = compute_baselines_folder(folder(id), options);
+  if (!computed.ok()) {
+    const Status& s = computed.status();
+    return s.code() == Status::Code::kFailedPrecondition ? s : unreadable(id, s);
+  }
+  nlohmann::json out = to_json(*computed);
+  // Written under another name first: a reader never finds a half-written file.
+  const std::string partial = temp_path("dataset-" + std::to_string(id) + "-" + name);
+  Status s = make_dirs(fs::path(partial).parent_path().string());
+  if (s.ok()) s = write_file_atomic(partial, out.dump());
+  if (s.ok()) s = rename_durable(partial, path);
+  if (!s.ok()) {
+    remove_all(partial);
+    return s;
+  }
+  return out;
 }
 
 Result<std::shared_ptr<const JobData>> DatasetLibrary::load_job_data(int64_t id) {

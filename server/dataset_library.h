@@ -1,7 +1,7 @@
 // The data folder's datasets: SPEC §7 folders at <data>/datasets/<id>/, each with its row in the
 // store; for the few last used, their index (manifest and step counts, for downloads) and their
-// data staged for jobs and their folders packed for workers (datasets never change once added).
-// Thread-safe.
+// data staged for jobs and their folders packed for workers (datasets never change once added);
+// their baselines, kept in their folders. Thread-safe.
 #pragma once
 
 #include <cstdint>
@@ -51,6 +51,15 @@ class DatasetLibrary {
   // all the jobs that train on it while it is among the last used. NotFound as load.
   Result<std::shared_ptr<const JobData>> load_job_data(int64_t id);
 
+  // The dataset's baselines (phri/baselines.h, to_json's shape) with a rank-k code of
+  // state_dim (1 … kMaxBaselineStateDim): computed from its folder on the first call for that
+  // size, kept in the folder as baselines-k<state_dim>.json (written elsewhere, then renamed in
+  // whole) and read from there afterwards. Concurrent first calls for one size compute once.
+  // NotFound (field "id") for an unknown id; InvalidArgument (field "state_dim") for a size
+  // out of range; FailedPrecondition when the training split has no step to fit on.
+  Result<nlohmann::json> baselines(int64_t id, int state_dim);
+  static constexpr int kMaxBaselineStateDim = 32;
+
   // The path of the dataset's folder packed as a tar archive (archive_export.h), for workers
   // to fetch: packed on the first call into <data>/tmp and kept there while the server runs.
   // NotFound (field "id") for an unknown id; IoError when it cannot be packed.
@@ -82,6 +91,8 @@ class DatasetLibrary {
   std::mutex mu_;
   // One per dataset (under mu_): a dataset's archive is packed once, while another's may be.
   std::map<int64_t, std::shared_ptr<std::mutex>> archive_locks_;
+  // One per dataset and state_dim (under mu_): its baselines are computed once.
+  std::map<std::pair<int64_t, int>, std::shared_ptr<std::mutex>> baseline_locks_;
   uint64_t temp_counter_ = 0;
   Cache<DatasetIndex> indexes_;
   Cache<JobData> staged_;

@@ -324,6 +324,27 @@ std::map<std::string, Operation> operations() {
       200,
       "OK",
       {{"text/csv", {{"schema", string()}}}}};
+  const json mse = nullable(number());
+  const json baseline_split = object(
+      {{"obs_mse", object({{"persistence", mse}, {"linear", mse}, {"rank_k", mse}})},
+       {"action_mse", object({{"zero", mse}, {"ones", mse}, {"linear", mse}})},
+       {"open_loop_obs_mse", object({{"persistence", array_of(mse)}, {"linear", array_of(mse)}})}});
+  ops["GET /api/v1/datasets/{id}/baselines"] = {
+      "What trivial predictors score on the val and test splits, in normalized units (null: "
+      "nothing to score); computed once per state_dim",
+      json::array(
+          {id, query_param("state_dim",
+                           {{"type", "integer"}, {"minimum", 1}, {"maximum", 32}, {"default", 3}},
+                           "k of the rank-k baseline (the model's state_dim)")}),
+      nullptr,
+      200,
+      "OK",
+      json_body(object({{"state_dim", integer()},
+                        {"horizon", integer()},
+                        {"stride", integer()},
+                        {"val", baseline_split},
+                        {"test", baseline_split}})),
+      {400, 404, 409}};
   ops["GET /api/v1/sweeps"] = {
       "List sweeps", paging(), nullptr, 200, "OK", json_body(list_of("Sweep")), {400}};
   ops["GET /api/v1/sweeps"].parameters.push_back(

@@ -14,5 +14,6 @@ void register_train(CLI::App& app, int* exit_code);
 void register_bench(CLI::App& app, int* exit_code);
 void register_reservoir(CLI::App& app, int* exit_code);
 void register_worker(CLI::App& app, int* exit_code);
+void register_baselines(CLI::App& app, int* exit_code);
 
 }  // namespace phri::cli
