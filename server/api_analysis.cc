@@ -1,6 +1,9 @@
 // Analyses on demand: a sweep's table (SPEC §5), learning curves and separability, and the
 // reservoir free response (SPEC §1).
 #include <cmath>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "api.h"
 #include "http_reply.h"
@@ -40,6 +43,22 @@ json optional_number(const std::optional<double>& v) {
   return v ? number_or_null(*v) : json(nullptr);
 }
 
+// {shift, low, high}; an unbounded end (no 95% interval for so few values) is null.
+json to_json(const std::optional<ShiftEstimate>& e) {
+  if (!e) return nullptr;
+  return {{"shift", number_or_null(e->shift)},
+          {"low", number_or_null(e->low)},
+          {"high", number_or_null(e->high)}};
+}
+
+// A metric's column of the table: its summary, p and shift against the reference.
+json to_json(const MetricColumn& c) {
+  json out = to_json(c.summary);
+  out["p"] = optional_number(c.p);
+  out["hl"] = to_json(c.shift);
+  return out;
+}
+
 // Mean and sample standard deviation (n − 1) of what is there.
 json mean_std(const std::vector<double>& v) {
   const SampleSummary s = summarize(v);
@@ -57,30 +76,32 @@ void Api::sweep_table(const httplib::Request& req, httplib::Response& res, const
   std::vector<JobResult> results;
   for (const JobRecord& j : *jobs) {
     if (j.state != JobState::kSucceeded || !j.test) continue;
-    results.push_back({j.condition, static_cast<int64_t>(j.seed), j.test->action_mse,
-                       j.test->obs_mse, j.test->policy_mse});
+    results.emplace_back(j.condition, static_cast<int64_t>(j.seed), j.test->action_mse,
+                         j.test->obs_mse, j.test->policy_mse);
   }
-  const SweepTable table = build_sweep_table(results, sweep.conditions);
+  const SweepTable table =
+      build_sweep_table(results, sweep.conditions, {"action_mse", "obs_mse", "policy_mse"});
+  // The p-values of the one-step metrics also under their historical names.
+  const std::vector<std::pair<const char*, const char*>> p_names = {
+      {"p_action", "action_mse"}, {"p_obs", "obs_mse"}, {"p_policy", "policy_mse"}};
   json rows = json::array();
   for (const SweepTableRow& row : table.rows) {
-    rows.push_back({{"condition", row.condition},
-                    {"n", row.n},
-                    {"action_mse", to_json(row.action_mse)},
-                    {"obs_mse", to_json(row.obs_mse)},
-                    {"policy_mse", to_json(row.policy_mse)},
-                    {"p_action", optional_number(row.p_action)},
-                    {"p_obs", optional_number(row.p_obs)},
-                    {"p_policy", optional_number(row.p_policy)}});
+    json r = {{"condition", row.condition}, {"n", row.n}};
+    for (const std::string& metric : table.metrics) r[metric] = to_json(row.column(metric));
+    for (const auto& [name, metric] : p_names) r[name] = optional_number(row.column(metric).p);
+    rows.push_back(std::move(r));
   }
-  const auto best = [](const std::string& c) { return c.empty() ? json(nullptr) : json(c); };
+  json best = json::object();
+  for (const std::string& metric : table.metrics) {
+    const std::string& c = table.best_of(metric);
+    best[metric] = c.empty() ? json(nullptr) : json(c);
+  }
   write_json(res, 200,
              {{"sweep_id", sweep.id},
               {"reference", SweepTable::kReferenceCondition},
+              {"metrics", table.metrics},
               {"rows", rows},
-              {"best",
-               {{"action_mse", best(table.best_action_mse)},
-                {"obs_mse", best(table.best_obs_mse)},
-                {"policy_mse", best(table.best_policy_mse)}}}});
+              {"best", best}});
 }
 
 void Api::sweep_curves(const httplib::Request& req, httplib::Response& res, const Params& p) {
