@@ -65,6 +65,68 @@ json mean_std(const std::vector<double>& v) {
   return {{"mean", number_or_null(s.mean)}, {"std", number_or_null(s.std)}, {"n", s.n}};
 }
 
+// A proportion with its Wilson 95% interval: {accuracy, low, high, correct, trajectories};
+// the numbers null without trajectories.
+json trajectory_accuracy(int64_t correct, int64_t trajectories) {
+  const std::optional<Proportion> w = wilson_interval(correct, trajectories);
+  return {{"accuracy", w ? json(w->estimate) : json(nullptr)},
+          {"low", w ? json(w->low) : json(nullptr)},
+          {"high", w ? json(w->high) : json(nullptr)},
+          {"correct", correct},
+          {"trajectories", trajectories}};
+}
+
+// One job's separability: silhouette and, per factor, point and trajectory accuracy.
+json job_separability(const JobRecord& job, const LatentSeparability& s) {
+  json knn = json::object();
+  for (const auto& [factor, score] : s.knn) {
+    json f = trajectory_accuracy(score.correct, score.trajectories);
+    f["point_accuracy"] = number_or_null(score.point_accuracy);
+    knn[factor] = std::move(f);
+  }
+  return {{"job_id", job.id},
+          {"seed", job.seed},
+          {"silhouette", optional_number(s.silhouette)},
+          {"knn", knn}};
+}
+
+// One condition's separability over its scored jobs: mean ± std over jobs of the silhouette
+// and of the point and trajectory accuracies per factor; the trajectory accuracy also pooled
+// over the jobs' trajectories with its Wilson interval; and each job's own numbers.
+json separability_json(const std::string& condition, const std::vector<const JobRecord*>& jobs,
+                       const std::map<int64_t, LatentSeparability>& known) {
+  std::vector<double> silhouettes;
+  std::map<std::string, std::vector<double>> points, trajectories;
+  std::map<std::string, std::pair<int64_t, int64_t>> pooled;  // factor → (correct, total)
+  json per_job = json::array();
+  for (const JobRecord* j : jobs) {
+    const LatentSeparability& s = known.at(j->id);
+    if (s.silhouette) silhouettes.push_back(*s.silhouette);
+    for (const auto& [factor, score] : s.knn) {
+      points[factor].push_back(score.point_accuracy);
+      if (score.trajectories > 0) {
+        trajectories[factor].push_back(double(score.correct) / score.trajectories);
+        pooled[factor].first += score.correct;
+        pooled[factor].second += score.trajectories;
+      }
+    }
+    per_job.push_back(job_separability(*j, s));
+  }
+  json knn = json::object(), by_trajectory = json::object();
+  for (const auto& [factor, values] : points) knn[factor] = mean_std(values);
+  for (const auto& [factor, values] : trajectories) {
+    json f = mean_std(values);
+    f.update(trajectory_accuracy(pooled[factor].first, pooled[factor].second));
+    by_trajectory[factor] = std::move(f);
+  }
+  return {{"condition", condition},
+          {"n", static_cast<int>(jobs.size())},
+          {"silhouette", mean_std(silhouettes)},
+          {"knn_accuracy", knn},
+          {"knn_trajectory_accuracy", by_trajectory},
+          {"jobs", per_job}};
+}
+
 }  // namespace
 
 void Api::sweep_table(const httplib::Request& req, httplib::Response& res, const Params& p) {
@@ -123,9 +185,12 @@ void Api::sweep_separability(const httplib::Request& req, httplib::Response& res
   if (!jobs.ok()) return write_error(res, ApiError::from(jobs.status()));
   Result<std::map<int64_t, LatentSeparability>> known = store_.sweep_separability(sweep.id);
   if (!known.ok()) return write_error(res, ApiError::from(known.status()));
-  // Jobs that succeeded before separability was recorded get it now, once.
+  // Jobs that succeeded before separability was recorded, or whose record predates the
+  // per-trajectory vote, get it now, once.
   for (const JobRecord& j : *jobs) {
-    if (j.state != JobState::kSucceeded || known->count(j.id)) continue;
+    if (j.state != JobState::kSucceeded) continue;
+    auto it = known->find(j.id);
+    if (it != known->end() && it->second.current) continue;
     Result<std::vector<LatentTrajectory>> latents = store_.latents(j.id, std::nullopt);
     if (!latents.ok()) return write_error(res, ApiError::from(latents.status()));
     LatentSeparability s = score_latents(*latents);
@@ -134,22 +199,11 @@ void Api::sweep_separability(const httplib::Request& req, httplib::Response& res
   }
   json conditions = json::array();
   for (const std::string& condition : sweep.conditions) {
-    std::vector<double> silhouettes;
-    std::map<std::string, std::vector<double>> knn;
-    int n = 0;
+    std::vector<const JobRecord*> scored;
     for (const JobRecord& j : *jobs) {
-      auto it = known->find(j.id);
-      if (j.condition != condition || it == known->end()) continue;
-      ++n;
-      if (it->second.silhouette) silhouettes.push_back(*it->second.silhouette);
-      for (const auto& [factor, accuracy] : it->second.knn) knn[factor].push_back(accuracy);
+      if (j.condition == condition && known->count(j.id)) scored.push_back(&j);
     }
-    json knn_json = json::object();
-    for (const auto& [factor, values] : knn) knn_json[factor] = mean_std(values);
-    conditions.push_back({{"condition", condition},
-                          {"n", n},
-                          {"silhouette", mean_std(silhouettes)},
-                          {"knn_accuracy", knn_json}});
+    conditions.push_back(separability_json(condition, scored, *known));
   }
   write_json(res, 200, {{"sweep_id", sweep.id}, {"k", 5}, {"conditions", conditions}});
 }

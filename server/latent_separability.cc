@@ -6,12 +6,16 @@
 #include "phri/separability.h"
 
 namespace phri::server {
+
+using nlohmann::json;
+
 namespace {
 
 // The points of one split, one row per step, with the index of their trajectory.
 struct Points {
   MatrixD states;
   std::vector<const LatentTrajectory*> owner;  // per row
+  std::vector<int> trajectory;                 // per row, the owner's index in the dataset
 };
 
 Points gather(const std::vector<LatentTrajectory>& latents, const std::string& split) {
@@ -27,7 +31,10 @@ Points gather(const std::vector<LatentTrajectory>& latents, const std::string& s
   for (const LatentTrajectory& l : latents) {
     if (l.split != split) continue;
     p.states.middleRows(r, l.states.rows()) = l.states.cast<double>();
-    for (Index t = 0; t < l.states.rows(); ++t) p.owner.push_back(&l);
+    for (Index t = 0; t < l.states.rows(); ++t) {
+      p.owner.push_back(&l);
+      p.trajectory.push_back(l.trajectory);
+    }
     r += l.states.rows();
   }
   return p;
@@ -44,6 +51,22 @@ std::vector<int> ids(const Points& p,
     out.push_back(it->second);
   }
   return out;
+}
+
+// One key's scores from the shared neighbours: per point, and per trajectory by majority.
+std::optional<KnnScore> knn_score(const Neighbours& neighbours, const std::vector<int>& train_ids,
+                                  const std::vector<int>& test_ids, const Points& test) {
+  Result<std::vector<int>> votes = knn_vote(neighbours, train_ids);
+  if (!votes.ok()) return std::nullopt;
+  Result<GroupAccuracy> by_trajectory = majority_accuracy(*votes, test_ids, test.trajectory);
+  if (!by_trajectory.ok()) return std::nullopt;
+  size_t correct = 0;
+  for (size_t i = 0; i < votes->size(); ++i) correct += (*votes)[i] == test_ids[i];
+  KnnScore s;
+  s.point_accuracy = static_cast<double>(correct) / static_cast<double>(votes->size());
+  s.trajectories = static_cast<int>(by_trajectory->groups);
+  s.correct = static_cast<int>(by_trajectory->correct);
+  return s;
 }
 
 }  // namespace
@@ -86,13 +109,45 @@ LatentSeparability score_latents(const std::vector<LatentTrajectory>& latents) {
     if (s.ok()) out.silhouette = *s;
   }
   if (train.owner.empty()) return out;
+  // The neighbours are the same for every key; only the labels differ.
+  Result<Neighbours> neighbours = nearest_neighbours(train.states, test.states, 5);
+  if (!neighbours.ok()) return out;
   for (const std::string& k : keys) {
     std::map<std::string, int> values;
     const auto value = [&k](const LatentTrajectory& l) { return l.labels.at(k); };
     const std::vector<int> train_ids = ids(train, value, values);
     const std::vector<int> test_ids = ids(test, value, values);
-    Result<double> acc = knn_accuracy(train.states, train_ids, test.states, test_ids, 5);
-    if (acc.ok()) out.knn[k] = *acc;
+    if (std::optional<KnnScore> score = knn_score(*neighbours, train_ids, test_ids, test)) {
+      out.knn[k] = *score;
+    }
+  }
+  return out;
+}
+
+json knn_to_json(const std::map<std::string, KnnScore>& knn) {
+  json out = json::object();
+  for (const auto& [key, s] : knn) {
+    out[key] = {{"point_accuracy", s.point_accuracy},
+                {"trajectories", s.trajectories},
+                {"correct", s.correct}};
+  }
+  return out;
+}
+
+std::map<std::string, KnnScore> knn_from_json(const json& knn, bool* current) {
+  std::map<std::string, KnnScore> out;
+  if (!knn.is_object()) return out;
+  for (auto it = knn.begin(); it != knn.end(); ++it) {
+    const json& v = it.value();
+    if (v.is_number()) {
+      out[it.key()].point_accuracy = v.get<double>();
+      *current = false;
+    } else if (v.is_object() && v.value("point_accuracy", json()).is_number() &&
+               v.value("trajectories", json()).is_number_integer() &&
+               v.value("correct", json()).is_number_integer()) {
+      out[it.key()] = {v["point_accuracy"].get<double>(), v["trajectories"].get<int>(),
+                       v["correct"].get<int>()};
+    }
   }
   return out;
 }

@@ -392,8 +392,7 @@ Status delete_results(sqlite3* db, int64_t job_id) {
 
 Status insert_separability(sqlite3* db, int64_t job_id, const LatentSeparability& s) {
   Stmt st(db, "INSERT OR REPLACE INTO separability(job_id, silhouette, knn) VALUES (?, ?, ?)");
-  const json knn = s.knn;
-  return st.bind(1, job_id).bind_optional(2, s.silhouette).bind(3, knn.dump()).run();
+  return st.bind(1, job_id).bind_optional(2, s.silhouette).bind(3, knn_to_json(s.knn).dump()).run();
 }
 
 // Runs one statement on the writer and says how many rows it changed.
@@ -1286,9 +1285,7 @@ Result<std::map<int64_t, LatentSeparability>> Store::sweep_separability(int64_t 
     s.silhouette = st.opt_f64(1);
     Result<json> knn = parse_json(st.text(2));
     if (!knn.ok()) return knn.status();
-    for (auto it = knn->begin(); it != knn->end(); ++it) {
-      if (it.value().is_number()) s.knn[it.key()] = it.value().get<double>();
-    }
+    s.knn = knn_from_json(*knn, &s.current);
     out[st.i64(0)] = std::move(s);
   }
   if (rc != SQLITE_DONE) return st.error();

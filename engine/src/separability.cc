@@ -1,10 +1,13 @@
 #include "phri/separability.h"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 #include <algorithm>
 #include <cmath>
 #include <map>
 #include <numeric>
 #include <queue>
+
 #include <utility>
 
 #include "phri/rng.h"
@@ -144,6 +147,63 @@ int vote(const std::vector<Neighbour>& neighbours, const std::vector<int>& label
 
 }  // namespace
 
+namespace {
+
+// The scored points grouped by label: coordinates column by column (coords(j, d), j in label
+// order, so each label's points are one contiguous run), and the run of each label.
+struct ByLabel {
+  Eigen::ArrayXXd coords;
+  std::vector<int> label;         // per sorted point, compact id 0 … labels−1
+  std::vector<Index> begin, end;  // per label id, its run [begin, end)
+};
+
+ByLabel group_by_label(const MatrixD& points, const std::vector<int>& labels,
+                       const std::vector<Index>& rows) {
+  std::map<int, int> ids;  // label → compact id, by first appearance among the rows
+  for (Index r : rows) ids.emplace(labels[r], static_cast<int>(ids.size()));
+  std::vector<Index> sorted = rows;
+  std::stable_sort(sorted.begin(), sorted.end(),
+                   [&](Index a, Index b) { return ids[labels[a]] < ids[labels[b]]; });
+  ByLabel g;
+  const Index m = static_cast<Index>(sorted.size());
+  g.coords.resize(m, points.cols());
+  g.label.resize(m);
+  g.begin.assign(ids.size(), 0);
+  g.end.assign(ids.size(), 0);
+  for (Index j = 0; j < m; ++j) {
+    g.coords.row(j) = points.row(sorted[j]).array();
+    const int id = ids[labels[sorted[j]]];
+    g.label[j] = id;
+    if (j == 0 || g.label[j - 1] != id) g.begin[id] = j;
+    g.end[id] = j + 1;
+  }
+  return g;
+}
+
+// s(i) of sorted point i: its summed distances to each label's run, each sum in a fixed order.
+double point_silhouette(const ByLabel& g, Index i, Eigen::ArrayXd& squared) {
+  const int labels = static_cast<int>(g.begin.size()), own = g.label[i];
+  const Index own_size = g.end[own] - g.begin[own];
+  if (own_size < 2) return 0.0;  // alone in its label
+  double a = 0, b = INFINITY;
+  squared.setZero(g.coords.rows());
+  for (Index d = 0; d < g.coords.cols(); ++d)
+    squared += (g.coords.col(d) - g.coords(i, d)).square();
+  for (int l = 0; l < labels; ++l) {
+    const Index size = g.end[l] - g.begin[l];
+    const double sum = squared.segment(g.begin[l], size).sqrt().sum();
+    if (l == own) {
+      a = sum / (size - 1);
+    } else {
+      b = std::min(b, sum / size);
+    }
+  }
+  const double scale = std::max(a, b);
+  return scale > 0 ? (b - a) / scale : 0.0;
+}
+
+}  // namespace
+
 Result<double> silhouette_score(const MatrixD& points, const std::vector<int>& labels,
                                 const SilhouetteOptions& options) {
   if (points.rows() != static_cast<Index>(labels.size())) {
@@ -151,43 +211,66 @@ Result<double> silhouette_score(const MatrixD& points, const std::vector<int>& l
   }
   if (points.rows() == 0) return Status::InvalidArgument("silhouette: no points");
   if (options.max_points < 2) return Status::InvalidArgument("silhouette: max_points < 2");
-  const std::vector<Index> rows = scored_rows(points.rows(), options);
-  const Index m = static_cast<Index>(rows.size()), dim = points.cols();
-
-  // Compact label ids of the scored points.
-  std::map<int, int> ids;
-  std::vector<int> label(m);
-  for (Index i = 0; i < m; ++i) {
-    label[i] = ids.emplace(labels[rows[i]], static_cast<int>(ids.size())).first->second;
-  }
-  const int num_labels = static_cast<int>(ids.size());
-  if (num_labels < 2) return Status::InvalidArgument("silhouette: needs at least 2 labels");
-  std::vector<int> size(num_labels, 0);
-  for (int l : label) ++size[l];
-
-  // sums(i, l): total distance from point i to the points of label l; each pair once.
-  MatrixD sums = MatrixD::Zero(m, num_labels);
-  for (Index i = 0; i < m; ++i) {
-    const double* pi = points.data() + rows[i] * dim;
-    for (Index j = i + 1; j < m; ++j) {
-      const double d = std::sqrt(squared_distance(pi, points.data() + rows[j] * dim, dim));
-      sums(i, label[j]) += d;
-      sums(j, label[i]) += d;
-    }
-  }
+  const ByLabel g = group_by_label(points, labels, scored_rows(points.rows(), options));
+  if (g.begin.size() < 2) return Status::InvalidArgument("silhouette: needs at least 2 labels");
+  const Index m = g.coords.rows();
+  std::vector<double> s(m);
+  tbb::parallel_for(tbb::blocked_range<Index>(0, m, 64), [&](const tbb::blocked_range<Index>& r) {
+    Eigen::ArrayXd squared(m);
+    for (Index i = r.begin(); i < r.end(); ++i) s[i] = point_silhouette(g, i, squared);
+  });
   double total = 0;
-  for (Index i = 0; i < m; ++i) {
-    const int own = label[i];
-    if (size[own] < 2) continue;  // alone in its label: 0
-    const double a = sums(i, own) / (size[own] - 1);
-    double b = INFINITY;
-    for (int l = 0; l < num_labels; ++l) {
-      if (l != own) b = std::min(b, sums(i, l) / size[l]);
-    }
-    const double scale = std::max(a, b);
-    if (scale > 0) total += (b - a) / scale;
-  }
+  for (double v : s) total += v;
   return total / m;
+}
+
+namespace {
+
+Status check_knn_inputs(const MatrixD& train, const MatrixD& test, int k) {
+  if (train.rows() == 0 || test.rows() == 0) return Status::InvalidArgument("knn: no points");
+  if (train.cols() != test.cols()) {
+    return Status::InvalidArgument("knn: training and test points differ in dimension");
+  }
+  if (k < 1) return Status::InvalidArgument("knn: k must be at least 1");
+  return Status::Ok();
+}
+
+}  // namespace
+
+Result<Neighbours> nearest_neighbours(const MatrixD& train, const MatrixD& test, int k) {
+  if (Status s = check_knn_inputs(train, test, k); !s.ok()) return s;
+  Neighbours out;
+  out.k = static_cast<int>(std::min<Index>(k, train.rows()));
+  out.index.resize(static_cast<size_t>(test.rows()) * out.k);
+  const KdTree tree(train);
+  tbb::parallel_for(tbb::blocked_range<Index>(0, test.rows(), 256),
+                    [&](const tbb::blocked_range<Index>& r) {
+                      std::vector<Neighbour> found;
+                      for (Index i = r.begin(); i < r.end(); ++i) {
+                        tree.nearest(test.data() + i * test.cols(), out.k, found);
+                        for (int j = 0; j < out.k; ++j) out.index[i * out.k + j] = found[j].second;
+                      }
+                    });
+  return out;
+}
+
+Result<std::vector<int>> knn_vote(const Neighbours& neighbours,
+                                  const std::vector<int>& train_labels) {
+  if (neighbours.k < 1) return Status::InvalidArgument("knn: no neighbours");
+  const size_t points = neighbours.index.size() / neighbours.k;
+  std::vector<int> votes(points);
+  std::vector<Neighbour> ranked(neighbours.k);
+  for (size_t i = 0; i < points; ++i) {
+    for (int j = 0; j < neighbours.k; ++j) {
+      const Index n = neighbours.index[i * neighbours.k + j];
+      if (n < 0 || n >= static_cast<Index>(train_labels.size())) {
+        return Status::InvalidArgument("knn: a neighbour without a label");
+      }
+      ranked[j] = {0.0, n};
+    }
+    votes[i] = vote(ranked, train_labels);
+  }
+  return votes;
 }
 
 Result<double> knn_accuracy(const MatrixD& train, const std::vector<int>& train_labels,
@@ -196,19 +279,50 @@ Result<double> knn_accuracy(const MatrixD& train, const std::vector<int>& train_
       test.rows() != static_cast<Index>(test_labels.size())) {
     return Status::InvalidArgument("knn: one label per point");
   }
-  if (train.rows() == 0 || test.rows() == 0) return Status::InvalidArgument("knn: no points");
-  if (train.cols() != test.cols()) {
-    return Status::InvalidArgument("knn: training and test points differ in dimension");
-  }
-  if (k < 1) return Status::InvalidArgument("knn: k must be at least 1");
-  const KdTree tree(train);
-  std::vector<Neighbour> neighbours;
+  Result<Neighbours> neighbours = nearest_neighbours(train, test, k);
+  if (!neighbours.ok()) return neighbours.status();
+  Result<std::vector<int>> votes = knn_vote(*neighbours, train_labels);
+  if (!votes.ok()) return votes.status();
   Index correct = 0;
-  for (Index i = 0; i < test.rows(); ++i) {
-    tree.nearest(test.data() + i * test.cols(), k, neighbours);
-    correct += vote(neighbours, train_labels) == test_labels[i];
-  }
+  for (Index i = 0; i < test.rows(); ++i) correct += (*votes)[i] == test_labels[i];
   return static_cast<double>(correct) / test.rows();
+}
+
+Result<GroupAccuracy> majority_accuracy(const std::vector<int>& predicted,
+                                        const std::vector<int>& truth,
+                                        const std::vector<int>& group) {
+  if (predicted.size() != truth.size() || predicted.size() != group.size()) {
+    return Status::InvalidArgument("majority: one prediction, label and group per point");
+  }
+  struct Tally {
+    int truth = 0;
+    std::map<int, std::pair<int64_t, size_t>> votes;  // label → (count, first point)
+  };
+  std::map<int, Tally> groups;
+  for (size_t i = 0; i < predicted.size(); ++i) {
+    auto [it, added] = groups.try_emplace(group[i]);
+    Tally& t = it->second;
+    if (added) t.truth = truth[i];
+    if (t.truth != truth[i]) return Status::InvalidArgument("majority: a group with two labels");
+    auto [v, first] = t.votes.try_emplace(predicted[i], 0, i);
+    ++v->second.first;
+  }
+  GroupAccuracy out;
+  for (const auto& [id, t] : groups) {
+    int best = 0;
+    std::pair<int64_t, size_t> best_rank{-1, 0};
+    for (const auto& [label, count_first] : t.votes) {
+      // More votes first, then the earlier first prediction.
+      if (count_first.first > best_rank.first ||
+          (count_first.first == best_rank.first && count_first.second < best_rank.second)) {
+        best = label;
+        best_rank = count_first;
+      }
+    }
+    ++out.groups;
+    out.correct += best == t.truth;
+  }
+  return out;
 }
 
 }  // namespace phri

@@ -97,6 +97,57 @@ TEST(Silhouette, SubsampleIsDeterministicAndClose) {
   EXPECT_GT(*full, 0.5);  // well separated
 }
 
+// The definition, pair by pair.
+double naive_silhouette(const MatrixD& p, const std::vector<int>& labels) {
+  std::map<int, int> size;
+  for (int l : labels) ++size[l];
+  double total = 0;
+  for (Index i = 0; i < p.rows(); ++i) {
+    std::map<int, double> sum;
+    for (Index j = 0; j < p.rows(); ++j) {
+      if (j != i) sum[labels[j]] += (p.row(i) - p.row(j)).norm();
+    }
+    if (size[labels[i]] < 2) continue;
+    const double a = sum[labels[i]] / (size[labels[i]] - 1);
+    double b = INFINITY;
+    for (const auto& [l, n] : size) {
+      if (l != labels[i]) b = std::min(b, sum[l] / n);
+    }
+    if (std::max(a, b) > 0) total += (b - a) / std::max(a, b);
+  }
+  return total / p.rows();
+}
+
+TEST(Silhouette, EqualsTheDefinitionWithLabelsInAnyOrder) {
+  std::vector<int> labels;
+  MatrixD p = gaussian_blobs(300, 4, 2.0, 9, labels);
+  // Interleave the labels and add a singleton, so runs and first appearances are exercised.
+  Rng rng(2);
+  for (Index i = p.rows() - 1; i > 0; --i) {
+    const Index j = static_cast<Index>(rng.below(static_cast<uint64_t>(i + 1)));
+    p.row(i).swap(p.row(j));
+    std::swap(labels[i], labels[j]);
+  }
+  labels[17] = 99;
+  auto s = silhouette_score(p, labels);
+  ASSERT_TRUE(s.ok());
+  EXPECT_NEAR(*s, naive_silhouette(p, labels), 1e-12);
+}
+
+TEST(Silhouette, EveryPointCountsUpTo50000) {
+  // Above the former 5000 default: no subsample by default, the same as asking for all.
+  std::vector<int> labels;
+  const MatrixD p = gaussian_blobs(2000, 3, 1.5, 6, labels);
+  EXPECT_EQ(SilhouetteOptions{}.max_points, 50000);
+  SilhouetteOptions all;
+  all.max_points = static_cast<int>(p.rows());
+  all.seed = 77;  // no subsample, so the seed plays no part
+  auto by_default = silhouette_score(p, labels);
+  auto explicitly = silhouette_score(p, labels, all);
+  ASSERT_TRUE(by_default.ok() && explicitly.ok());
+  EXPECT_EQ(*by_default, *explicitly);
+}
+
 TEST(Knn, HandCase) {
   // Training points on a line: 0, 1 (label 0), 2, 10, 11, 12 (label 1).
   const MatrixD train = rows({{0}, {1}, {2}, {10}, {11}, {12}});
@@ -183,6 +234,44 @@ TEST(Knn, SeparatedBlobsAreRecognised) {
   auto acc = knn_accuracy(train, train_labels, test, test_labels);
   ASSERT_TRUE(acc.ok());
   EXPECT_GT(*acc, 0.99);
+}
+
+TEST(Knn, NeighboursNearestFirstAndVotes) {
+  const MatrixD train = rows({{0}, {1}, {2}, {10}, {11}, {12}});
+  auto n = nearest_neighbours(train, rows({{0.5}, {5}}), 3);
+  ASSERT_TRUE(n.ok()) << n.status().message();
+  EXPECT_EQ(n->k, 3);
+  // 0.5 → 0, 1 (both 0.5: index order), 2; 5 → 2, 1, then 0 and 10 at 5: index 0.
+  EXPECT_EQ(n->index, (std::vector<Index>{0, 1, 2, 2, 1, 0}));
+  auto votes = knn_vote(*n, {0, 0, 1, 1, 1, 1});
+  ASSERT_TRUE(votes.ok());
+  EXPECT_EQ(*votes, (std::vector<int>{0, 0}));
+  EXPECT_FALSE(knn_vote(*n, {0, 0}).ok());  // neighbour 2 has no label
+  // Fewer training points than k: k is lowered.
+  auto few = nearest_neighbours(rows({{0}, {5}}), rows({{1}}), 5);
+  ASSERT_TRUE(few.ok());
+  EXPECT_EQ(few->k, 2);
+  EXPECT_EQ(few->index, (std::vector<Index>{0, 1}));
+  EXPECT_FALSE(nearest_neighbours(train, MatrixD(0, 1), 3).ok());
+  EXPECT_FALSE(nearest_neighbours(train, rows({{0, 0}}), 3).ok());
+  EXPECT_FALSE(nearest_neighbours(train, train, 0).ok());
+}
+
+TEST(Majority, PerGroupVoteWithTiesToTheFirstPrediction) {
+  // Group 7 (truth 1): predictions 0, 1, 1 → 1, right. Group 3 (truth 0): 2, 0, 0, 2 → tie,
+  // 2 was predicted first → wrong. Group 5 (truth 2): 2 → right.
+  const std::vector<int> predicted{0, 2, 1, 0, 1, 0, 2, 2};
+  const std::vector<int> truth{1, 0, 1, 0, 1, 0, 0, 2};
+  const std::vector<int> group{7, 3, 7, 3, 7, 3, 3, 5};
+  auto acc = majority_accuracy(predicted, truth, group);
+  ASSERT_TRUE(acc.ok()) << acc.status().message();
+  EXPECT_EQ(acc->groups, 3);
+  EXPECT_EQ(acc->correct, 2);
+  EXPECT_FALSE(majority_accuracy({0, 1}, {0, 1}, {4, 4}).ok());  // one group, two labels
+  EXPECT_FALSE(majority_accuracy({0}, {0, 1}, {4, 4}).ok());
+  auto none = majority_accuracy({}, {}, {});
+  ASSERT_TRUE(none.ok());
+  EXPECT_EQ(none->groups, 0);
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <archive.h>
 #include <archive_entry.h>
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include <set>
 
@@ -339,6 +340,27 @@ TEST_F(ApiTest, SmokeSweepRunsToTheEndAndItsResultsDownload) {
     EXPECT_TRUE(rows[1][p].is_null()) << p;  // +D+A+C is the reference
   }
   EXPECT_TRUE(table.parsed()["best"]["obs_mse"].is_string());
+  // Every metric as a column of its own, named in order, with p and the Hodges-Lehmann shift.
+  const json metrics_in_order = table.parsed()["metrics"];
+  ASSERT_GE(metrics_in_order.size(), 3u);
+  EXPECT_EQ(metrics_in_order[0], "action_mse");
+  EXPECT_EQ(metrics_in_order[1], "obs_mse");
+  EXPECT_EQ(metrics_in_order[2], "policy_mse");
+  for (const json& metric : metrics_in_order) {
+    const json& column = rows[0][metric.get<std::string>()];
+    for (const char* stat : {"mean", "median", "std"}) EXPECT_TRUE(column[stat].is_number());
+    // 2 seeds against 2: exact, and never below 2/C(4, 2) = 1/3.
+    ASSERT_TRUE(column["p"].is_number()) << metric;
+    EXPECT_GE(column["p"].get<double>(), 1.0 / 3.0 - 1e-12) << metric;
+    EXPECT_TRUE(column["hl"]["shift"].is_number()) << metric;
+    // No 95% interval exists for 2 against 2: both ends unbounded.
+    EXPECT_TRUE(column["hl"]["low"].is_null()) << metric;
+    EXPECT_TRUE(column["hl"]["high"].is_null()) << metric;
+    EXPECT_TRUE(rows[1][metric.get<std::string>()]["p"].is_null()) << metric;
+    EXPECT_TRUE(rows[1][metric.get<std::string>()]["hl"].is_null()) << metric;
+    EXPECT_TRUE(table.parsed()["best"].contains(metric.get<std::string>()));
+  }
+  EXPECT_EQ(rows[0]["p_obs"], rows[0]["obs_mse"]["p"]);
 
   Reply jobs = server_->get("/api/v1/jobs?sweep_id=" + std::to_string(sweep["id"].get<int64_t>()) +
                             "&state=succeeded&limit=3");
@@ -414,11 +436,50 @@ TEST_F(ApiTest, SmokeSweepRunsToTheEndAndItsResultsDownload) {
     EXPECT_GE(acc, 0.0);
     EXPECT_LE(acc, 1.0);
   }
+  // Per trajectory: each of the 8 test trajectories votes by its points' majority; the two
+  // jobs' 16 votes pooled with a Wilson interval, and each job's own.
+  for (const char* factor : {"motion", "arm", "speed"}) {
+    const json t = sc[1]["knn_trajectory_accuracy"][factor];
+    EXPECT_EQ(t["trajectories"], 16) << sep.body;
+    EXPECT_EQ(t["n"], 2);
+    const double acc = t["accuracy"].get<double>();
+    EXPECT_DOUBLE_EQ(acc, t["correct"].get<double>() / 16);
+    EXPECT_LE(t["low"].get<double>(), acc);
+    EXPECT_GE(t["high"].get<double>(), acc);
+    EXPECT_TRUE(t["mean"].is_number());
+  }
+  ASSERT_EQ(sc[1]["jobs"].size(), 2u);
+  const json job_sep = sc[1]["jobs"][0];
+  EXPECT_TRUE(job_sep["job_id"].is_number_integer());
+  EXPECT_TRUE(job_sep["silhouette"].is_number());
+  EXPECT_EQ(job_sep["knn"]["motion"]["trajectories"], 8);
+  EXPECT_TRUE(job_sep["knn"]["motion"]["point_accuracy"].is_number());
+  EXPECT_LE(job_sep["knn"]["motion"]["low"].get<double>(),
+            job_sep["knn"]["motion"]["accuracy"].get<double>());
 
   // Throughput was counted.
   const std::string prom = server_->get("/metrics").body;
   EXPECT_NE(prom.find("phri_jobs{state=\"succeeded\"} 4"), std::string::npos) << prom;
   EXPECT_EQ(prom.find("phri_training_sample_steps_total 0\n"), std::string::npos);
+
+  // A record from before the per-trajectory vote (a plain accuracy per factor) is scored
+  // again on the next request, to the same numbers.
+  ASSERT_EQ(server_->terminate(), 0);
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open((dir_.path() / "data" / "phri.db").c_str(), &db), SQLITE_OK);
+    const std::string sql =
+        "UPDATE separability SET silhouette = 0.5, knn = "
+        "'{\"motion\": 0.5, \"arm\": 0.5, \"speed\": 0.5}' WHERE job_id = " +
+        std::to_string(sweep["jobs"][3].get<int64_t>());
+    EXPECT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
+    EXPECT_EQ(sqlite3_changes(db), 1);
+    sqlite3_close(db);
+  }
+  ASSERT_TRUE(server_->start()) << server_->log();
+  Reply rescored = server_->get(base + "/separability");
+  ASSERT_EQ(rescored.status, 200);
+  EXPECT_EQ(rescored.body, sep.body);
 }
 
 TEST_F(ApiTest, IdempotencyKeyReturnsTheSameDataset) {

@@ -257,12 +257,15 @@ TEST_F(StoreTest, JobLifecycleAndResults) {
   outcome.latents = {l};
   LatentSeparability sep;
   sep.silhouette = 0.25;
-  sep.knn = {{"motion", 0.75}, {"arm", 1.0}};
+  sep.knn = {{"motion", {0.75, 8, 6}}, {"arm", {1.0, 8, 8}}};
   ASSERT_TRUE(store->finish_succeeded(job, outcome, sep, "etag1", 9.0).ok());
   std::map<int64_t, LatentSeparability> seps = *store->sweep_separability(c.sweep.id);
   ASSERT_EQ(seps.size(), 1u);
   EXPECT_DOUBLE_EQ(*seps[job].silhouette, 0.25);
-  EXPECT_DOUBLE_EQ(seps[job].knn.at("arm"), 1.0);
+  EXPECT_DOUBLE_EQ(seps[job].knn.at("arm").point_accuracy, 1.0);
+  EXPECT_EQ(seps[job].knn.at("motion").trajectories, 8);
+  EXPECT_EQ(seps[job].knn.at("motion").correct, 6);
+  EXPECT_TRUE(seps[job].current);
 
   Result<JobRecord> done = store->job(job);
   ASSERT_TRUE(done.ok());
