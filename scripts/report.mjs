@@ -13,7 +13,7 @@ import { renderHtml, renderMarkdown } from './report/document.mjs';
 import { latentSvg, learningCurveSvg, reservoirSvg } from './report/figures.mjs';
 import { gitInfo, machineInfo } from './report/machine.mjs';
 import {
-  REFERENCE, conditionName, fmt, fmtSeconds, representativeJob, resultTable,
+  REFERENCE, comparisonTable, conditionName, fmt, fmtSeconds, representativeJob, resultTable,
   separabilityTable, sweepWall, timesTable,
 } from './report/sections.mjs';
 
@@ -61,6 +61,8 @@ function resultSection(data) {
     { h: 'Test MSEs (Table exp_test)' },
     { p: 'Mean / median / std over seeds of the test MSEs in normalized units (SPEC §5); the smallest mean and median per metric in bold. **action** scores what feeds the dynamics: the mean of π under +D, the ones vector under -D (so every -D row is the same). **policy** scores the mean of π against the true action whatever D is. p: two-sided Mann-Whitney U against +D+A+C, from the table route.' },
     { table: t },
+    { p: `Against ${REFERENCE}, per metric: the two-sided Mann-Whitney U p (exact over every split of the seeds, ties included, up to 10⁶ splits; so with n seeds against n no p below 2/C(2n, n)) and the Hodges–Lehmann shift, the median of all differences condition − ${REFERENCE} over pairs of seeds, with its distribution-free 95% interval (∞: too few seeds for any 95% interval).` },
+    { table: comparisonTable(data.table) },
   ];
 }
 
@@ -98,7 +100,7 @@ function latentSection(data, figures) {
     { p: `μ_q along every test trajectory, projected onto the two principal axes of each model's test states; colour: (motion, arm, speed) as in the paper's legend, R/S rotation/swinging, L/R arm, S/F slow/fast. Jobs: ${which} — per condition the seed whose test observation MSE is closest to the condition's median.` },
     { figure: { file: 'latent.svg', svg: figures['latent.svg'], caption: `Test latents of ${data.latents.map((l) => l.condition).join(' and ')}: all trajectories, rotation only, swinging only.` } },
     { h: 'Separability', level: 3 },
-    { p: 'Silhouette of the test latent points by the 8 (motion, arm, speed) labels, and k-NN accuracy per factor on test points with a k-NN fitted on training points (SPEC §5); mean ± std over seeds, best in bold.' },
+    { p: 'Silhouette of all test latent points by the 8 (motion, arm, speed) labels, and k-NN accuracy per factor on test points with a k-NN fitted on training points; mean ± std over seeds, best in bold. Per trajectory: each test trajectory takes the majority of its points\' votes; the accuracy over all seeds\' trajectories together, with its Wilson 95% interval and the trajectory count (a wide interval around 0.5 is no evidence either way).' },
     { table: separabilityTable(data.separability) },
   ];
 }

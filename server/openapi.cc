@@ -226,15 +226,35 @@ json schemas() {
                                                 {"split", string()},
                                                 {"labels", {{"type", "object"}}},
                                                 {"states", array_of(array_of(number()))}}))}});
-  s["Table"] = object({{"rows", array_of(object({{"condition", condition},
-                                                 {"n", integer()},
-                                                 {"action_mse", stat()},
-                                                 {"obs_mse", stat()},
-                                                 {"policy_mse", stat()},
-                                                 {"p_action", nullable(number())},
-                                                 {"p_obs", nullable(number())},
-                                                 {"p_policy", nullable(number())}}))},
-                       {"best", {{"type", "object"}}}});
+  json shift = nullable(
+      object({{"shift", number()}, {"low", nullable(number())}, {"high", nullable(number())}}));
+  shift["description"] =
+      "Hodges-Lehmann shift (median of the differences condition - reference) with its Moses "
+      "95% interval; an end is null when the seeds are too few for any 95% interval; null for "
+      "the reference row";
+  json column = stat();
+  column["properties"]["p"] = nullable(number());
+  column["properties"]["hl"] = shift;
+  column["description"] =
+      "one metric over seeds; p: two-sided Mann-Whitney U against the reference (exact over "
+      "all splits with ties up to 10^6 splits, else normal), null for the reference row";
+  json table_row = object({{"condition", condition},
+                           {"n", integer()},
+                           {"action_mse", column},
+                           {"obs_mse", column},
+                           {"policy_mse", column},
+                           {"p_action", nullable(number())},
+                           {"p_obs", nullable(number())},
+                           {"p_policy", nullable(number())}});
+  table_row["additionalProperties"] = column;  // every other name in "metrics"
+  s["Table"] = object({{"sweep_id", integer()},
+                       {"reference", string()},
+                       {"metrics", array_of(string())},
+                       {"rows", array_of(table_row)},
+                       {"best",
+                        {{"type", "object"},
+                         {"additionalProperties", nullable(string())},
+                         {"description", "per metric, the condition with the lowest mean"}}}});
   json series = object({{"mean", array_of(number())}, {"std", array_of(number())}});
   s["Curves"] = object({{"conditions", array_of(object({{"condition", condition},
                                                         {"epochs", array_of(integer())},
@@ -244,15 +264,40 @@ json schemas() {
                                                         {"policy_mse", series}}))}});
   json mean_std_n =
       object({{"mean", nullable(number())}, {"std", nullable(number())}, {"n", integer()}});
+  json by_trajectory = object({{"accuracy", nullable(number())},
+                               {"low", nullable(number())},
+                               {"high", nullable(number())},
+                               {"correct", integer()},
+                               {"trajectories", integer()}});
+  by_trajectory["description"] =
+      "test trajectories whose majority k-NN vote is their label, with the Wilson 95% interval";
+  json pooled = mean_std_n;
+  pooled["properties"].update(by_trajectory["properties"]);
+  pooled["description"] =
+      "mean/std/n over jobs of each job's trajectory accuracy; accuracy/low/high/correct/"
+      "trajectories: the jobs' trajectories pooled, with the Wilson 95% interval";
+  json job_factor = by_trajectory;
+  job_factor["properties"]["point_accuracy"] = number();
+  const auto per_factor = [](const json& value, const char* what) {
+    return json{{"type", "object"}, {"additionalProperties", value}, {"description", what}};
+  };
   s["Separability"] = object(
-      {{"k", integer()},
-       {"conditions", array_of(object({{"condition", condition},
-                                       {"n", integer()},
-                                       {"silhouette", mean_std_n},
-                                       {"knn_accuracy",
-                                        {{"type", "object"},
-                                         {"additionalProperties", mean_std_n},
-                                         {"description", "per label: motion, arm, speed"}}}}))}});
+      {{"sweep_id", integer()},
+       {"k", integer()},
+       {"conditions",
+        array_of(object(
+            {{"condition", condition},
+             {"n", integer()},
+             {"silhouette", mean_std_n},
+             {"knn_accuracy", per_factor(mean_std_n,
+                                         "per label (motion, arm, speed): accuracy "
+                                         "over test points, mean over jobs")},
+             {"knn_trajectory_accuracy",
+              per_factor(pooled, "per label: accuracy over test trajectories")},
+             {"jobs", array_of(object({{"job_id", integer()},
+                                       {"seed", integer()},
+                                       {"silhouette", nullable(number())},
+                                       {"knn", per_factor(job_factor, "per label")}}))}}))}});
   s["FreeResponse"] = object({{"kind", string()},
                               {"n", integer()},
                               {"neurons", array_of(integer())},
@@ -376,7 +421,8 @@ std::map<std::string, Operation> operations() {
                                            "OK",
                                            json_body(ref("Curves"))};
   ops["GET /api/v1/sweeps/{id}/separability"] = {
-      "Silhouette by condition and k-NN accuracy of motion, arm and speed",
+      "Silhouette by condition and k-NN accuracy of motion, arm and speed, per point and per "
+      "trajectory",
       json::array({id}),
       nullptr,
       200,

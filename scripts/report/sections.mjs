@@ -52,16 +52,59 @@ export function resultTable(table) {
   return { head, rows: body, data: rows };
 }
 
-// Separability (GET /sweeps/{id}/separability): silhouette by the 8 labels, k-NN accuracy per factor.
+// A signed number with three significant digits and a true minus sign.
+function signed(v, plus = false) {
+  if (!Number.isFinite(v)) return '–';
+  const a = Math.abs(v);
+  const body = a !== 0 && (a < 1e-3 || a >= 1e5) ? a.toExponential(2) : a.toPrecision(3);
+  return `${v < 0 ? '−' : plus && v > 0 ? '+' : ''}${body}`;
+}
+
+// A Hodges–Lehmann shift with its 95% interval, "+0.0120 [−0.00300, 0.0300]"; an unbounded end
+// (null: too few seeds for any 95% interval) as ∞.
+export function fmtShift(hl) {
+  if (!hl || !Number.isFinite(hl.shift)) return '–';
+  const low = Number.isFinite(hl.low) ? signed(hl.low) : '−∞';
+  const high = Number.isFinite(hl.high) ? signed(hl.high) : '+∞';
+  return `${signed(hl.shift, true)} [${low}, ${high}]`;
+}
+
+// Each condition against +D+A+C (GET /sweeps/{id}/table): per metric of the table's "metrics",
+// the Mann-Whitney p and the Hodges–Lehmann shift (condition − reference) with its 95% interval.
+export function comparisonTable(table) {
+  const metrics = table.metrics || ['action_mse', 'obs_mse', 'policy_mse'];
+  const rows = table.rows.filter((r) => r.condition !== (table.reference || REFERENCE));
+  return {
+    head: ['Condition', 'n', ...metrics.flatMap((m) => [`p ${m.replace(/_mse/, '')}`, `shift ${m.replace(/_mse/, '')} [95%]`])],
+    rows: rows.map((r) => [conditionName(r.condition), String(r.n),
+      ...metrics.flatMap((m) => [fmtP(r[m]?.p), fmtShift(r[m]?.hl)])]),
+  };
+}
+
+// "0.833 [0.700, 0.920] of 48": trajectory accuracy with its Wilson 95% interval and count.
+export function fmtWilson(t) {
+  if (!t || !Number.isFinite(t.accuracy)) return '–';
+  return `${t.accuracy.toFixed(3)} [${t.low.toFixed(3)}, ${t.high.toFixed(3)}] of ${t.trajectories}`;
+}
+
+// Separability (GET /sweeps/{id}/separability): silhouette by the 8 labels, k-NN accuracy per
+// factor over test points (mean ± std over seeds) and over test trajectories (each voting by the
+// majority of its points; all seeds' trajectories together, with the Wilson 95% interval).
 export function separabilityTable(sep) {
   const rows = sep.conditions;
+  const factors = ['motion', 'arm', 'speed'];
   const pm = (v) => (v && v.n ? `${v.mean.toFixed(3)} ± ${v.std.toFixed(3)}` : '–');
-  const keys = [(r) => r.silhouette, (r) => r.knn_accuracy.motion, (r) => r.knn_accuracy.arm, (r) => r.knn_accuracy.speed];
-  // Larger is better for all four.
+  const keys = [(r) => r.silhouette, ...factors.map((f) => (r) => r.knn_accuracy?.[f])];
+  const byTrajectory = factors.map((f) => (r) => r.knn_trajectory_accuracy?.[f]);
+  // Larger is better for all.
   const best = keys.map((k) => bestOf(rows.map((r) => -(k(r)?.mean ?? NaN))));
+  const bestTrajectory = byTrajectory.map((k) => bestOf(rows.map((r) => -(k(r)?.accuracy ?? NaN))));
   return {
-    head: ['Condition', 'n', 'silhouette (8 labels)', `k-NN motion (k=${sep.k})`, 'k-NN arm', 'k-NN speed'],
-    rows: rows.map((r, i) => [conditionName(r.condition), String(r.n), ...keys.map((k, c) => ({ text: pm(k(r)), bold: best[c][i] }))]),
+    head: ['Condition', 'n', 'silhouette (8 labels)', `k-NN motion (k=${sep.k})`, 'k-NN arm', 'k-NN speed',
+      'motion per trajectory [95%]', 'arm per trajectory [95%]', 'speed per trajectory [95%]'],
+    rows: rows.map((r, i) => [conditionName(r.condition), String(r.n),
+      ...keys.map((k, c) => ({ text: pm(k(r)), bold: best[c][i] })),
+      ...byTrajectory.map((k, c) => ({ text: fmtWilson(k(r)), bold: bestTrajectory[c][i] }))]),
   };
 }
 

@@ -1,56 +1,68 @@
-// The separability numbers of a sweep (beyond the paper): silhouette of latent points by
-// condition and k-NN accuracy of motion / arm / speed. The view reads whatever nesting the
-// server sends: one row per condition, nested objects flattened into "a.b" columns, and
-// {mean, std} pairs shown as "mean ± std".
+// The separability numbers of a sweep (beyond the paper): per condition, the silhouette of
+// latent points by condition and, per factor (motion / arm / speed), the k-NN accuracy over test
+// points (mean ± std over seeds) and over test trajectories, each voting by the majority of its
+// points: the accuracy of all the condition's trajectories with its Wilson 95% interval and
+// their count, each seed's own in the cell's title.
 import { h } from "../dom.js";
 import { byConditionOrder, conditionLabel } from "../plots.js";
 
-function isStat(v) {
-  return v && typeof v === "object" && !Array.isArray(v) && "mean" in v;
-}
+const FACTOR_ORDER = ["motion", "arm", "speed"];
 
-function flatten(obj, prefix = "", out = {}) {
-  for (const [k, v] of Object.entries(obj || {})) {
-    const key = prefix ? `${prefix}.${k}` : k;
-    if (v && typeof v === "object" && !Array.isArray(v) && !isStat(v)) flatten(v, key, out);
-    else out[key] = v;
-  }
-  return out;
-}
-
-// Integers as they are (counts), other numbers with three decimals.
+// Three decimals, or a dash.
 function fixed(v) {
-  if (!Number.isFinite(v)) return "—";
-  return Number.isInteger(v) ? String(v) : v.toFixed(3);
+  return Number.isFinite(v) ? v.toFixed(3) : "—";
 }
 
-function cell(v) {
-  if (isStat(v)) return `${fixed(v.mean)}${Number.isFinite(v.std) ? ` ± ${fixed(v.std)}` : ""}`;
-  if (typeof v === "number") return fixed(v);
-  if (Array.isArray(v)) return v.map((x) => (typeof x === "number" ? fixed(x) : String(x))).join(", ");
-  return v === null || v === undefined ? "—" : String(v);
+function meanStd(v) {
+  if (!v || !Number.isFinite(v.mean)) return "—";
+  return `${fixed(v.mean)}${Number.isFinite(v.std) ? ` ± ${fixed(v.std)}` : ""}`;
 }
 
-// Rows from {"conditions": [{condition, ...}]}, or from an object keyed by condition.
-function rowsOf(data) {
-  if (Array.isArray(data?.conditions)) return data.conditions;
-  if (Array.isArray(data?.rows)) return data.rows;
-  if (Array.isArray(data?.items)) return data.items;
-  if (data && typeof data === "object") {
-    return Object.entries(data).filter(([, v]) => v && typeof v === "object" && !Array.isArray(v))
-      .map(([condition, v]) => ({ condition, ...v }));
-  }
-  return [];
+// "0.833 [0.700, 0.920] of 48"
+export function wilsonText(t) {
+  if (!t || !Number.isFinite(t.accuracy)) return "—";
+  return `${fixed(t.accuracy)} [${fixed(t.low)}, ${fixed(t.high)}] of ${t.trajectories}`;
+}
+
+// Each job's trajectory accuracy of a factor, one line per job, for a title.
+function perJob(row, factor) {
+  return (row.jobs || []).map((j) => {
+    const t = j.knn?.[factor];
+    return t ? `job ${j.job_id} (seed ${j.seed}): ${t.correct}/${t.trajectories} [${fixed(t.low)}, ${fixed(t.high)}]` : null;
+  }).filter(Boolean).join("\n");
+}
+
+function factorsOf(rows) {
+  const found = new Set(rows.flatMap((r) => [...Object.keys(r.knn_accuracy || {}), ...Object.keys(r.knn_trajectory_accuracy || {})]));
+  const known = FACTOR_ORDER.filter((f) => found.has(f));
+  return [...known, ...[...found].filter((f) => !known.includes(f)).sort()];
 }
 
 export function separabilityView(data) {
-  const rows = rowsOf(data).map((r) => flatten(r)).filter((r) => r.condition !== undefined)
-    .sort((a, b) => byConditionOrder(a.condition, b.condition));
+  const rows = (Array.isArray(data?.conditions) ? data.conditions : [])
+    .filter((r) => r && r.condition !== undefined)
+    .slice().sort((a, b) => byConditionOrder(a.condition, b.condition));
   if (!rows.length) return h("p", { class: "muted" }, "No separability numbers yet.");
-  const columns = [...new Set(rows.flatMap((r) => Object.keys(r)))].filter((k) => k !== "condition");
+  const factors = factorsOf(rows);
+  const k = data?.k ?? 5;
+  const head1 = h("tr", {}, h("th", { scope: "col", rowspan: 2 }, "Condition"), h("th", { scope: "col", rowspan: 2 }, "n"),
+                  h("th", { scope: "col", rowspan: 2 }, "Silhouette"));
+  const head2 = h("tr");
+  for (const f of factors) {
+    head1.append(h("th", { scope: "colgroup", colspan: 2, class: "group" }, `${k}-NN ${f}`));
+    head2.append(h("th", { scope: "col" }, h("abbr", { title: "accuracy over test points, mean ± std over seeds" }, "points")),
+                 h("th", { scope: "col" }, h("abbr", { title: "accuracy over test trajectories (majority of each trajectory's point votes), all seeds' trajectories together, with the Wilson 95% interval and the trajectory count" }, "trajectories [95%]")));
+  }
+  const body = h("tbody", {}, rows.map((r) => h("tr", { dataset: { condition: r.condition } },
+    h("th", { scope: "row" }, conditionLabel(r.condition)),
+    h("td", { class: "num" }, r.n ?? "—"),
+    h("td", { class: "num", dataset: { metric: "silhouette" } }, meanStd(r.silhouette)),
+    factors.map((f) => [
+      h("td", { class: "num", dataset: { metric: `knn.${f}` } }, meanStd(r.knn_accuracy?.[f])),
+      h("td", { class: "num", dataset: { metric: `knn_trajectory.${f}` }, title: perJob(r, f) || null },
+        wilsonText(r.knn_trajectory_accuracy?.[f])),
+    ]))));
   return h("table", { class: "data", id: "separability-table" },
-    h("thead", {}, h("tr", {}, h("th", { scope: "col" }, "Condition"),
-                     columns.map((c) => h("th", { scope: "col" }, c.replace(/_/g, " "))))),
-    h("tbody", {}, rows.map((r) => h("tr", {}, h("th", { scope: "row" }, conditionLabel(r.condition)),
-                                     columns.map((c) => h("td", { class: "num" }, cell(r[c])))))));
+    h("caption", { class: "sr-only" }, "Separability of the latent points per condition"),
+    h("thead", {}, head1, head2), body);
 }

@@ -1,6 +1,7 @@
 // The SPEC §5 table (the paper's Table exp_test): per condition, mean / median / std over
 // seeds of the test action, policy and observation MSEs, the best mean and median per metric in
-// bold, and Mann-Whitney U p-values against +D+A+C.
+// bold, and against +D+A+C the Mann-Whitney U p-value and the Hodges–Lehmann shift with its 95%
+// interval.
 import { h, num, pvalue } from "../dom.js";
 import { byConditionOrder, conditionLabel, PROPOSED } from "../plots.js";
 
@@ -12,6 +13,26 @@ const METRICS = [
 const STATS = ["mean", "median", "std"];
 // The paper bolds the best mean and median (a small std is not by itself better).
 const BOLD_STATS = new Set(["mean", "median"]);
+
+const SHIFT_TITLE = `Hodges–Lehmann shift against ${PROPOSED} (median of the differences ` +
+  `condition − ${PROPOSED} over all pairs of seeds) and its 95% interval; ∞: too few seeds for ` +
+  "any 95% interval";
+
+// A number with three significant digits and a true minus sign; a plus too when `plus`.
+function signed(v, plus = false) {
+  if (!Number.isFinite(v)) return "—";
+  const a = Math.abs(v);
+  const body = a !== 0 && (a < 1e-3 || a >= 1e5) ? a.toExponential(2) : a.toPrecision(3);
+  return `${v < 0 ? "−" : plus && v > 0 ? "+" : ""}${body}`;
+}
+
+// "+0.0120 [−0.00300, 0.0300]"; an unbounded end (null) as ∞, no shift as a dash.
+export function shiftText(hl) {
+  if (!hl || !Number.isFinite(hl.shift)) return "—";
+  const low = Number.isFinite(hl.low) ? signed(hl.low) : "−∞";
+  const high = Number.isFinite(hl.high) ? signed(hl.high) : "+∞";
+  return `${signed(hl.shift, true)} [${low}, ${high}]`;
+}
 
 // The smallest finite value of rows[*][metric][stat], or null.
 function best(rows, metric, stat) {
@@ -26,9 +47,12 @@ export function sweepTable(data) {
                   h("th", { scope: "col", rowspan: 2 }, "n"));
   const head2 = h("tr");
   for (const m of METRICS) {
-    head1.append(h("th", { scope: "colgroup", colspan: m.p ? 4 : 3, class: "group" }, m.label));
+    head1.append(h("th", { scope: "colgroup", colspan: m.p ? 5 : 3, class: "group" }, m.label));
     for (const s of STATS) head2.append(h("th", { scope: "col" }, s === "std" ? "STD" : s[0].toUpperCase() + s.slice(1)));
-    if (m.p) head2.append(h("th", { scope: "col" }, h("abbr", { title: `p-value against ${PROPOSED}` }, "p")));
+    if (m.p) {
+      head2.append(h("th", { scope: "col" }, h("abbr", { title: `two-sided Mann-Whitney U p-value against ${PROPOSED}` }, "p")),
+                   h("th", { scope: "col" }, h("abbr", { title: SHIFT_TITLE }, "Shift [95%]")));
+    }
   }
   const bests = {};
   for (const m of METRICS) for (const s of STATS) bests[`${m.key}.${s}`] = best(rows, m.key, s);
@@ -44,8 +68,11 @@ export function sweepTable(data) {
                     isBest ? h("strong", { title: "best" }, num(v)) : num(v)));
       }
       if (m.p) {
+        const reference = row.condition === PROPOSED;
         tr.append(h("td", { class: "num p", dataset: { metric: m.p } },
-                    row.condition === PROPOSED ? "—" : pvalue(row[m.p])));
+                    reference ? "—" : pvalue(row[m.key]?.p ?? row[m.p])),
+                  h("td", { class: "num hl", dataset: { shift: m.key }, title: reference ? null : SHIFT_TITLE },
+                    reference ? "—" : shiftText(row[m.key]?.hl)));
       }
     }
     body.append(tr);
