@@ -347,18 +347,27 @@ TEST_F(ApiTest, SmokeSweepRunsToTheEndAndItsResultsDownload) {
   EXPECT_EQ(metrics_in_order[1], "obs_mse");
   EXPECT_EQ(metrics_in_order[2], "policy_mse");
   for (const json& metric : metrics_in_order) {
-    const json& column = rows[0][metric.get<std::string>()];
+    const std::string name = metric.get<std::string>();
+    const json& column = rows[0][name];
+    for (const char* key : {"mean", "median", "std", "p", "hl"}) {
+      EXPECT_TRUE(column.contains(key)) << name << " " << key;
+    }
+    EXPECT_TRUE(rows[1][name]["p"].is_null()) << name;  // the reference row
+    EXPECT_TRUE(rows[1][name]["hl"].is_null()) << name;
+    EXPECT_TRUE(table.parsed()["best"].contains(name));
+  }
+  // The one-step metrics have values on this dataset (the open-loop ones need longer
+  // trajectories).
+  for (const char* name : {"action_mse", "obs_mse", "policy_mse"}) {
+    const json& column = rows[0][name];
     for (const char* stat : {"mean", "median", "std"}) EXPECT_TRUE(column[stat].is_number());
     // 2 seeds against 2: exact, and never below 2/C(4, 2) = 1/3.
-    ASSERT_TRUE(column["p"].is_number()) << metric;
-    EXPECT_GE(column["p"].get<double>(), 1.0 / 3.0 - 1e-12) << metric;
-    EXPECT_TRUE(column["hl"]["shift"].is_number()) << metric;
+    ASSERT_TRUE(column["p"].is_number()) << name;
+    EXPECT_GE(column["p"].get<double>(), 1.0 / 3.0 - 1e-12) << name;
+    EXPECT_TRUE(column["hl"]["shift"].is_number()) << name;
     // No 95% interval exists for 2 against 2: both ends unbounded.
-    EXPECT_TRUE(column["hl"]["low"].is_null()) << metric;
-    EXPECT_TRUE(column["hl"]["high"].is_null()) << metric;
-    EXPECT_TRUE(rows[1][metric.get<std::string>()]["p"].is_null()) << metric;
-    EXPECT_TRUE(rows[1][metric.get<std::string>()]["hl"].is_null()) << metric;
-    EXPECT_TRUE(table.parsed()["best"].contains(metric.get<std::string>()));
+    EXPECT_TRUE(column["hl"]["low"].is_null()) << name;
+    EXPECT_TRUE(column["hl"]["high"].is_null()) << name;
   }
   EXPECT_EQ(rows[0]["p_obs"], rows[0]["obs_mse"]["p"]);
 
