@@ -98,6 +98,7 @@ json schemas() {
                         {"n_rc", integer()},
                         {"hidden", integer()},
                         {"history_dim", integer()},
+                        {"state_dim", {{"type", "integer"}, {"minimum", 1}, {"maximum", 32}}},
                         {"beta1", number()},
                         {"beta2", number()},
                         {"beta3", number()},

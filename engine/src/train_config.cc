@@ -63,6 +63,7 @@ const std::vector<KeySpec>& key_specs() {
       {"hidden", true, int_key(&C::hidden, "hidden", 1, 4096), getter(&C::hidden)},
       {"history_dim", true, int_key(&C::history_dim, "history_dim", 1, 4096),
        getter(&C::history_dim)},
+      {"state_dim", true, int_key(&C::state_dim, "state_dim", 1, 32), getter(&C::state_dim)},
       {"beta1", false,
        real_key(&C::beta1, "beta1", Bound::kClosed, 0, Bound::kNone, 0, "a finite number >= 0"),
        getter(&C::beta1)},
@@ -230,10 +231,6 @@ Status validate_config(const TrainConfig& config) {
     Status s = spec.set_number == nullptr ? set_optimizer(scratch, value.get<std::string>())
                                           : spec.set_number(scratch, value.get<double>());
     if (!s.ok()) return s.with_field(spec.name);
-  }
-  if (config.state_dim < 1 || config.state_dim > 4096) {
-    return Status::InvalidArgument("state_dim must be an integer in [1, 4096]")
-        .with_field("state_dim");
   }
   return Status::Ok();
 }

@@ -18,6 +18,7 @@ TEST(TrainConfig, PresetsFollowSpec) {
   EXPECT_DOUBLE_EQ(paper->beta2, 0.1);
   EXPECT_DOUBLE_EQ(paper->beta3, 1.0);
   EXPECT_EQ(paper->optimizer, "td-amsgrad");
+  EXPECT_EQ(paper->state_dim, 3);
 
   Result<TrainConfig> quick = preset_config("quick");
   ASSERT_TRUE(quick.ok());
@@ -43,9 +44,10 @@ TEST(TrainConfig, PresetsFollowSpec) {
 
 TEST(TrainConfig, OverridesSetEveryKey) {
   TrainConfig c;
-  for (const char* a : {"epochs=3", "batch=7", "lr=0.002", "n_rc=30", "hidden=12", "history_dim=5",
-                        "beta1=0.5", "beta2=0", "beta3=2.5", "optimizer=adam", "opt_beta1=0.5",
-                        "opt_beta2=0.9", "opt_eps=1e-6", "opt_k_dof=2", "opt_decay=1"}) {
+  for (const char* a :
+       {"epochs=3", "batch=7", "lr=0.002", "n_rc=30", "hidden=12", "history_dim=5", "state_dim=6",
+        "beta1=0.5", "beta2=0", "beta3=2.5", "optimizer=adam", "opt_beta1=0.5", "opt_beta2=0.9",
+        "opt_eps=1e-6", "opt_k_dof=2", "opt_decay=1"}) {
     Status s = apply_override(c, a);
     EXPECT_TRUE(s.ok()) << a << ": " << s.message();
   }
@@ -55,6 +57,7 @@ TEST(TrainConfig, OverridesSetEveryKey) {
   EXPECT_EQ(c.n_rc, 30);
   EXPECT_EQ(c.hidden, 12);
   EXPECT_EQ(c.history_dim, 5);
+  EXPECT_EQ(c.state_dim, 6);
   EXPECT_DOUBLE_EQ(c.beta1, 0.5);
   EXPECT_DOUBLE_EQ(c.beta2, 0.0);
   EXPECT_DOUBLE_EQ(c.beta3, 2.5);
@@ -66,8 +69,9 @@ TEST(TrainConfig, OverridesSetEveryKey) {
   EXPECT_DOUBLE_EQ(c.opt_decay, 1.0);
 
   nlohmann::json j = to_json(c);
-  EXPECT_EQ(j.size(), 15u);
+  EXPECT_EQ(j.size(), 16u);
   EXPECT_EQ(j["batch"], 7);
+  EXPECT_EQ(j["state_dim"], 6);
   EXPECT_EQ(j["optimizer"], "adam");
   TrainConfig round;
   ASSERT_TRUE(apply_json(round, j).ok());
@@ -87,6 +91,10 @@ TEST(TrainConfig, BadOverridesNameTheKey) {
       {"n_rc=0", "n_rc"},
       {"hidden=0", "hidden"},
       {"history_dim=0", "history_dim"},
+      {"state_dim=0", "state_dim"},
+      {"state_dim=33", "state_dim"},
+      {"state_dim=2.5", "state_dim"},
+      {"state_dim=-3", "state_dim"},
       {"beta1=-0.1", "beta1"},
       {"beta3=", "beta3"},
       {"optimizer=sgd", "optimizer"},
@@ -122,6 +130,12 @@ TEST(TrainConfig, ValidateChecksConfigsBuiltInCode) {
   c = TrainConfig();
   c.state_dim = 0;
   EXPECT_EQ(validate_config(c).field(), "state_dim");
+  c.state_dim = 33;
+  EXPECT_EQ(validate_config(c).field(), "state_dim");
+  for (int dim : {1, 32}) {
+    c.state_dim = dim;
+    EXPECT_TRUE(validate_config(c).ok()) << dim;
+  }
 }
 
 TEST(TrainConfig, JsonOverridesAreAllOrNothing) {
@@ -142,6 +156,27 @@ TEST(TrainConfig, JsonOverridesAreAllOrNothing) {
   EXPECT_EQ(apply_json(c, {{"optimizer", 3}}).field(), "config.optimizer");
   EXPECT_EQ(apply_json(c, {{"optimizer", "sgd"}}).field(), "config.optimizer");
   EXPECT_EQ(apply_json(c, nlohmann::json::array()).field(), "config");
+}
+
+TEST(TrainConfig, StateDimIsAKeyFromOneTo32) {
+  TrainConfig c;
+  ASSERT_TRUE(apply_json(c, {{"state_dim", 6}}).ok());
+  EXPECT_EQ(c.state_dim, 6);
+  for (const nlohmann::json& bad : {nlohmann::json(0), nlohmann::json(33), nlohmann::json(1.5),
+                                    nlohmann::json("6"), nlohmann::json(nullptr)}) {
+    Status s = apply_json(c, {{"state_dim", bad}});
+    EXPECT_EQ(s.code(), Status::Code::kInvalidArgument) << bad;
+    EXPECT_EQ(s.field(), "config.state_dim") << bad;
+    EXPECT_EQ(c.state_dim, 6) << bad;
+  }
+  Status s = apply_override(c, "state_dim=64");
+  EXPECT_NE(s.message().find("[1, 32]"), std::string::npos) << s.message();
+  // A config stored before state_dim was a key (no such member) keeps the default.
+  TrainConfig old;
+  nlohmann::json stored = to_json(old);
+  stored.erase("state_dim");
+  ASSERT_TRUE(apply_json(old, stored).ok());
+  EXPECT_EQ(old.state_dim, 3);
 }
 
 TEST(Flags, ParseAndPrint) {

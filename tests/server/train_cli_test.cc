@@ -145,6 +145,31 @@ TEST(TrainCli, WritesMetricsLatentsAndCheckpoint) {
   EXPECT_NE(ckpt->find("rc_a.gamma.imag"), nullptr);
 }
 
+TEST(TrainCli, SetsTheStateDimension) {
+  const testing::ScratchDir scratch("train-cli-state-dim");
+  const std::string data = write_small_dataset(scratch.folder("data"), 20);
+  const std::string out = scratch.folder("out");
+  RunResult r =
+      run_phri(with({"train", "--data", data, "--set", "state_dim=6", "--out", out}, kSmall));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const nlohmann::json m = nlohmann::json::parse(read_text(out + "/metrics.json"));
+  EXPECT_EQ(m["config"]["state_dim"], 6);
+  EXPECT_TRUE(m["test"]["obs_mse"].is_number());
+  const std::string csv = read_text(out + "/latent.csv");
+  EXPECT_EQ(csv.substr(0, csv.find('\n')),
+            "trajectory,split,arm,motion,speed,step,s0,s1,s2,s3,s4,s5");
+  Result<SafetensorsFile> ckpt = read_safetensors(out + "/checkpoint.safetensors");
+  ASSERT_TRUE(ckpt.ok()) << ckpt.status().message();
+  const SafeTensor* enc = ckpt->find("enc_s.6.weight");
+  ASSERT_NE(enc, nullptr);
+  EXPECT_EQ(enc->shape, (std::vector<int64_t>{12, 8}));  // μ and σ of the 6-D state; hidden 8
+
+  RunResult wide =
+      run_phri(with({"train", "--data", data, "--set", "state_dim=33", "--out", out}, kSmall));
+  EXPECT_EQ(wide.exit_code, 2) << wide.output;
+  EXPECT_NE(wide.output.find("state_dim"), std::string::npos) << wide.output;
+}
+
 TEST(TrainCli, BadInputExitsWithCodeTwo) {
   const testing::ScratchDir scratch("train-cli-bad");
   const std::string data = write_small_dataset(scratch.folder("data"), 10);

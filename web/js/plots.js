@@ -115,6 +115,7 @@ function groupKey(labels, by) {
 }
 
 // One scatter3d line per trajectory, coloured by its group; the legend shows each group once.
+// The first three state dimensions are drawn (a missing one as 0, for state_dim 1 or 2).
 export function latentTraces(trajectories, by) {
   const keys = [...new Set(trajectories.map((t) => groupKey(t.labels, by)))].sort();
   const traces = [];
@@ -126,7 +127,7 @@ export function latentTraces(trajectories, by) {
     traces.push({
       type: "scatter3d", mode: "lines", name: key, legendgroup: key,
       showlegend: !shown.has(key),
-      x: states.map((s) => s[0]), y: states.map((s) => s[1]), z: states.map((s) => s[2] ?? 0),
+      x: states.map((s) => s[0]), y: states.map((s) => s[1] ?? 0), z: states.map((s) => s[2] ?? 0),
       line: { color, width: 3 },
       hovertemplate: `trajectory ${t.trajectory ?? "?"}<br>${key}<extra></extra>`,
     });

@@ -26,7 +26,7 @@ struct TrainConfig {
   double opt_eps = 1e-8;
   double opt_k_dof = 1.0;
   double opt_decay = 0.999;  // λ of the decaying AmsGrad maximum
-  int state_dim = 3;         // dim s; fixed by the task, not a config key
+  int state_dim = 3;         // dim s, the paper's 3; 1..32
 };
 
 // "paper", "quick" or "smoke"; any other name is an InvalidArgument naming the field "preset".
@@ -39,8 +39,8 @@ int preset_num_seeds(const std::string& name);
 Status apply_override(TrainConfig& config, const std::string& assignment);
 // Applies a JSON object of config keys (the API's "config"); fields are named "config.<key>".
 Status apply_json(TrainConfig& config, const nlohmann::json& overrides);
-// Checks every key's range as apply_override does, and state_dim >= 1 (for configs built in
-// code). InvalidArgument naming the first bad key.
+// Checks every key's range as apply_override does (for configs built in code).
+// InvalidArgument naming the first bad key.
 Status validate_config(const TrainConfig& config);
 // All config keys of SPEC §4 with their values.
 nlohmann::json to_json(const TrainConfig& config);

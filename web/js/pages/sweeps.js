@@ -167,7 +167,7 @@ function sweepForm(scope) {
             hint: "used when Seeds is empty; empty = the preset's default (paper 20, quick 2, smoke 1)",
             input: h("input", { name: "num_seeds", type: "number", step: "1" }) }),
     field({ label: "Config overrides", field: "config",
-            hint: "one key=value a line (epochs, batch, lr, n_rc, hidden, history_dim, beta1..3, optimizer, …)",
+            hint: "one key=value a line (epochs, batch, lr, n_rc, hidden, history_dim, state_dim 1–32, beta1..3, optimizer, …)",
             input: h("textarea", { name: "config", rows: 3, spellcheck: "false", placeholder: "epochs=10" }) }),
     submitRow("Submit sweep"),
   );
