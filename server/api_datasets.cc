@@ -21,8 +21,23 @@ using nlohmann::json;
 constexpr int64_t kMaxSimulatedRows = 400000;
 constexpr size_t kMaxName = 100;
 
+// simulator.stance: random | arm | centered; the default when absent.
+Refusal read_stance(JsonFields& fields, RopeStance* stance) {
+  const json* value = fields.take("stance");
+  if (value == nullptr) return std::nullopt;
+  std::string name;
+  if (Refusal r = json_string(*value, fields.path("stance"), 0, 100, &name)) return r;
+  Result<RopeStance> parsed = parse_stance(name);
+  if (!parsed.ok()) {
+    return ApiError::bad_request("invalid_argument", "simulator." + parsed.status().message(),
+                                 fields.path("stance"));
+  }
+  *stance = *parsed;
+  return std::nullopt;
+}
+
 // POST /datasets body: {"name", "simulator": {"seed", "per_condition": [train, val, test],
-// "steps"}}.
+// "steps", "stance"}}.
 Refusal read_simulation(const json& body, SimulationOptions* options) {
   JsonFields fields(body);
   std::string name;
@@ -61,6 +76,7 @@ Refusal read_simulation(const json& body, SimulationOptions* options) {
     options->val = static_cast<int>(counts[1]);
     options->test = static_cast<int>(counts[2]);
   }
+  if (Refusal r = read_stance(s, &options->stance)) return r;
   if (Refusal r = s.finish()) return r;
   const int64_t rows =
       int64_t{8} * (options->train + options->val + options->test) * options->steps;
@@ -72,10 +88,6 @@ Refusal read_simulation(const json& body, SimulationOptions* options) {
                                  "simulator.per_condition");
   }
   return std::nullopt;
-}
-
-json simulation_params(const SimulationOptions& o) {
-  return {{"seed", o.seed}, {"per_condition", {o.train, o.val, o.test}}, {"steps", o.steps}};
 }
 
 bool is_archive_type(const std::string& content_type) {
@@ -157,8 +169,7 @@ void Api::create_dataset(const httplib::Request& req, httplib::Response& res, co
     return write_error(res, ApiError::from(s));
   }
   dataset->name = options.name;
-  Result<DatasetRecord> record =
-      datasets_.add(*dataset, "simulator", simulation_params(options), key);
+  Result<DatasetRecord> record = datasets_.add(*dataset, "simulator", to_json(options), key);
   if (!record.ok()) return write_error(res, ApiError::from(record.status()));
   res.set_header("Location", "/api/v1/datasets/" + std::to_string(record->id));
   write_json(res, 201, to_json(*record));

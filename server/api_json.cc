@@ -22,9 +22,29 @@ json iso_time(const std::optional<double>& unix_seconds) {
   return std::string(buf);
 }
 
+namespace {
+
+// What made a simulated dataset; one simulated before the stance was a parameter stood off to
+// the side of its active hand, the `arm` stance.
+json simulator_of(const DatasetRecord& d) {
+  if (d.source != "simulator") return nullptr;
+  json params = d.params;
+  if (params.is_object() && !params.contains("stance")) params["stance"] = "arm";
+  return params;
+}
+
+}  // namespace
+
+json to_json(const SimulationOptions& o) {
+  return {{"seed", o.seed},
+          {"per_condition", {o.train, o.val, o.test}},
+          {"steps", o.steps},
+          {"stance", stance_name(o.stance)}};
+}
+
 json to_json(const DatasetRecord& d) {
   return {{"id", d.id},           {"name", d.name},
-          {"source", d.source},   {"simulator", d.source == "simulator" ? d.params : json(nullptr)},
+          {"source", d.source},   {"simulator", simulator_of(d)},
           {"dt", d.dt},           {"obs_dim", d.obs_dim},
           {"act_dim", d.act_dim}, {"trajectories", d.trajectories},
           {"splits", d.splits},   {"created_at", iso_time(d.created_at)}};

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "phri/rope_simulator.h"
 #include "phri/trainer.h"
 #include "store.h"
 
@@ -16,6 +17,9 @@ namespace phri::server {
 nlohmann::json iso_time(const std::optional<double>& unix_seconds);
 
 nlohmann::json to_json(const DatasetRecord& dataset);
+// A simulated dataset's record of what made it: {"seed", "per_condition": [train, val, test],
+// "steps", "stance"}.
+nlohmann::json to_json(const SimulationOptions& options);
 // now: for the ETA. jobs: the job ids, included when given.
 nlohmann::json to_json(const SweepRecord& sweep, double now,
                        const std::vector<int64_t>* jobs = nullptr);

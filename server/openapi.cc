@@ -131,7 +131,15 @@ json schemas() {
                   {"default", {11, 3, 3}},
                   {"description", "trajectories per condition: [train, val, test]"}}},
                 {"steps",
-                 {{"type", "integer"}, {"minimum", 2}, {"maximum", 100000}, {"default", 900}}}})}},
+                 {{"type", "integer"}, {"minimum", 2}, {"maximum", 100000}, {"default", 900}}},
+                {"stance",
+                 {{"type", "string"},
+                  {"enum", {"random", "arm", "centered"}},
+                  {"default", "random"},
+                  {"description",
+                   "where the human stands across the robot's plane: uniform in ±0.2 m "
+                   "whatever the arm (random), off to the side of the active hand (arm), or "
+                   "at 0 (centered)"}}}})}},
       {"simulator"});
   s["DatasetCreate"]["additionalProperties"] = false;
   s["Dataset"] =

@@ -12,6 +12,7 @@
 #include <sstream>
 #include <thread>
 
+#include "api_json.h"
 #include "clock.h"
 #include "file_io.h"
 #include "phri/rope_simulator.h"
@@ -179,9 +180,7 @@ Status Service::seed_demo() {
   SimulationOptions sim;
   Result<Dataset> dataset = simulate_rope_dataset(sim);
   if (!dataset.ok()) return dataset.status();
-  const nlohmann::json params = {
-      {"seed", sim.seed}, {"per_condition", {sim.train, sim.val, sim.test}}, {"steps", sim.steps}};
-  Result<DatasetRecord> record = datasets_->add(*dataset, "simulator", params);
+  Result<DatasetRecord> record = datasets_->add(*dataset, "simulator", to_json(sim));
   if (!record.ok()) return record.status();
   Result<TrainConfig> config = preset_config("quick");
   if (!config.ok()) return config.status();

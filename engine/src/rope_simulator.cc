@@ -53,6 +53,23 @@ class BodyResponse {
   Eigen::Vector3d lean_ = Eigen::Vector3d::Zero();
 };
 
+// The pelvis's lateral position (m). Two draws from rng whatever the stance, so that the
+// trial's later draws do not depend on it; a random stance draws from its own stream.
+double lateral_stance(RopeStance stance, double side, double height, Rng& rng) {
+  // `arm`: the active hand roughly in line with the robot's axis.
+  const double reach = rng.uniform(0.4, 0.9);
+  const double jitter = rng.uniform(-0.05, 0.05);
+  switch (stance) {
+    case RopeStance::kArm:
+      return -side * 0.129 * height * reach + jitter;
+    case RopeStance::kCentered:
+      return 0.0;
+    case RopeStance::kRandom:
+      break;
+  }
+  return rng.split(kStanceStream).uniform(-0.2, 0.2);
+}
+
 bool runaway(const Eigen::Vector3d& p) {
   return !p.allFinite() || p.cwiseAbs().maxCoeff() > 20.0;
 }
@@ -116,18 +133,38 @@ VelocityProfile RopeCondition::profile() const {
   return VelocityProfile::Cosine(fast ? 1.0 : 0.5);
 }
 
+// --- stance -------------------------------------------------------------------------------
+
+const char* stance_name(RopeStance stance) {
+  switch (stance) {
+    case RopeStance::kArm:
+      return "arm";
+    case RopeStance::kCentered:
+      return "centered";
+    case RopeStance::kRandom:
+      break;
+  }
+  return "random";
+}
+
+Result<RopeStance> parse_stance(const std::string& name) {
+  for (RopeStance s : {RopeStance::kRandom, RopeStance::kArm, RopeStance::kCentered}) {
+    if (name == stance_name(s)) return s;
+  }
+  return Status::InvalidArgument("stance must be random, arm or centered, not \"" + name + "\"")
+      .with_field("stance");
+}
+
 // --- one trial ----------------------------------------------------------------------------
 
-RopeTrial sample_rope_trial(const RopeCondition& condition, Rng& rng) {
+RopeTrial sample_rope_trial(const RopeCondition& condition, Rng& rng, RopeStance stance) {
   RopeTrial t;
   t.condition = condition;
   const double side = side_of(condition.arm);
   BodyShape& b = t.body;
   b.height = rng.uniform(1.60, 1.90);
   b.heading = rng.uniform(-0.14, 0.14);
-  // The human stands so that the active hand is roughly in line with the robot's axis.
-  const double stance_y =
-      -side * 0.129 * b.height * rng.uniform(0.4, 0.9) + rng.uniform(-0.05, 0.05);
+  const double stance_y = lateral_stance(stance, side, b.height, rng);
   b.stance = Eigen::Vector2d(rng.uniform(-0.12, 0.12), stance_y);
   const Eigen::Vector3d f(std::cos(b.heading), std::sin(b.heading), 0.0);
   const Eigen::Vector3d l(-std::sin(b.heading), std::cos(b.heading), 0.0);
@@ -317,7 +354,7 @@ Result<RopeSimulation> simulate_rope(const SimulationOptions& options,
         j - (split == 0 ? 0 : (split == 1 ? options.train : options.train + options.val));
     Rng rng = root.split((uint64_t(c) << 32) | (uint64_t(split) << 24) | uint64_t(within));
     const RopeCondition cond = RopeCondition::from_index(c);
-    const RopeTrial trial = sample_rope_trial(cond, rng);
+    const RopeTrial trial = sample_rope_trial(cond, rng, options.stance);
     auto rec = simulate_rope_trial(trial, options.steps, rng);
     if (!rec.ok()) {
       errors[i] = rec.status();

@@ -22,6 +22,7 @@ struct SimulateArgs {
   uint64_t seed = 1;
   std::vector<int> per_condition{11, 3, 3};
   int steps = 900;
+  std::string stance = "random";
   std::string name = "rope";
   bool force = false;
   bool quiet = false;
@@ -66,13 +67,15 @@ class Progress {
   Clock::time_point start_ = Clock::now();
 };
 
-void print_summary(const RopeSimulation& sim, const std::string& out, double seconds) {
+void print_summary(const RopeSimulation& sim, RopeStance stance, const std::string& out,
+                   double seconds) {
   const Dataset& d = sim.dataset;
   const auto rows = d.trajectories.empty() ? 0 : d.trajectories[0].obs.rows();
   std::printf(
-      "wrote %s: %zu trajectories × %ld steps (dt %.4f s, obs_dim %d, act_dim %d) in %.1f s\n\n",
+      "wrote %s: %zu trajectories × %ld steps (dt %.4f s, obs_dim %d, act_dim %d, stance %s) in "
+      "%.1f s\n\n",
       out.c_str(), d.trajectories.size(), static_cast<long>(rows), d.dt, d.obs_dim, d.act_dim,
-      seconds);
+      stance_name(stance), seconds);
   std::printf("%-22s %5s %14s %11s %13s %16s\n", "condition", "trajs", "speed(turns/s)",
               "tension(N)", "wrist amp(m)", "wrist period(s)");
   for (const ConditionSummary& c : summarize_conditions(sim)) {
@@ -89,6 +92,10 @@ int run_simulate(const SimulateArgs& a) {
     return exit_code_for(
         Status::InvalidArgument("--per-condition takes three counts TRAIN,VAL,TEST, e.g. 11,3,3"));
   }
+  Result<RopeStance> stance = parse_stance(a.stance);
+  if (!stance.ok()) {
+    return exit_code_for(Status::InvalidArgument("--" + stance.status().message()));
+  }
   if (Status s = check_output_dir(a.out, a.force); !s.ok()) return exit_code_for(s);
   SimulationOptions o;
   o.seed = a.seed;
@@ -96,12 +103,13 @@ int run_simulate(const SimulateArgs& a) {
   o.val = a.per_condition[1];
   o.test = a.per_condition[2];
   o.steps = a.steps;
+  o.stance = *stance;
   o.name = a.name;
   Progress progress(a.quiet);
   auto sim = simulate_rope(o, [&](int done, int total) { progress(done, total); });
   if (!sim.ok()) return exit_code_for(sim.status());
   if (Status s = write_dataset(sim->dataset, a.out); !s.ok()) return exit_code_for(s);
-  print_summary(*sim, a.out, progress.seconds());
+  print_summary(*sim, o.stance, a.out, progress.seconds());
   return 0;
 }
 
@@ -122,6 +130,12 @@ void register_simulate(CLI::App& app, int* exit_code) {
       ->delimiter(',')
       ->capture_default_str();
   cmd->add_option("--steps", args->steps, "Control steps (30 Hz) per trajectory, 2..100000")
+      ->capture_default_str();
+  cmd->add_option("--stance", args->stance,
+                  "Where the human stands across the robot's plane: random (uniform in "
+                  "±0.2 m, whatever the arm), arm (off to the side of the active hand) or "
+                  "centered")
+      ->check(CLI::IsMember({"random", "arm", "centered"}))
       ->capture_default_str();
   cmd->add_option("--name", args->name, "Dataset name in the manifest")->capture_default_str();
   cmd->add_flag("--force", args->force, "Write into a non-empty output folder");

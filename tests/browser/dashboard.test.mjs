@@ -114,6 +114,7 @@ describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
     await form.getByLabel("val", { exact: true }).fill("1");
     await form.getByLabel("test", { exact: true }).fill("1");
     await form.getByLabel("Steps per trajectory", { exact: true }).fill("60");
+    await form.getByLabel("Stance", { exact: true }).selectOption("arm");
     // The POST carries an Idempotency-Key, so that sending it again after a lost answer makes
     // no second dataset.
     const posted = page.waitForRequest((r) => r.method() === "POST" && r.url().endsWith("/api/v1/datasets"));
@@ -122,6 +123,8 @@ describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
     assert.ok(key && key.length >= 8, `an Idempotency-Key header (got ${key})`);
     await page.waitForURL(/#\/datasets\/[^/?]+/, { timeout: 120000 });
     state.datasetId = decodeURIComponent(page.url().match(/#\/datasets\/([^/?]+)/)[1]);
+    const stance = page.locator("dl.facts dt", { hasText: /^Stance$/ }).locator("xpath=following-sibling::dd[1]");
+    assert.equal((await stance.textContent()).trim(), "arm", "the dataset page shows the stance it was made with");
     const actions = await waitTraces("preview-actions", 3);
     assert.equal(actions.length, 3, "three robot action channels");
     assert.ok(actions.every((t) => t.n === 60), "60 steps per action channel");

@@ -3,8 +3,10 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <vector>
 
 namespace phri {
 namespace {
@@ -218,6 +220,116 @@ TEST(SimulateRope, WritesAndReadsBackExactly) {
     EXPECT_EQ(back->trajectories[i].labels, d->trajectories[i].labels);
   }
   EXPECT_EQ(back->normalization.obs_std, d->normalization.obs_std);
+}
+
+// --- stance ---------------------------------------------------------------------------------
+
+TEST(RopeStance, NamesRoundTripAndOthersAreRefused) {
+  for (RopeStance s : {RopeStance::kRandom, RopeStance::kArm, RopeStance::kCentered}) {
+    auto back = parse_stance(stance_name(s));
+    ASSERT_TRUE(back.ok());
+    EXPECT_EQ(*back, s);
+  }
+  EXPECT_STREQ(stance_name(SimulationOptions{}.stance), "random");
+  for (const char* bad : {"", "left", "Random", "centred"}) {
+    auto r = parse_stance(bad);
+    ASSERT_FALSE(r.ok()) << bad;
+    EXPECT_EQ(r.status().code(), Status::Code::kInvalidArgument);
+    EXPECT_EQ(r.status().field(), "stance");
+  }
+}
+
+// Per trajectory of one arm, the mean lateral (y) position of the body centre (column o55).
+struct LateralByArm {
+  std::vector<double> left, right;
+};
+
+LateralByArm lateral_centre(RopeStance stance) {
+  SimulationOptions o;
+  o.seed = 21;
+  o.train = 4;
+  o.val = 0;
+  o.test = 0;
+  o.steps = 60;
+  o.stance = stance;
+  auto d = simulate_rope_dataset(o);
+  EXPECT_TRUE(d.ok()) << d.status().message();
+  LateralByArm out;
+  if (!d.ok()) return out;
+  for (const Trajectory& t : d->trajectories) {
+    const double y = t.obs.col(55).mean();
+    (t.labels.at("arm") == "left" ? out.left : out.right).push_back(y);
+  }
+  return out;
+}
+
+double mean_of(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return s / static_cast<double>(v.size());
+}
+
+// The within-arm standard deviation of the per-trajectory means, pooled over both arms.
+double pooled_std(const LateralByArm& l) {
+  double ss = 0;
+  for (const auto* group : {&l.left, &l.right}) {
+    const double m = mean_of(*group);
+    for (double x : *group) ss += (x - m) * (x - m);
+  }
+  return std::sqrt(ss / static_cast<double>(l.left.size() + l.right.size() - 2));
+}
+
+TEST(RopeStance, RandomStanceDoesNotTellTheArm) {
+  const LateralByArm l = lateral_centre(RopeStance::kRandom);
+  ASSERT_EQ(l.left.size(), 16u);
+  ASSERT_EQ(l.right.size(), 16u);
+  const double gap = std::abs(mean_of(l.left) - mean_of(l.right)), spread = pooled_std(l);
+  EXPECT_LT(gap, spread);
+  // Uniform in ±0.2 m: a standard deviation of 0.2/√3 ≈ 0.115 m.
+  EXPECT_GT(spread, 0.08);
+  EXPECT_LT(spread, 0.15);
+}
+
+TEST(RopeStance, ArmStanceTellsTheArm) {
+  const LateralByArm l = lateral_centre(RopeStance::kArm);
+  const double gap = std::abs(mean_of(l.left) - mean_of(l.right)), spread = pooled_std(l);
+  EXPECT_GT(gap, 3.0 * spread);
+  // The body stands to the side opposite the active hand (y is the human's left).
+  EXPECT_LT(mean_of(l.left), 0.0);
+  EXPECT_GT(mean_of(l.right), 0.0);
+}
+
+TEST(RopeStance, CenteredStanceIsNearZero) {
+  const LateralByArm l = lateral_centre(RopeStance::kCentered);
+  double worst = 0;
+  for (const auto* group : {&l.left, &l.right}) {
+    for (double y : *group) worst = std::max(worst, std::abs(y));
+  }
+  // The pelvis at 0: what is left is the body's own motion and the camera noise (a couple of
+  // centimetres at most), far below the random stance's spread.
+  EXPECT_LT(worst, 0.03);
+  EXPECT_LT(pooled_std(l), 0.2 * pooled_std(lateral_centre(RopeStance::kRandom)));
+}
+
+TEST(RopeStance, OnlyTheLateralPositionDependsOnTheStance) {
+  // The stance draws from its own stream: the trial's other parameters are the same.
+  for (int c : {0, 5}) {
+    Rng a(31), b(31), z(31);
+    const RopeTrial arm = sample_rope_trial(RopeCondition::from_index(c), a, RopeStance::kArm);
+    const RopeTrial random =
+        sample_rope_trial(RopeCondition::from_index(c), b, RopeStance::kRandom);
+    const RopeTrial centered =
+        sample_rope_trial(RopeCondition::from_index(c), z, RopeStance::kCentered);
+    EXPECT_EQ(a.state().s, b.state().s);
+    EXPECT_EQ(a.state().s, z.state().s);
+    EXPECT_EQ(arm.body.height, random.body.height);
+    EXPECT_EQ(arm.body.stance.x(), random.body.stance.x());
+    EXPECT_EQ(arm.hand.reaction_delay, random.hand.reaction_delay);
+    EXPECT_EQ(arm.tracker.outlier_rate, centered.tracker.outlier_rate);
+    EXPECT_NE(arm.body.stance.y(), random.body.stance.y());
+    EXPECT_EQ(centered.body.stance.y(), 0.0);
+    EXPECT_LE(std::abs(random.body.stance.y()), 0.2);
+  }
 }
 
 // --- stability --------------------------------------------------------------------------------

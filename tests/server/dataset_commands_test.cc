@@ -79,6 +79,23 @@ TEST_F(DatasetCommands, SimulateImportExport) {
   EXPECT_EQ(slurp(root_ / "rope" / "traj_009.csv"), slurp(root_ / "again" / "traj_009.csv"));
 }
 
+TEST_F(DatasetCommands, SimulateTakesTheStance) {
+  const std::string common = " --quiet --seed 5 --per-condition 1,0,0 --steps 8";
+  const CommandResult random = run("simulate --out " + path("random") + common);
+  ASSERT_EQ(random.code, 0) << random.out;
+  EXPECT_NE(random.out.find("stance random"), std::string::npos) << random.out;
+  const CommandResult arm = run("simulate --stance arm --out " + path("arm") + common);
+  ASSERT_EQ(arm.code, 0) << arm.out;
+  EXPECT_NE(arm.out.find("stance arm"), std::string::npos) << arm.out;
+  EXPECT_NE(slurp(root_ / "random" / "traj_000.csv"), slurp(root_ / "arm" / "traj_000.csv"));
+  ASSERT_EQ(run("simulate --stance centered --out " + path("centered") + common).code, 0);
+
+  const CommandResult bad = run("simulate --stance sideways --out " + path("bad") + common);
+  EXPECT_EQ(bad.code, 2) << bad.out;
+  EXPECT_NE(bad.out.find("--stance"), std::string::npos) << bad.out;
+  EXPECT_FALSE(fs::exists(root_ / "bad" / "manifest.json"));
+}
+
 TEST_F(DatasetCommands, BadInputExitsWithTwoAndSaysWhere) {
   ASSERT_EQ(run("simulate --quiet --out " + path("rope") + " --per-condition 1,0,0 --steps 5").code,
             0);

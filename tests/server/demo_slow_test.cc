@@ -18,7 +18,9 @@ TEST(Demo, SeedsAnEmptyDataFolderOnce) {
   const json d = datasets["items"][0];
   EXPECT_EQ(d["trajectories"], 136);
   EXPECT_EQ(d["splits"], (json{{"train", 88}, {"val", 24}, {"test", 24}}));
-  EXPECT_EQ(d["simulator"], (json{{"seed", 1}, {"per_condition", {11, 3, 3}}, {"steps", 900}}));
+  EXPECT_EQ(
+      d["simulator"],
+      (json{{"seed", 1}, {"per_condition", {11, 3, 3}}, {"steps", 900}, {"stance", "random"}}));
   const json sweeps = server.get("/api/v1/sweeps").parsed();
   ASSERT_EQ(sweeps["total"], 1);
   const json s = sweeps["items"][0];

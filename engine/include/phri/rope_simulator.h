@@ -6,7 +6,8 @@
 // period; the rope's torque enters the motor, so the controller's torque estimate, and hence
 // the actions, depend on what the human does.
 // Every number follows from the seed: trajectory j of split s of condition c draws from
-// Rng(seed).split((c << 32) | (s << 24) | j), so trajectories are simulated in parallel and
+// Rng(seed).split((c << 32) | (s << 24) | j) (its random stance from that stream's own
+// split(kStanceStream)), so trajectories are simulated in parallel and
 // are identical whatever the thread count, and adding trajectories or steps leaves the existing
 // ones (and their prefixes) unchanged. Functions here are thread-safe (no shared state).
 #pragma once
@@ -53,6 +54,22 @@ struct RopeCondition {
   VelocityProfile profile() const;
 };
 
+// Where the human stands across the robot's plane: the lateral (y) position of the pelvis.
+enum class RopeStance {
+  kRandom,    // uniform in ±0.2 m, independent of the arm
+  kArm,       // off to the side of the active hand, which is then roughly in line with the robot
+  kCentered,  // 0
+};
+
+// "random", "arm" or "centered".
+const char* stance_name(RopeStance stance);
+// The stance of that name; InvalidArgument naming the field "stance" for any other text.
+Result<RopeStance> parse_stance(const std::string& name);
+
+// The stream id, within a trial's Rng, that a random stance draws from (so that the stance
+// shifts none of the trial's other draws).
+constexpr uint64_t kStanceStream = 0;
+
 // Everything that defines one trial; sample_rope_trial draws the per-trial variation.
 struct RopeTrial {
   RopeCondition condition;
@@ -75,8 +92,11 @@ struct RopeTrial {
 
 // Draws a trial of the condition: body height 1.60-1.90 m, stance and heading, reaction delay
 // 0.12-0.25 s, anticipation, tempo ±10 %, hand gain 0.3-0.45 of the arm, arm compliance,
-// hand wander, rope slack and mass, camera noise, outlier and drop-out rates.
-RopeTrial sample_rope_trial(const RopeCondition& condition, Rng& rng);
+// hand wander, rope slack and mass, camera noise, outlier and drop-out rates. The draws from
+// rng are the same whatever the stance (a random lateral position comes from
+// rng.split(kStanceStream)), so `arm` gives the trials of earlier versions bit for bit.
+RopeTrial sample_rope_trial(const RopeCondition& condition, Rng& rng,
+                            RopeStance stance = RopeStance::kRandom);
 
 // One simulated trial: the dataset's rows plus the hidden quantities behind them.
 struct RopeTrialRecord {
@@ -98,6 +118,7 @@ struct SimulationOptions {
   uint64_t seed = 1;
   int train = 11, val = 3, test = 3;  // trajectories per condition
   int steps = 900;
+  RopeStance stance = RopeStance::kRandom;
   std::string name = "rope";
 };
 

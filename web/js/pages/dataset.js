@@ -3,7 +3,7 @@
 import * as api from "../api.js";
 import { facts, h, replace, when } from "../dom.js";
 import { baseLayout, draw } from "../plots.js";
-import { splitsText } from "./datasets.js";
+import { simulatorText, splitsText } from "./datasets.js";
 
 // ZED2 BODY_18 order: keypoint k is o{3k}..o{3k+2} = (x, y, z).
 const KEYPOINTS = ["nose", "neck", "r-shoulder", "r-elbow", "r-wrist", "l-shoulder", "l-elbow", "l-wrist",
@@ -96,6 +96,8 @@ export function render(view, [id], query, scope) {
       ["Splits", splitsText(dataset.splits)],
       ["Dimensions", `obs ${dataset.obs_dim ?? "?"}, act ${dataset.act_dim ?? "?"}`],
       ["dt", dataset.dt ? `${Number(dataset.dt).toFixed(4)} s` : "—"],
+      ["Source", dataset.source === "simulator" ? `simulator: ${simulatorText(dataset.simulator)}` : (dataset.source ?? "—")],
+      ...(dataset.source === "simulator" ? [["Stance", dataset.simulator?.stance ?? "—"]] : []),
       ["Created", when(dataset.created_at)],
     ]));
     const got = await api.get(`/datasets/${api.seg(id)}/trajectories`, { limit: 500 });

@@ -41,6 +41,22 @@ export function splitsText(splits) {
     .join(" · ");
 }
 
+const STANCES = [
+  { value: "random", label: "random: uniform in ±0.2 m, whatever the arm" },
+  { value: "arm", label: "arm: off to the side of the active hand" },
+  { value: "centered", label: "centered: at 0" },
+];
+
+// A simulated dataset's size and seed: "seed 1 · 11/3/3 per condition · 900 steps".
+export function simulatorText(sim) {
+  if (!sim || typeof sim !== "object") return "—";
+  const parts = [];
+  if (sim.seed !== undefined) parts.push(`seed ${sim.seed}`);
+  if (Array.isArray(sim.per_condition)) parts.push(`${sim.per_condition.join("/")} per condition`);
+  if (sim.steps !== undefined) parts.push(`${sim.steps} steps`);
+  return parts.join(" · ") || "—";
+}
+
 function numberInput(name, value, attrs = {}) {
   return h("input", { name, type: "number", value: String(value), step: "1", ...attrs });
 }
@@ -61,6 +77,10 @@ function generateForm() {
       h("span", { class: "field-error", id: "per-condition-error", "aria-live": "polite" })),
     field({ label: "Steps per trajectory", field: "simulator.steps", hint: "900 in the paper (30 s at 30 Hz)",
             input: numberInput("steps", 900) }),
+    field({ label: "Stance", field: "simulator.stance",
+            hint: "where the human stands across the robot's plane; only random keeps the body's position from telling the arm",
+            input: h("select", { name: "stance" },
+                     STANCES.map((s) => h("option", { value: s.value, selected: s.value === "random" }, s.label))) }),
     submitRow("Generate dataset"),
   );
   const keys = idempotencyKeys(form);
@@ -72,7 +92,8 @@ function generateForm() {
     };
     const created = await api.post("/datasets", {
       name: String(data.get("name") || "").trim(),
-      simulator: { seed: n("seed"), per_condition: [n("per_train"), n("per_val"), n("per_test")], steps: n("steps") },
+      simulator: { seed: n("seed"), per_condition: [n("per_train"), n("per_val"), n("per_test")], steps: n("steps"),
+                   stance: String(data.get("stance") || "random") },
     }, { "Idempotency-Key": keys.current() });
     keys.done();
     go(datasetHref(created.id));
