@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "phri/servo_motor.h"
 #include "phri/velocity_profile.h"
 
 namespace phri {
@@ -70,6 +71,30 @@ TEST(ImpedanceController, IdealMotorTracksTheReference) {
     if (n > 600) worst_late = std::max(worst_late, std::abs(angle - r.angle));
   }
   EXPECT_LT(worst_late, 0.05);
+}
+
+TEST(ImpedanceController, ALoadTowardsPlusThetaGivesANegativeTau) {
+  // Appendix A's sign: τ_i = κ·i is the torque the motor exerts, positive towards +θ like the
+  // load. Holding the arm against a load that pulls towards +θ, the motor exerts the opposite,
+  // so τ goes negative; τ_cmd = −μ·τ then pushes with the load (weakening the resistance) and
+  // the arm yields towards +θ while τ fades.
+  ServoMotor motor(ServoParams{}, Eigen::Vector3d::Zero());
+  ImpedanceController ctl;
+  const double load = 0.3, h = 1.0 / 1200;
+  double tau_after_step = 0, torque_after_step = 0;
+  for (int n = 0; n < 120; ++n) {
+    const MotorCommand cmd = ctl.step(motor.angle(), motor.velocity(),
+                                      motor.filtered_torque() / ctl.params().kappa, 0.0, 0.0);
+    if (n == 61) {
+      tau_after_step = ctl.external_torque();
+      torque_after_step = cmd.torque;
+    }
+    for (int s = 0; s < 40; ++s) motor.step(cmd, n >= 60 ? load : 0.0, h);
+  }
+  EXPECT_LT(tau_after_step, -0.5 * load);
+  EXPECT_GT(torque_after_step, 0.25 * load);
+  EXPECT_GT(motor.angle(), 0.001);
+  EXPECT_LT(std::abs(ctl.external_torque()), 0.1 * load);
 }
 
 }  // namespace

@@ -380,11 +380,19 @@ class RopeTask : public ::testing::Test {
 std::vector<Trial>* RopeTask::trials_ = nullptr;
 
 TEST_F(RopeTask, TorqueEstimateFollowsTheRope) {
-  // The controller's τ (detrended motor torque) mirrors the rope's torque on the arm.
+  // Appendix A's τ is the detrended torque the motor exerts. The servo holds the arm against
+  // the rope, so τ moves opposite to the rope's torque on the joint (both positive towards +θ):
+  // per trial a clearly negative correlation, about −0.6 on average.
+  double sum = 0;
   for (const Trial& t : *trials_) {
-    EXPECT_LT(correlation(t.record.external_torque, t.record.rope_torque), -0.3)
-        << t.trial.condition.name();
+    const double r = correlation(t.record.external_torque, t.record.rope_torque);
+    EXPECT_LT(r, -0.3) << t.trial.condition.name();
+    EXPECT_GT(r, -0.95) << t.trial.condition.name();
+    sum += r;
   }
+  const double mean = sum / static_cast<double>(trials_->size());
+  EXPECT_LT(mean, -0.4);
+  EXPECT_GT(mean, -0.8);
 }
 
 TEST_F(RopeTask, ActionsDependOnTheHuman) {

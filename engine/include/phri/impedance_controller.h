@@ -42,6 +42,8 @@ class ImpedanceController {
                     double velocity_ref);
 
   // τ of the last step (N·m): the EMA-detrended exerted torque, the controller's external torque.
+  // It is the motor's torque, positive towards +θ: a load pulling the arm towards +θ, which the
+  // servo resists, makes it negative (and τ_cmd = −μ·τ positive, with the load).
   double external_torque() const { return tau_; }
   // τ̄ after the last step (N·m).
   double mean_torque() const { return mean_; }
