@@ -7,7 +7,10 @@
 # $PHRI_TOKEN if set). Rerun with the same name and options to pick up an interrupted sweep.
 #
 # Usage: scripts/reproduce.sh [--preset quick|paper|smoke] [--seeds N] [--epochs E] [--name NAME]
-#                             [--url URL] [--jobs J] [--out DIR] [--binary PATH]
+#                             [--conditions C,C,...] [--stance random|arm|centered]
+#                             [--set key=value]... [--url URL] [--jobs J] [--out DIR] [--binary PATH]
+# --conditions runs those conditions in that order (default all 8); --set adds a config override;
+# --stance simulates the dataset with that stance (the default dataset is stance random).
 # --binary (or $PHRI_BINARY) uses that phri and skips setup and build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -26,9 +29,11 @@ command_line="scripts/reproduce.sh${started_as}"
 niceness=$(nice)
 [ "$niceness" = 0 ] || command_line="nice -n $niceness $command_line"
 preset=quick seeds="" epochs="" name="" url=${PHRI_URL:-} jobs="" out="" binary=${PHRI_BINARY:-}
+conditions="" stance="" sets=()
 while [ $# -gt 0 ]; do
   case "$1" in
-    --preset | --seeds | --epochs | --name | --url | --jobs | --out | --binary)
+    --preset | --seeds | --epochs | --name | --url | --jobs | --out | --binary | --conditions | \
+      --stance | --set)
       [ $# -ge 2 ] || die "$1 needs a value"
       case "$1" in
         --preset) preset=$2 ;;
@@ -39,6 +44,9 @@ while [ $# -gt 0 ]; do
         --jobs) jobs=$2 ;;
         --out) out=$2 ;;
         --binary) binary=$2 ;;
+        --conditions) conditions=$2 ;;
+        --stance) stance=$2 ;;
+        --set) sets+=("$2") ;;
       esac
       shift 2
       ;;
@@ -104,6 +112,9 @@ curl -fsS -o /dev/null "$url/api/v1/health" 2>/dev/null || die "server unreachab
 sweep_args=(--url "$url" --name "$name" --preset "$preset")
 [ -z "$seeds" ] || sweep_args+=(--seeds "$seeds")
 [ -z "$epochs" ] || sweep_args+=(--epochs "$epochs")
+[ -z "$conditions" ] || sweep_args+=(--conditions "$conditions")
+[ -z "$stance" ] || sweep_args+=(--stance "$stance")
+for s in "${sets[@]}"; do sweep_args+=(--set "$s"); done
 # In the background so that a signal to this script stops it at once (the traps above).
 node scripts/report/run-sweep.mjs "${sweep_args[@]}" >"$out/sweep-id" &
 follower_pid=$!

@@ -179,6 +179,7 @@ const std::vector<Api::Route>& Api::routes() {
       {"GET", "/api/v1/sweeps/{id}/table", &Api::sweep_table},
       {"GET", "/api/v1/sweeps/{id}/curves", &Api::sweep_curves},
       {"GET", "/api/v1/sweeps/{id}/separability", &Api::sweep_separability},
+      {"GET", "/api/v1/sweeps/{id}/open-loop", &Api::sweep_open_loop},
       {"POST", "/api/v1/sweeps/{id}/cancel", &Api::cancel_sweep},
       {"GET", "/api/v1/jobs", &Api::list_jobs},
       {"GET", "/api/v1/jobs/{id}", &Api::get_job},

@@ -108,6 +108,7 @@ class Api {
   void sweep_table(const httplib::Request&, httplib::Response&, const Params&);
   void sweep_curves(const httplib::Request&, httplib::Response&, const Params&);
   void sweep_separability(const httplib::Request&, httplib::Response&, const Params&);
+  void sweep_open_loop(const httplib::Request&, httplib::Response&, const Params&);
   void cancel_sweep(const httplib::Request&, httplib::Response&, const Params&);
   // --- /jobs (api_jobs.cc)
   void list_jobs(const httplib::Request&, httplib::Response&, const Params&);

@@ -9,6 +9,7 @@
 #include "http_reply.h"
 #include "latent_separability.h"
 #include "phri/free_response.h"
+#include "phri/open_loop.h"
 #include "phri/sweep_table.h"
 #include "request_fields.h"
 #include "sweep_curves.h"
@@ -127,6 +128,37 @@ json separability_json(const std::string& condition, const std::vector<const Job
           {"jobs", per_job}};
 }
 
+// The test split's trivial predictors as rows under the model rows, with the columns they have
+// a value for: persistence, linear, rank_k (observation and open loop), zero, ones (action).
+json baseline_rows(const json& baselines, int state_dim) {
+  const json& test = baselines["test"];
+  const json& obs = test["obs_mse"];
+  const json& act = test["action_mse"];
+  const json& open = test["open_loop_obs_mse"];
+  const auto open_loop = [&](json row, const char* name) {
+    for (int k : kReportedHorizons) {
+      const json& curve = open[name];
+      const json v =
+          curve.is_array() && static_cast<int>(curve.size()) >= k ? curve[k - 1] : json();
+      row["rollout_obs_mse_k" + std::to_string(k)] = v;
+      row["dyn_rollout_obs_mse_k" + std::to_string(k)] = v;
+    }
+    return row;
+  };
+  json rows = json::array();
+  rows.push_back(
+      open_loop({{"name", "persistence"}, {"obs_mse", obs["persistence"]}}, "persistence"));
+  rows.push_back(open_loop({{"name", "linear"},
+                            {"obs_mse", obs["linear"]},
+                            {"action_mse", act["linear"]},
+                            {"policy_mse", act["linear"]}},
+                           "linear"));
+  rows.push_back({{"name", "rank_k"}, {"obs_mse", obs["rank_k"]}});
+  rows.push_back({{"name", "zero"}, {"action_mse", act["zero"]}, {"policy_mse", act["zero"]}});
+  rows.push_back({{"name", "ones"}, {"action_mse", act["ones"]}, {"policy_mse", act["ones"]}});
+  return {{"split", "test"}, {"state_dim", state_dim}, {"rows", rows}};
+}
+
 }  // namespace
 
 void Api::sweep_table(const httplib::Request& req, httplib::Response& res, const Params& p) {
@@ -136,13 +168,15 @@ void Api::sweep_table(const httplib::Request& req, httplib::Response& res, const
   Result<std::vector<JobRecord>> jobs = store_.sweep_jobs(sweep.id);
   if (!jobs.ok()) return write_error(res, ApiError::from(jobs.status()));
   std::vector<JobResult> results;
+  std::vector<std::string> names;
+  for (const auto& [name, value] : named_metrics(SplitMetrics{})) names.push_back(name);
   for (const JobRecord& j : *jobs) {
     if (j.state != JobState::kSucceeded || !j.test) continue;
-    results.emplace_back(j.condition, static_cast<int64_t>(j.seed), j.test->action_mse,
-                         j.test->obs_mse, j.test->policy_mse);
+    std::map<std::string, double> values;
+    for (const auto& [name, value] : named_metrics(*j.test)) values[name] = value;
+    results.emplace_back(j.condition, static_cast<int64_t>(j.seed), std::move(values));
   }
-  const SweepTable table =
-      build_sweep_table(results, sweep.conditions, {"action_mse", "obs_mse", "policy_mse"});
+  const SweepTable table = build_sweep_table(results, sweep.conditions, names);
   // The p-values of the one-step metrics also under their historical names.
   const std::vector<std::pair<const char*, const char*>> p_names = {
       {"p_action", "action_mse"}, {"p_obs", "obs_mse"}, {"p_policy", "policy_mse"}};
@@ -158,12 +192,16 @@ void Api::sweep_table(const httplib::Request& req, httplib::Response& res, const
     const std::string& c = table.best_of(metric);
     best[metric] = c.empty() ? json(nullptr) : json(c);
   }
-  write_json(res, 200,
-             {{"sweep_id", sweep.id},
-              {"reference", SweepTable::kReferenceCondition},
-              {"metrics", table.metrics},
-              {"rows", rows},
-              {"best", best}});
+  const int state_dim = sweep.config.value("state_dim", 3);
+  Result<json> baselines = datasets_.baselines(sweep.dataset_id, state_dim);
+  write_json(
+      res, 200,
+      {{"sweep_id", sweep.id},
+       {"reference", SweepTable::kReferenceCondition},
+       {"metrics", table.metrics},
+       {"rows", rows},
+       {"best", best},
+       {"baselines", baselines.ok() ? baseline_rows(*baselines, state_dim) : json(nullptr)}});
 }
 
 void Api::sweep_curves(const httplib::Request& req, httplib::Response& res, const Params& p) {

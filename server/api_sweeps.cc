@@ -1,4 +1,4 @@
-// /api/v1/sweeps: create (idempotent with Idempotency-Key), list, read, cancel.
+// /api/v1/sweeps: create (idempotent with Idempotency-Key), list, read, cancel, open-loop curves.
 #include <set>
 
 #include "api.h"
@@ -7,6 +7,7 @@
 #include "http_reply.h"
 #include "phri/train_config.h"
 #include "request_fields.h"
+#include "sweep_curves.h"
 
 namespace phri::server {
 namespace {
@@ -187,6 +188,19 @@ void Api::cancel_sweep(const httplib::Request& req, httplib::Response& res, cons
   if (!ids.ok()) return write_error(res, ApiError::from(ids.status()));
   json out = to_json(*w, unix_now(), &*ids);
   out["cancelled_jobs"] = asked;
+  write_json(res, 200, out);
+}
+
+void Api::sweep_open_loop(const httplib::Request& req, httplib::Response& res, const Params& p) {
+  int64_t id = 0;
+  if (Refusal r = check_query(req, {})) return write_error(res, *r);
+  if (Refusal r = path_id(p[0], "sweep", &id)) return write_error(res, *r);
+  Result<SweepRecord> w = store_.sweep(id);
+  if (!w.ok()) return write_error(res, ApiError::from(w.status()));
+  Result<std::vector<JobRecord>> jobs = store_.sweep_jobs(id);
+  if (!jobs.ok()) return write_error(res, ApiError::from(jobs.status()));
+  json out = open_loop_curves(w->conditions, *jobs);
+  out["sweep_id"] = id;
   write_json(res, 200, out);
 }
 

@@ -270,7 +270,19 @@ json schemas() {
                                                         {"n", array_of(integer())},
                                                         {"action_mse", series},
                                                         {"obs_mse", series},
-                                                        {"policy_mse", series}}))}});
+                                                        {"policy_mse", series},
+                                                        {"rollout_obs_mse_k10", series},
+                                                        {"rollout_obs_mse_k30", series},
+                                                        {"dyn_rollout_obs_mse_k10", series},
+                                                        {"dyn_rollout_obs_mse_k30", series}}))}});
+  json curve =
+      object({{"mean", array_of(nullable(number()))}, {"std", array_of(nullable(number()))}});
+  s["OpenLoopCurves"] =
+      object({{"horizon", integer()},
+              {"conditions", array_of(object({{"condition", condition},
+                                              {"n", integer()},
+                                              {"rollout_obs_mse", curve},
+                                              {"dyn_rollout_obs_mse", curve}}))}});
   json mean_std_n =
       object({{"mean", nullable(number())}, {"std", nullable(number())}, {"n", integer()}});
   json by_trajectory = object({{"accuracy", nullable(number())},
@@ -429,6 +441,13 @@ std::map<std::string, Operation> operations() {
                                            200,
                                            "OK",
                                            json_body(ref("Curves"))};
+  ops["GET /api/v1/sweeps/{id}/open-loop"] = {
+      "Test open-loop error against the horizon per condition, mean ± std over seeds",
+      json::array({id}),
+      nullptr,
+      200,
+      "OK",
+      json_body(ref("OpenLoopCurves"))};
   ops["GET /api/v1/sweeps/{id}/separability"] = {
       "Silhouette by condition and k-NN accuracy of motion, arm and speed, per point and per "
       "trajectory",
@@ -507,6 +526,32 @@ std::map<std::string, Operation> operations() {
       "OK",
       {{"application/octet-stream", {{"schema", {{"type", "string"}, {"format", "binary"}}}}}},
       {404, 409, 500}};
+  ops["GET /api/v1/jobs/{id}/open-loop"] = {
+      "One trajectory predicted open-loop from a start by the job's final model (raw units)",
+      json::array(
+          {id,
+           query_param("trajectory", {{"type", "integer"}, {"minimum", 0}},
+                       "dataset index of the trajectory (required)"),
+           query_param("start", {{"type", "integer"}, {"minimum", 0}, {"default", 30}},
+                       "the step t0 whose observation is the last one read"),
+           query_param("horizon",
+                       {{"type", "integer"}, {"minimum", 1}, {"maximum", 300}, {"default", 30}},
+                       "steps predicted"),
+           query_param(
+               "kind",
+               {{"type", "string"}, {"enum", {"memory", "dynamics"}}, {"default", "memory"}},
+               "memory: s_t from the reservoirs' prior; dynamics: fed back")}),
+      nullptr,
+      200,
+      "OK",
+      json_body(object({{"trajectory", integer()},
+                        {"start", integer()},
+                        {"horizon", integer()},
+                        {"kind", string()},
+                        {"observed", array_of(array_of(number()))},
+                        {"predicted", array_of(array_of(number()))},
+                        {"mse", array_of(number())}})),
+      {400, 404, 409}};
   ops["GET /api/v1/reservoir/free-response"] = {
       "Reservoir free response (SPEC §1)",
       json::array(

@@ -437,6 +437,18 @@ Result<TrainOutcome> train(const Dataset& dataset, const TrainConfig& config, co
   return train(*data, config, flags, seed, hooks);
 }
 
+std::vector<std::pair<std::string, double>> named_metrics(const SplitMetrics& m) {
+  std::vector<std::pair<std::string, double>> out = {
+      {"action_mse", m.action_mse}, {"obs_mse", m.obs_mse}, {"policy_mse", m.policy_mse}};
+  for (const auto& [name, curve] : {std::pair{"rollout_obs_mse", &m.rollout_obs_mse},
+                                    std::pair{"dyn_rollout_obs_mse", &m.dyn_rollout_obs_mse}}) {
+    for (int k : kReportedHorizons) {
+      out.emplace_back(std::string(name) + "_k" + std::to_string(k), at_horizon(*curve, k));
+    }
+  }
+  return out;
+}
+
 nlohmann::json to_json(const SplitMetrics& m) {
   const auto curve = [](const std::vector<double>& v) {
     nlohmann::json out = nlohmann::json::array();

@@ -6,12 +6,17 @@
 // on stderr), 1 anything else (server unreachable, refused request).
 //
 //   node scripts/report/run-sweep.mjs --url URL --name NAME --preset quick [--seeds N] [--epochs E]
+//        [--conditions +D+A+C,-D-A-C,...] [--stance random|arm|centered] [--set key=value ...]
+// --conditions keeps their order (jobs run conditions first, so the first ones finish first);
+// --set adds config overrides (numbers as numbers); --stance picks the simulator's stance and
+// names the dataset rope-<stance> (the default stance's dataset is "rope").
 import { parseArgs } from 'node:util';
 import { isDeepStrictEqual } from 'node:util';
 import { apiClient, ApiError } from './api.mjs';
 
 // SPEC §7 default simulator: 8 conditions × 11/3/3 trajectories of 900 steps = 136.
 const SIMULATOR = { seed: 1, per_condition: [11, 3, 3], steps: 900 };
+const DEFAULT_STANCE = 'random';
 const POLL_MS = 2000;
 const FINISHED = new Set(['succeeded', 'failed', 'cancelled']);
 
@@ -20,16 +25,17 @@ const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
 
 // The dataset named `name` with the default simulator settings, created if there is none, so a
 // rerun against the same data folder reuses it (and its sweep, see submitSweep).
-async function ensureDataset(api, name) {
-  const existing = (await api.list('/datasets')).find(
-    (d) => d.name === name && d.source === 'simulator' && isDeepStrictEqual(d.simulator, SIMULATOR),
-  );
+async function ensureDataset(api, name, stance) {
+  const simulator = { ...SIMULATOR, stance };
+  const same = (d) => d.name === name && d.source === 'simulator' &&
+    isDeepStrictEqual({ ...d.simulator, stance: d.simulator?.stance ?? DEFAULT_STANCE }, simulator);
+  const existing = (await api.list('/datasets')).find(same);
   if (existing) {
     log(`dataset ${existing.id} (${existing.trajectories} trajectories) reused`);
     return existing;
   }
-  log(`simulating dataset "${name}" (seed ${SIMULATOR.seed}, ${SIMULATOR.per_condition.join('/')} per condition, ${SIMULATOR.steps} steps)`);
-  const created = await api.post('/datasets', { name, simulator: SIMULATOR });
+  log(`simulating dataset "${name}" (seed ${SIMULATOR.seed}, ${SIMULATOR.per_condition.join('/')} per condition, ${SIMULATOR.steps} steps, stance ${stance})`);
+  const created = await api.post('/datasets', { name, simulator });
   log(`dataset ${created.id}: ${created.trajectories} trajectories (train ${created.splits.train}, val ${created.splits.val}, test ${created.splits.test})`);
   return created;
 }
@@ -38,11 +44,33 @@ async function ensureDataset(api, name) {
 async function submitSweep(api, opts, datasetId) {
   const body = { name: opts.name, dataset_id: datasetId, preset: opts.preset };
   if (opts.seeds !== undefined) body.num_seeds = Number(opts.seeds);
-  if (opts.epochs !== undefined) body.config = { epochs: Number(opts.epochs) };
-  const key = `reproduce/${opts.name}/${opts.preset}/${opts.seeds ?? '-'}/${opts.epochs ?? '-'}/${datasetId}`;
+  const config = overrides(opts.set || []);
+  if (opts.epochs !== undefined) config.epochs = Number(opts.epochs);
+  if (Object.keys(config).length) body.config = config;
+  if (opts.conditions) body.conditions = opts.conditions.split(',');
+  const key = `reproduce/${opts.name}/${opts.preset}/${opts.seeds ?? '-'}/${datasetId}/` +
+    JSON.stringify([body.config ?? {}, body.conditions ?? []]);
   const sweep = await api.post('/sweeps', body, { 'Idempotency-Key': key });
   log(`sweep ${sweep.id}: preset ${sweep.preset}, ${sweep.conditions.length} conditions × ${sweep.seeds.length} seeds = ${sweep.jobs.length} jobs, ${sweep.config.epochs} epochs, n_rc ${sweep.config.n_rc}, hidden ${sweep.config.hidden}`);
   return sweep;
+}
+
+// key=value pairs as a config object; values that read as JSON (numbers) are sent as such.
+function overrides(pairs) {
+  const out = {};
+  for (const pair of pairs) {
+    const at = pair.indexOf('=');
+    if (at <= 0) throw new ApiError(`run-sweep: --set takes key=value, not '${pair}'`);
+    const text = pair.slice(at + 1);
+    let value = text;
+    try {
+      value = JSON.parse(text);
+    } catch {
+      // a string such as an optimizer name
+    }
+    out[pair.slice(0, at)] = value;
+  }
+  return out;
 }
 
 function formatDuration(seconds) {
@@ -80,12 +108,16 @@ async function main() {
       preset: { type: 'string', default: 'quick' },
       seeds: { type: 'string' },
       epochs: { type: 'string' },
+      conditions: { type: 'string' },
+      stance: { type: 'string', default: DEFAULT_STANCE },
+      set: { type: 'string', multiple: true },
     },
   });
   if (!opts.url || !opts.name) throw new ApiError('run-sweep: --url and --name are required');
   const api = apiClient(opts.url);
   await api.get('/health');
-  const dataset = await ensureDataset(api, 'rope');
+  const dataset = await ensureDataset(api, opts.stance === DEFAULT_STANCE ? 'rope' : `rope-${opts.stance}`,
+                                      opts.stance);
   const sweep = await submitSweep(api, opts, dataset.id);
   process.stdout.write(`${sweep.id}\n`);
   const end = await follow(api, sweep.id);

@@ -113,7 +113,8 @@ describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
     await form.getByLabel("train", { exact: true }).fill("1");
     await form.getByLabel("val", { exact: true }).fill("1");
     await form.getByLabel("test", { exact: true }).fill("1");
-    await form.getByLabel("Steps per trajectory", { exact: true }).fill("60");
+    // 61 steps: one open-loop start (t0 = 30, K = 30) per trajectory.
+    await form.getByLabel("Steps per trajectory", { exact: true }).fill("61");
     await form.getByLabel("Stance", { exact: true }).selectOption("arm");
     // The POST carries an Idempotency-Key, so that sending it again after a lost answer makes
     // no second dataset.
@@ -127,7 +128,7 @@ describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
     assert.equal((await stance.textContent()).trim(), "arm", "the dataset page shows the stance it was made with");
     const actions = await waitTraces("preview-actions", 3);
     assert.equal(actions.length, 3, "three robot action channels");
-    assert.ok(actions.every((t) => t.n === 60), "60 steps per action channel");
+    assert.ok(actions.every((t) => t.n === 61), "61 steps per action channel");
     const wrist = await waitTraces("preview-wrist", 1);
     assert.equal(wrist[0].type, "scatter3d");
     assert.ok((await traces("preview-keypoints")).length >= 1, "keypoint traces");
@@ -208,6 +209,13 @@ describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
       for (const v of r.values) assert.ok(Number.isFinite(Number(v)), `${r.condition}: "${v}" is a number`);
     }
     assert.ok(await page.locator("#sweep-table td.best strong").count() >= 2, "best values in bold");
+    // The trivial predictors under the conditions, in the table's foot.
+    const baselines = await page.$$eval("#sweep-table tfoot tr.baseline", (trs) => trs.map((tr) => tr.dataset.baseline));
+    assert.deepEqual(baselines, ["persistence", "linear", "rank_k", "zero", "ones"]);
+    const persistence = await page.$eval("#sweep-table tfoot tr[data-baseline=persistence] td[data-metric=obs_mse][data-stat=mean]",
+                                         (td) => td.textContent.trim());
+    assert.ok(Number.isFinite(Number(persistence)), `persistence obs MSE "${persistence}"`);
+    await page.locator("#sweep-open-loop-table tbody tr").nth(7).waitFor();
     // A p-value per metric against +D+A+C, the reference row's shown as a dash.
     for (const metric of ["p_action", "p_policy", "p_obs"]) {
       const ps = await page.$$eval(`#sweep-table td.p[data-metric=${metric}]`, (tds) => tds.map((td) => td.textContent.trim()));
@@ -223,6 +231,13 @@ describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
       const log = await page.evaluate((i) => document.getElementById(i).layout.yaxis.type, id);
       assert.equal(log, "log", `${id}: log y`);
     }
+    // Open-loop error against the horizon: a mean line and a band per condition, and the
+    // dataset's persistence and linear baselines.
+    const openLoop = await waitTraces("sweep-open-loop", 18);
+    assert.equal(openLoop.filter((x) => x.fill).length, 8, "a std band per condition");
+    assert.deepEqual(openLoop.filter((x) => (x.name || "").startsWith("baseline")).map((x) => x.name).sort(),
+                     ["baseline: linear", "baseline: persistence"]);
+    assert.ok(openLoop.filter((x) => !x.fill).every((x) => x.n === 30), "k = 1 … 30");
     for (const id of ["latent-plot-0", "latent-plot-1"]) {
       const t = await waitTraces(id, 1);
       assert.ok(t.every((x) => x.type === "scatter3d" && x.n > 0), `${id}: 3-D lines`);
@@ -245,6 +260,12 @@ describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
     await waitTraces("job-loss", 1);
     const latent = await waitTraces("job-latent", 1);
     assert.equal(latent[0].type, "scatter3d");
+    // One test trajectory predicted open-loop from t0 = 30: the true path (31 points) and the
+    // predicted one (the last observed point, then 30 predictions), and its error per horizon.
+    const paths = await waitTraces("job-open-loop-path", 2);
+    assert.deepEqual(paths.map((x) => [x.name, x.n]), [["true", 31], ["predicted", 31]]);
+    const errors = await waitTraces("job-open-loop-error", 1);
+    assert.equal(errors[0].n, 30);
     for (const kind of ["metrics.csv", "latent.tsv", "latent-meta.tsv"]) {
       assert.equal(await page.locator(`a.download[data-kind="${kind}"]`).count(), 1, `${kind} link`);
     }

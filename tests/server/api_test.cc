@@ -393,9 +393,12 @@ TEST_F(ApiTest, SmokeSweepRunsToTheEndAndItsResultsDownload) {
   EXPECT_TRUE(metrics["epochs"][0]["val"]["action_mse"].is_number());
   Reply metrics_csv = server_->get(job + "/metrics.csv");
   ASSERT_EQ(metrics_csv.status, 200);
-  EXPECT_EQ(
-      metrics_csv.body.rfind("epoch,loss,val_obs_mse,val_action_mse,val_policy_mse,seconds\n1,", 0),
-      0u)
+  EXPECT_EQ(metrics_csv.body.rfind("epoch,loss,val_obs_mse,val_action_mse,val_policy_mse,seconds,"
+                                   "val_rollout_obs_mse_k1,val_rollout_obs_mse_k10,"
+                                   "val_rollout_obs_mse_k30,val_dyn_rollout_obs_mse_k1,"
+                                   "val_dyn_rollout_obs_mse_k10,val_dyn_rollout_obs_mse_k30\n1,",
+                                   0),
+            0u)
       << metrics_csv.body;
 
   const json latent = server_->get(job + "/latent").parsed();

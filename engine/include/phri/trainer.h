@@ -9,6 +9,7 @@
 #include <functional>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -28,9 +29,14 @@ struct SplitMetrics {
   double policy_mse = 0;  // π mean against a_t, whatever D is
   // Open-loop MSEs per horizon k = 1 … K (index k − 1; phri/open_loop.h): memory-driven and
   // dynamics-driven. Empty when no trajectory of the split has a start.
-  std::vector<double> rollout_obs_mse;
-  std::vector<double> dyn_rollout_obs_mse;
+  std::vector<double> rollout_obs_mse = {};
+  std::vector<double> dyn_rollout_obs_mse = {};
 };
+
+// The metrics a sweep table compares, by name and in column order: action_mse, obs_mse,
+// policy_mse, then rollout_obs_mse_k<k> and dyn_rollout_obs_mse_k<k> for k = 1, 10, 30 (NaN
+// where a curve is shorter).
+std::vector<std::pair<std::string, double>> named_metrics(const SplitMetrics& metrics);
 
 struct EpochRecord {
   int epoch = 0;    // 1-based

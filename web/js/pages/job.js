@@ -1,8 +1,10 @@
 // #/jobs/ID: one job — state and progress, config, per-epoch curves, test metrics, the test
-// latents in 3-D and the downloads (checkpoint, metrics.csv, latent.tsv).
+// latents in 3-D, one test trajectory predicted open-loop and the downloads (checkpoint,
+// metrics.csv, latent.tsv).
 import * as api from "../api.js";
 import { duration, h, liveFacts, num, progressBar, replace, setProgress, stateBadge, when } from "../dom.js";
 import { sweepHref } from "../nav.js";
+import { openLoopPathPanel } from "../views/open_loop_path.js";
 import { baseLayout, COLOUR_BY, conditionLabel, draw, epochAxis, latentLayout, latentTraces, logAxis } from "../plots.js";
 
 const DONE = new Set(["succeeded", "failed", "cancelled"]);
@@ -26,6 +28,7 @@ export function render(view, [id], _query, scope) {
       h("input", { type: "radio", name: "job-latent-by", value: c.value, checked: c.value === "all" }),
       " ", c.label)));
   const downloads = h("ul", { class: "downloads" });
+  const openLoop = h("div", {}, h("p", { class: "muted" }, "Open-loop predictions need the final model."));
   view.append(
     h("div", { class: "title-row" }, title, actions),
     info.el,
@@ -39,6 +42,8 @@ export function render(view, [id], _query, scope) {
       h("section", { "aria-labelledby": "job-config-title" }, h("h2", { id: "job-config-title" }, "Config"), config)),
     h("section", { "aria-labelledby": "job-latent-title" },
       h("h2", { id: "job-latent-title" }, "Test latent trajectories"), by, latentPlot, latentNote),
+    h("section", { "aria-labelledby": "job-open-loop-title" },
+      h("h2", { id: "job-open-loop-title" }, "Open-loop prediction of one test trajectory"), openLoop),
     h("section", { "aria-labelledby": "job-dl-title" },
       h("h2", { id: "job-dl-title" }, "Downloads"), downloads),
   );
@@ -72,6 +77,9 @@ export function render(view, [id], _query, scope) {
     }
     if (job.state === "succeeded" && !latent) {
       latent = await api.get(`/jobs/${api.seg(id)}/latent`, { split: "test" });
+      const panel = openLoopPathPanel(scope, job);
+      replace(openLoop, panel.el);
+      panel.load().catch(scope.onError);
       latentNote.textContent = `${(latent.trajectories || []).length} test trajectories, state dim ${latent.state_dim ?? 3}.`;
       drawLatent();
     } else if (job.state !== "succeeded") {
@@ -129,12 +137,27 @@ function configTable(config) {
       h("td", {}, typeof v === "object" ? JSON.stringify(v) : String(v))))));
 }
 
+// Scalar metrics as they are; an open-loop curve (one value per horizon k) at k = 1, 10, 30.
+function testRows(testMetrics) {
+  const rows = [];
+  for (const [k, v] of Object.entries(testMetrics)) {
+    if (!Array.isArray(v)) {
+      rows.push([k, v]);
+      continue;
+    }
+    for (const horizon of [1, 10, 30]) {
+      if (v.length >= horizon) rows.push([`${k} (k=${horizon})`, v[horizon - 1]]);
+    }
+  }
+  return rows;
+}
+
 function testTable(testMetrics) {
   if (!testMetrics || typeof testMetrics !== "object") {
     return h("p", { class: "muted" }, "Test metrics come after the last epoch.");
   }
   return h("table", { class: "data kv", id: "job-test" },
-    h("tbody", {}, Object.entries(testMetrics).map(([k, v]) => h("tr", {}, h("th", { scope: "row" }, k),
+    h("tbody", {}, testRows(testMetrics).map(([k, v]) => h("tr", {}, h("th", { scope: "row" }, k),
       h("td", { class: "num" }, typeof v === "number" ? num(v) : JSON.stringify(v))))));
 }
 

@@ -6,8 +6,9 @@ import { duration, h, liveFacts, progressBar, replace, setProgress, stateBadge }
 import { datasetHref } from "../nav.js";
 import { byConditionOrder, PROPOSED } from "../plots.js";
 import { jobGrid, updateJobGrid } from "../views/job_grid.js";
-import { sweepTable } from "../views/sweep_table.js";
+import { openLoopTable, sweepTable } from "../views/sweep_table.js";
 import { curvesPanel } from "../views/curves.js";
+import { openLoopPanel } from "../views/open_loop.js";
 import { latentPanel } from "../views/latent_panel.js";
 import { separabilityView } from "../views/separability.js";
 
@@ -21,6 +22,8 @@ export function render(view, [id], query, scope) {
   const grid = h("div", { class: "grid-wrap" });
   const table = h("div", { class: "table-wrap" });
   const curves = curvesPanel(scope, { id: "sweep-curves" });
+  const openLoop = openLoopPanel(scope, { id: "sweep-open-loop" });
+  const openLoopTableEl = h("div", { class: "table-wrap" });
   const latent = latentPanel(scope, query);
   const separability = h("div", { class: "separability" });
   view.append(
@@ -38,6 +41,13 @@ export function render(view, [id], query, scope) {
       h("h2", { id: "curves-title" }, "Validation learning curves (Fig. exp_learn)"),
       h("p", { class: "muted" }, "Per condition, mean ± std over seeds; log scale."),
       curves.el),
+    h("section", { "aria-labelledby": "open-loop-title" },
+      h("h2", { id: "open-loop-title" }, "Open-loop prediction"),
+      h("p", { class: "muted" }, "From every 30th test step the model reads no more observations ",
+        "and predicts k steps ahead; per condition mean ± std over seeds, beside what the dataset's ",
+        "trivial predictors score (grey). A model line above the persistence line predicts worse ",
+        "than \"nothing moves\"."),
+      openLoop.el, openLoopTableEl),
     h("section", { "aria-labelledby": "latent-title" },
       h("h2", { id: "latent-title" }, "Test latent trajectories (Fig. exp_state)"), latent.el,
       h("h3", {}, "Separability"), separability),
@@ -92,7 +102,7 @@ export function render(view, [id], query, scope) {
     if (succeeded !== lastSucceeded || (finished && !finalDone)) {
       lastSucceeded = succeeded;
       finalDone = finished;
-      await refreshResults(id, table, curves, separability, succeeded > 0);
+      await refreshResults(id, sweep, { table, openLoopTableEl, curves, openLoop, separability }, succeeded > 0);
     } else if (jobs.some((j) => j.state === "running")) {
       curves.update(await api.get(`/sweeps/${api.seg(id)}/curves`));
     }
@@ -101,12 +111,23 @@ export function render(view, [id], query, scope) {
   });
 }
 
-// Table, curves and separability load independently: one that fails shows its own message.
-async function refreshResults(id, table, curves, separability, anySucceeded) {
+// Table, curves, open-loop errors and separability load independently: one that fails shows
+// its own message. The dataset's baselines are asked for once.
+async function refreshResults(id, sweep, { table, openLoopTableEl, curves, openLoop, separability }, anySucceeded) {
   const base = `/sweeps/${api.seg(id)}`;
   const unavailable = (el, err) => replace(el, h("p", { class: "muted" }, `Not available (${err.message}).`));
+  if (openLoop.baselines === undefined && sweep.dataset_id !== undefined) {
+    const k = sweep.config?.state_dim ?? 3;
+    openLoop.baselines = await api.get(`/datasets/${api.seg(sweep.dataset_id)}/baselines`, { state_dim: k })
+      .catch(() => null);
+  }
   await Promise.all([
-    api.get(`${base}/table`).then((rows) => replace(table, sweepTable(rows)), (err) => unavailable(table, err)),
+    api.get(`${base}/open-loop`).then((data) => openLoop.update(data, openLoop.baselines),
+                                      (err) => unavailable(openLoop.note, err)),
+    api.get(`${base}/table`).then((rows) => {
+      replace(table, sweepTable(rows));
+      replace(openLoopTableEl, openLoopTable(rows));
+    }, (err) => unavailable(table, err)),
     api.get(`${base}/curves`).then((data) => curves.update(data), (err) => unavailable(curves.note, err)),
     anySucceeded
       ? api.get(`${base}/separability`).then((data) => replace(separability, separabilityView(data)),

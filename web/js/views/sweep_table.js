@@ -1,7 +1,8 @@
 // The SPEC §5 table (the paper's Table exp_test): per condition, mean / median / std over
 // seeds of the test action, policy and observation MSEs, the best mean and median per metric in
 // bold, and against +D+A+C the Mann-Whitney U p-value and the Hodges–Lehmann shift with its 95%
-// interval.
+// interval. Under the conditions, in the table's foot, what the dataset's trivial predictors
+// score in the columns they have (persistence, linear, rank_k; zero and ones for actions).
 import { h, num, pvalue } from "../dom.js";
 import { byConditionOrder, conditionLabel, PROPOSED } from "../plots.js";
 
@@ -77,7 +78,77 @@ export function sweepTable(data) {
     }
     body.append(tr);
   }
+  const columns = METRICS.flatMap((m) => [...STATS.map((st) => ({ key: m.key, stat: st })),
+                                            ...(m.p ? [{ key: m.key, stat: "p" }, { key: m.key, stat: "hl" }] : [])]);
   return h("table", { class: "data results", id: "sweep-table" },
            h("caption", { class: "sr-only" }, "Test MSEs per condition"),
-           h("thead", {}, head1, head2), body);
+           h("thead", {}, head1, head2), body, baselineFoot(data?.baselines, columns));
+}
+
+// Baseline rows: the value in the mean column of each metric it has, a dash elsewhere.
+function baselineFoot(baselines, columns) {
+  const rows = baselines?.rows || [];
+  if (!rows.length) return null;
+  const foot = h("tfoot", { class: "baselines" },
+    h("tr", {}, h("th", { scope: "rowgroup", colspan: 2 + columns.length, class: "group" },
+                  "Baselines: trivial predictors on the same test steps (no training)")));
+  for (const b of rows) {
+    const label = b.name === "rank_k" ? `rank_${baselines.state_dim ?? "k"}` : b.name;
+    const tr = h("tr", { class: "baseline", dataset: { baseline: b.name } },
+                 h("th", { scope: "row" }, label), h("td", { class: "num" }, "—"));
+    for (const c of columns) {
+      const v = c.stat === "mean" ? b[c.key] : undefined;
+      tr.append(h("td", { class: "num", dataset: { metric: c.key, stat: c.stat } },
+                  Number.isFinite(v) ? num(v) : ""));
+    }
+    foot.append(tr);
+  }
+  return foot;
+}
+
+const OPEN_LOOP = [
+  { key: "rollout_obs_mse_k1", label: "k = 1" },
+  { key: "rollout_obs_mse_k10", label: "memory, k = 10" },
+  { key: "rollout_obs_mse_k30", label: "memory, k = 30" },
+  { key: "dyn_rollout_obs_mse_k10", label: "dynamics, k = 10" },
+  { key: "dyn_rollout_obs_mse_k30", label: "dynamics, k = 30" },
+];
+
+// The open-loop errors of the same table: mean ± std, p and shift per horizon, baselines below.
+export function openLoopTable(data) {
+  const rows = (data?.rows || []).slice().sort((a, b) => byConditionOrder(a.condition, b.condition));
+  if (!rows.length || !rows.some((r) => Number.isFinite(r.rollout_obs_mse_k1?.mean))) {
+    return h("p", { class: "muted" }, "No open-loop errors yet (trajectories need 61 steps or more).");
+  }
+  const head1 = h("tr", {}, h("th", { scope: "col", rowspan: 2 }, "Condition"),
+                  h("th", { scope: "col", rowspan: 2 }, "n"));
+  const head2 = h("tr");
+  for (const m of OPEN_LOOP) {
+    head1.append(h("th", { scope: "colgroup", colspan: 3, class: "group" }, m.label));
+    head2.append(h("th", { scope: "col" }, "Mean ± STD"),
+                 h("th", { scope: "col" }, h("abbr", { title: `two-sided Mann-Whitney U p-value against ${PROPOSED}` }, "p")),
+                 h("th", { scope: "col" }, h("abbr", { title: SHIFT_TITLE }, "Shift [95%]")));
+  }
+  const lowest = Object.fromEntries(OPEN_LOOP.map((m) => [m.key, best(rows, m.key, "mean")]));
+  const body = h("tbody");
+  for (const row of rows) {
+    const reference = row.condition === PROPOSED;
+    const tr = h("tr", { dataset: { condition: row.condition } },
+                 h("th", { scope: "row" }, conditionLabel(row.condition)), h("td", { class: "num" }, row.n ?? "—"));
+    for (const m of OPEN_LOOP) {
+      const c = row[m.key] || {};
+      const isBest = Number.isFinite(c.mean) && c.mean === lowest[m.key];
+      const text = `${num(c.mean)} ± ${num(c.std)}`;
+      tr.append(h("td", { class: `num${isBest ? " best" : ""}`, dataset: { metric: m.key, stat: "mean" } },
+                  isBest ? h("strong", { title: "best" }, text) : text),
+                h("td", { class: "num p", dataset: { metric: m.key } }, reference ? "—" : pvalue(c.p)),
+                h("td", { class: "num hl" }, reference ? "—" : shiftText(c.hl)));
+    }
+    body.append(tr);
+  }
+  const columns = OPEN_LOOP.flatMap((m) => [{ key: m.key, stat: "mean" }, { key: m.key, stat: "p" },
+                                            { key: m.key, stat: "hl" }]);
+  return h("table", { class: "data results", id: "sweep-open-loop-table" },
+           h("caption", { class: "sr-only" }, "Test open-loop MSEs per condition"),
+           h("thead", {}, head1, head2), body, baselineFoot(data?.baselines, columns));
 }
