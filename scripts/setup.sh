@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Installs whatever a fresh Debian 12 machine lacks to build, run and test phri; with --bench
-# also what scripts/bench.sh needs for its PyTorch comparison (Debian's torch on OpenBLAS).
+# Installs whatever a fresh Debian 12 machine lacks to build, run and test phri (Debian's
+# PyTorch included, for the checkpoint check); with --bench also OpenBLAS for scripts/bench.sh's
+# PyTorch comparison.
 # Idempotent: when everything is present it only checks, quietly, and returns.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -9,10 +10,11 @@ DEBIAN_PACKAGES=(
   build-essential cmake ninja-build ccache pkg-config git clang clang-format libclang-rt-14-dev
   libeigen3-dev libtbb-dev libsqlite3-dev sqlite3 libcpp-httplib-dev nlohmann-json3-dev
   libcli11-dev libfftw3-dev libboost-math-dev libarchive-dev libgtest-dev libgmock-dev
-  libbenchmark-dev chromium curl ca-certificates wrk jq
+  libbenchmark-dev chromium curl ca-certificates wrk jq python3-torch
 )
+# scripts/test-torch.sh loads checkpoints into Debian's PyTorch; bench.sh's peer runs it on OpenBLAS.
 if [ "${1:-}" = "--bench" ]; then
-  DEBIAN_PACKAGES+=(python3-torch libopenblas0)
+  DEBIAN_PACKAGES+=(libopenblas0)
 fi
 # Node.js may come from another source (its own npm bundled); Debian's packages only if absent.
 command -v node >/dev/null 2>&1 || DEBIAN_PACKAGES+=(nodejs)

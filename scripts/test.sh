@@ -12,6 +12,9 @@ echo "== release build and tests" >&2
 scripts/build.sh release
 ctest --test-dir build --output-on-failure -j "$(nproc)" --timeout 900
 
+echo "== phri checkpoints in PyTorch" >&2
+scripts/test-torch.sh
+
 # The Slurm executor against a real single-node Slurm (munged, slurmctld, slurmd started and
 # removed by the script; about 30 s). Its daemons run as root.
 if [ "$(id -u)" -eq 0 ]; then
