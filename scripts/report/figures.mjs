@@ -1,22 +1,24 @@
 // The report's figures as SVG text, drawn from the API's stored data:
-// Fig. exp_learn (validation learning curves), Fig. exp_state (test latents) and Fig. sim_crc
-// (reservoir free responses and spectra).
+// Fig. exp_learn (validation learning curves), the test open-loop error against the horizon,
+// Fig. exp_state (test latents) and Fig. sim_crc (reservoir free responses and spectra).
 import { document, el, extent, frame, legend, points, round, text } from './svg.mjs';
 
 // Eight conditions: colour by ±D±A, solid for +C and dashed for -C.
 const CONDITION_COLOURS = { '-D-A': '#7f7f7f', '-D+A': '#9467bd', '+D-A': '#ff7f0e', '+D+A': '#1f77b4' };
 export const conditionStyle = (c) => [CONDITION_COLOURS[c.slice(0, 4)] || '#000', c.endsWith('-C') ? '5,3' : null];
 
-// Fig. exp_learn: one metric of GET /sweeps/{id}/curves, mean ± std band over seeds, log y.
+// Fig. exp_learn: one metric of GET /sweeps/{id}/curves, mean ± std band over seeds, log y;
+// null when no condition has a value of it.
 export function learningCurveSvg(curves, metric, title) {
   const W = 620;
   const H = 380;
-  const series = curves.conditions.map((c) => ({
-    condition: c.condition,
-    epochs: c.epochs,
-    mean: c[metric].mean,
-    std: c[metric].std,
-  }));
+  // Epochs without a value (null: e.g. no open-loop start in a short trajectory) are left out.
+  const series = curves.conditions.map((c) => {
+    const keep = c.epochs.map((_, i) => Number.isFinite(c[metric]?.mean?.[i]));
+    const pick = (v) => v.filter((_, i) => keep[i]);
+    return { condition: c.condition, epochs: pick(c.epochs), mean: pick(c[metric].mean), std: pick(c[metric].std) };
+  }).filter((s) => s.epochs.length > 0);
+  if (series.length === 0) return null;
   const ys = series.flatMap((s) => s.mean.flatMap((m, i) => [m, m + (s.std[i] || 0), m - (s.std[i] || 0)]));
   const [ylo, yhi] = extent(ys, true);
   const epochs = series.flatMap((s) => s.epochs);
@@ -46,14 +48,64 @@ export function learningCurveSvg(curves, metric, title) {
   return document(W, H, [f.svg, el('g', { 'clip-path': f.clip }, layers), legend(W - 120, 40, entries)]);
 }
 
-// Principal axes of 3-D points (power iteration with deflation on the 3 × 3 covariance).
+// The test open-loop error against the horizon k (GET /sweeps/{id}/open-loop): one panel per
+// kind (memory-driven rollout_obs_mse, dynamics-driven dyn_rollout_obs_mse), per condition the
+// mean ± std band over seeds, log y, with the dataset's open-loop persistence and linear
+// baselines (GET /datasets/{id}/baselines, test split) in black. Null when nothing has a value.
+export function openLoopSvg(openLoop, baselineCurves) {
+  const P = 430;
+  const H = 380;
+  const W = 2 * P + 130;
+  const kinds = [['rollout_obs_mse', 'memory-driven (rollout_obs_mse)'], ['dyn_rollout_obs_mse', 'dynamics-driven (dyn_rollout_obs_mse)']];
+  const curve = (mean, std) => (mean || []).map((m, i) => [i + 1, m, std?.[i] ?? 0]).filter(([, m]) => Number.isFinite(m));
+  const refs = [['persistence', '#000', '2,3'], ['linear', '#000', '8,3,2,3']]
+    .map(([name, colour, dash]) => ({ name, colour, dash, xy: curve(baselineCurves?.[name], null) }))
+    .filter((r) => r.xy.length > 0);
+  const panels = kinds.map(([key]) => openLoop.conditions.map((c) => ({ condition: c.condition, xy: curve(c[key]?.mean, c[key]?.std) })).filter((s) => s.xy.length > 0));
+  if (panels.every((p) => p.length === 0)) return null;
+  const ys = [...panels.flat().flatMap((s) => s.xy.flatMap(([, m, sd]) => [m, m + sd, m - sd])), ...refs.flatMap((r) => r.xy.map(([, m]) => m))];
+  const [ylo, yhi] = extent(ys, true);
+  const horizon = Math.max(1, openLoop.horizon || 0, ...panels.flat().map((s) => s.xy.length));
+  const body = [];
+  kinds.forEach(([, title], col) => {
+    const f = frame(col * P, 0, P, H, {
+      xDomain: [1, Math.max(2, horizon)],
+      yDomain: [ylo * 0.9, yhi * 1.1],
+      logY: true,
+      integerX: true,
+      xLabel: 'horizon k (steps without an observation)',
+      yLabel: col === 0 ? 'test observation MSE (log)' : '',
+      title,
+    });
+    const floor = ylo * 0.9;
+    const layers = panels[col].map((s) => {
+      const [colour, dash] = conditionStyle(s.condition);
+      const upper = s.xy.map(([k, m, sd]) => [f.x(k), f.y(m + sd)]);
+      const lower = s.xy.map(([k, m, sd]) => [f.x(k), f.y(Math.max(floor, m - sd))]).reverse();
+      return el('polygon', { points: points([...upper, ...lower]), fill: colour, 'fill-opacity': 0.1, stroke: 'none' }) +
+        el('polyline', { points: points(s.xy.map(([k, m]) => [f.x(k), f.y(m)])), fill: 'none', stroke: colour, 'stroke-width': 1.6, 'stroke-dasharray': dash });
+    });
+    for (const r of refs) {
+      layers.push(el('polyline', { points: points(r.xy.map(([k, m]) => [f.x(k), f.y(m)])), fill: 'none', stroke: r.colour, 'stroke-width': 1.4, 'stroke-dasharray': r.dash }));
+    }
+    body.push(f.svg, el('g', { 'clip-path': f.clip }, layers));
+  });
+  const entries = [...panels[0].concat(panels[1]).map((s) => s.condition)].filter((c, i, all) => all.indexOf(c) === i)
+    .map((c) => [c, ...conditionStyle(c)]);
+  body.push(legend(2 * P + 10, 40, [...entries, ...refs.map((r) => [`baseline ${r.name}`, r.colour, r.dash])]));
+  return document(W, H, body);
+}
+
+// Principal axes of d-dimensional points (power iteration with deflation on the d × d
+// covariance; d is the latent's state_dim).
 function principalAxes(pts, count = 2) {
   const n = pts.length;
-  const mu = [0, 1, 2].map((k) => pts.reduce((a, p) => a + p[k], 0) / n);
-  const cov = [0, 1, 2].map((i) => [0, 1, 2].map((j) => pts.reduce((a, p) => a + (p[i] - mu[i]) * (p[j] - mu[j]), 0) / n));
+  const dims = [...Array(pts[0]?.length || 0).keys()];
+  const mu = dims.map((k) => pts.reduce((a, p) => a + p[k], 0) / n);
+  const cov = dims.map((i) => dims.map((j) => pts.reduce((a, p) => a + (p[i] - mu[i]) * (p[j] - mu[j]), 0) / n));
   const axes = [];
-  for (let c = 0; c < count; c++) {
-    let v = [1, 0.5, 0.25];
+  for (let c = 0; c < Math.min(count, dims.length); c++) {
+    let v = dims.map((k) => 0.5 ** k);
     for (let it = 0; it < 200; it++) {
       let w = cov.map((row) => row.reduce((a, r, j) => a + r * v[j], 0));
       for (const u of axes) {
@@ -89,7 +141,7 @@ export function latentSvg(panels, stride = 3) {
   panels.forEach((panel, row) => {
     const all = panel.trajectories.flatMap((t) => t.states);
     const { mu, axes } = principalAxes(all);
-    const project = (s) => axes.map((ax) => ax.reduce((a, v, k) => a + v * (s[k] - mu[k]), 0));
+    const project = (s) => [0, 1].map((c) => (axes[c] ? axes[c].reduce((a, v, k) => a + v * (s[k] - mu[k]), 0) : 0));
     const paths = panel.trajectories.map((t) => ({
       tuple: labelTuple(t.labels),
       motion: t.labels.motion,

@@ -1,11 +1,15 @@
-// Where the report was made: the git commit of the working tree and the machine.
+// Where the report was made: the git commit of the scripts' checkout and the machine.
 import { execFileSync } from 'node:child_process';
 import { readFileSync } from 'node:fs';
 import os from 'node:os';
+import { fileURLToPath } from 'node:url';
 
-function git(args) {
+// The checkout these scripts belong to, wherever they are started from.
+export const REPO_ROOT = fileURLToPath(new URL('../..', import.meta.url));
+
+export function git(args) {
   try {
-    return execFileSync('git', args, { encoding: 'utf8', stdio: ['ignore', 'pipe', 'ignore'] }).trim();
+    return execFileSync('git', args, { cwd: REPO_ROOT, encoding: 'utf8', stdio: ['ignore', 'pipe', 'ignore'] }).trim();
   } catch {
     return null;
   }

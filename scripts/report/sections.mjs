@@ -28,9 +28,25 @@ function bestOf(values) {
   return values.map((v) => Number.isFinite(v) && Math.abs(v - min) <= 1e-12 * Math.max(1, Math.abs(min)));
 }
 
+// The trivial predictors' rows of the table route (`baselines.rows`, test split) as reference
+// rows under the model rows: a divider, then per baseline its name and, for each metric column
+// group, `cells(value)` where it has a value and empty cells where it has none.
+function baselineRows(table, names, groups) {
+  const b = table.baselines;
+  if (!b || !Array.isArray(b.rows)) return [];
+  const rows = b.rows.filter((r) => names.includes(r.name) && groups.some(([m]) => Number.isFinite(r[m])));
+  if (rows.length === 0) return [];
+  const label = (name) => (name === 'rank_k' ? `rank_k (k = ${b.state_dim})` : name);
+  return [
+    { kind: 'divider', label: `trivial predictors on the ${b.split} split (docs/baselines.md)` },
+    ...rows.map((r) => ({ kind: 'reference', cells: [label(r.name), '', ...groups.flatMap(([m, width, cell]) => (Number.isFinite(r[m]) ? cell(r[m]) : Array(width).fill('')))] })),
+  ];
+}
+
 // Table exp_test (GET /sweeps/{id}/table): mean / median / std of the test action, policy and
 // observation MSEs, best mean and median in bold, the table route's Mann-Whitney p against
-// +D+A+C for each.
+// +D+A+C for each; under them the trivial predictors' scores (persistence, linear, rank_k,
+// zero, ones) in the columns they have.
 export function resultTable(table) {
   const metrics = ['action_mse', 'policy_mse', 'obs_mse'];
   const rows = table.rows;
@@ -49,7 +65,33 @@ export function resultTable(table) {
     ...cells(r, i, 'action_mse'), ...cells(r, i, 'policy_mse'), ...cells(r, i, 'obs_mse'),
     fmtP(r.p_action), fmtP(r.p_policy), fmtP(r.p_obs),
   ]);
-  return { head, rows: body, data: rows };
+  const value = (v) => [fmt(v), '', ''];
+  const references = baselineRows(table, ['persistence', 'linear', 'rank_k', 'zero', 'ones'],
+    [['action_mse', 3, value], ['policy_mse', 3, value], ['obs_mse', 3, value], ['p values', 3, null]]);
+  return { head, rows: [...body, ...references], data: rows };
+}
+
+// The open-loop columns of the table route (docs/metrics.md): memory-driven at k = 1, 10, 30
+// and dynamics-driven at k = 10, 30 (at k = 1 both are the same one-step prediction).
+export const OPEN_LOOP_METRICS = ['rollout_obs_mse_k1', 'rollout_obs_mse_k10', 'rollout_obs_mse_k30',
+  'dyn_rollout_obs_mse_k10', 'dyn_rollout_obs_mse_k30'];
+const isOpenLoop = (m) => /^(dyn_)?rollout_obs_mse_k\d+$/.test(m);
+const shortName = (m) => m.replace(/^dyn_rollout_obs_mse_k/, 'dyn k').replace(/^rollout_obs_mse_k/, 'memory k');
+
+export const fmtMeanStd = (s) => (s && Number.isFinite(s.mean) ? `${fmt(s.mean)} ± ${fmt(s.std, 2)}` : '–');
+
+// The test open-loop errors (GET /sweeps/{id}/table): per column mean ± std over seeds, the
+// Mann-Whitney p against +D+A+C and the Hodges–Lehmann shift with its 95% interval, best mean
+// in bold; under them the open-loop persistence and linear baselines.
+export function openLoopTable(table) {
+  const metrics = OPEN_LOOP_METRICS.filter((m) => (table.metrics || []).includes(m));
+  const rows = table.rows;
+  const bold = Object.fromEntries(metrics.map((m) => [m, bestOf(rows.map((r) => r[m]?.mean))]));
+  const head = ['Condition', 'n', ...metrics.flatMap((m) => [`${shortName(m)} mean ± std`, `p ${shortName(m)}`, `shift ${shortName(m)} [95%]`])];
+  const body = rows.map((r, i) => [conditionName(r.condition), String(r.n),
+    ...metrics.flatMap((m) => [{ text: fmtMeanStd(r[m]), bold: bold[m][i] }, fmtP(r[m]?.p), fmtShift(r[m]?.hl)])]);
+  const references = baselineRows(table, ['persistence', 'linear'], metrics.map((m) => [m, 3, (v) => [fmt(v), '', '']]));
+  return { head, rows: [...body, ...references] };
 }
 
 // A signed number with three significant digits and a true minus sign.
@@ -69,10 +111,11 @@ export function fmtShift(hl) {
   return `${signed(hl.shift, true)} [${low}, ${high}]`;
 }
 
-// Each condition against +D+A+C (GET /sweeps/{id}/table): per metric of the table's "metrics",
-// the Mann-Whitney p and the Hodges–Lehmann shift (condition − reference) with its 95% interval.
+// Each condition against +D+A+C (GET /sweeps/{id}/table): per metric of the table's "metrics"
+// other than the open-loop ones (see openLoopTable), the Mann-Whitney p and the Hodges–Lehmann
+// shift (condition − reference) with its 95% interval.
 export function comparisonTable(table) {
-  const metrics = table.metrics || ['action_mse', 'obs_mse', 'policy_mse'];
+  const metrics = (table.metrics || ['action_mse', 'obs_mse', 'policy_mse']).filter((m) => !isOpenLoop(m));
   const rows = table.rows.filter((r) => r.condition !== (table.reference || REFERENCE));
   return {
     head: ['Condition', 'n', ...metrics.flatMap((m) => [`p ${m.replace(/_mse/, '')}`, `shift ${m.replace(/_mse/, '')} [95%]`])],
