@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""PyTorch reference of the phri model (SPEC §2-§4), timed for comparison with `phri bench`.
+"""PyTorch reference of the phri model (docs/model.md), timed for comparison with `phri bench`.
 
 Same modules and sizes (FCN with LayerNorm and ReLU, H hidden units; sparse complex reservoirs
 of N neurons; Normal heads and a Student-t decoder), the loss of eq. (loss_total) and one
@@ -36,7 +36,8 @@ def fcn(n_in, hidden, n_out):
 
 
 class ComplexReservoir:
-    """SPEC §1: sparse w_in, w_rc, b with p = N^-0.9, spectral radius 0.9, leak with phase bound."""
+    """docs/model.md#reservoirs: sparse w_in, w_rc, b with p = N^-0.9, spectral radius 0.9,
+    leak with phase bound."""
 
     def __init__(self, n, n_in, gen):
         p = n ** -0.9
@@ -72,7 +73,7 @@ class ComplexReservoir:
 
 
 class TdAmsGrad(torch.optim.Optimizer):
-    """SPEC §3: t-momentum with decaying AmsGrad."""
+    """docs/model.md#optimizer-td-amsgrad: t-momentum with decaying AmsGrad."""
 
     def __init__(self, params, lr=1e-4, betas=(0.9, 0.999), eps=1e-8, k_dof=1.0, decay=0.999):
         super().__init__(params, dict(lr=lr, betas=betas, eps=eps, k_dof=k_dof, decay=decay))

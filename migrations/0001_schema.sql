@@ -1,4 +1,5 @@
--- Datasets, sweeps, jobs and what training produces (SPEC §8). Times are Unix seconds (REAL).
+-- Datasets, sweeps, jobs and what training produces (README.md#api-apiv1). Times are Unix
+-- seconds (REAL).
 
 CREATE TABLE datasets (
   id INTEGER PRIMARY KEY AUTOINCREMENT,

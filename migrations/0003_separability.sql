@@ -1,4 +1,5 @@
--- How well each succeeded job's latent space separates the dataset's conditions (SPEC §5).
+-- How well each succeeded job's latent space separates the dataset's conditions
+-- (docs/metrics.md#separability).
 
 CREATE TABLE separability (
   job_id INTEGER PRIMARY KEY REFERENCES jobs(id),

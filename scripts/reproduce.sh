@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# Reproduces the paper's experiment end to end: the simulated rope dataset (SPEC §7 defaults,
-# 136 trajectories), the 8-condition ±D ±A ±C sweep, then reports/<name>/report.md and
-# report.html with the table, learning curves, latents, separability, reservoir spectra and run
-# times (scripts/report.mjs). Starts its own `phri serve` on a free loopback port with the data
-# folder <out>/server-data, stopped on exit, or uses a running server (--url or $PHRI_URL, with
+# Reproduces the paper's experiment end to end: the simulated rope dataset (the simulator's
+# defaults of docs/formats.md#simulator-record, 136 trajectories), the 8-condition ±D ±A ±C
+# sweep, then reports/<name>/report.md and report.html with the table, learning curves,
+# latents, separability, reservoir spectra and run times (scripts/report.mjs). Starts its own
+# `phri serve` on a free loopback port with the data folder <out>/server-data, stopped on exit,
+# or uses a running server (--url or $PHRI_URL, with
 # $PHRI_TOKEN if set). Rerun with the same name and options to pick up an interrupted sweep.
 #
 # Usage: scripts/reproduce.sh [--preset quick|paper|smoke] [--seeds N] [--epochs E] [--name NAME]

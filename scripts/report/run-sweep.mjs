@@ -14,7 +14,8 @@ import { parseArgs } from 'node:util';
 import { isDeepStrictEqual } from 'node:util';
 import { apiClient, ApiError } from './api.mjs';
 
-// SPEC §7 default simulator: 8 conditions × 11/3/3 trajectories of 900 steps = 136.
+// The default simulator (docs/formats.md#simulator-record): 8 conditions × 11/3/3
+// trajectories of 900 steps = 136.
 const SIMULATOR = { seed: 1, per_condition: [11, 3, 3], steps: 900 };
 const DEFAULT_STANCE = 'random';
 const POLL_MS = 2000;

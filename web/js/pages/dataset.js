@@ -1,5 +1,6 @@
 // #/datasets/ID: one dataset and a preview of one trajectory — the robot's action channels,
-// a few body keypoints over time and the active wrist's path in 3-D (SPEC §7 column layout).
+// a few body keypoints over time and the active wrist's path in 3-D (column layout:
+// docs/simulator.md#frame-and-columns).
 import * as api from "../api.js";
 import { facts, h, replace, when } from "../dom.js";
 import { baseLayout, draw } from "../plots.js";

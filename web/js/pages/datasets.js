@@ -1,4 +1,5 @@
-// #/datasets: the datasets, and the form that generates one with the rope simulator (SPEC §7).
+// #/datasets: the datasets, and the form that generates one with the rope simulator
+// (docs/simulator.md).
 import * as api from "../api.js";
 import { h, when } from "../dom.js";
 import { field, idempotencyKeys, onSubmit, submitRow } from "../forms.js";

@@ -1,6 +1,6 @@
 // #/reservoir: the free response of a real RC and a complex CRC drawn with the same N and seed
-// (SPEC §1, paper Fig. sim_crc): Re(h) traces under 100 steps of random input and 400 of zero
-// input, and the FFT magnitude spectra of both phases. ?n=&inputs=&seed= keeps the choice.
+// (docs/model.md#free-response, paper Fig. sim_crc): Re(h) traces under 100 steps of random
+// input and 400 of zero input, and the FFT magnitude spectra of both phases. ?n=&inputs=&seed= keeps the choice.
 import * as api from "../api.js";
 import { append, h, num, replace } from "../dom.js";
 import { field, onSubmit, submitRow } from "../forms.js";

@@ -1,5 +1,5 @@
-// The SPEC §5 table (the paper's Table exp_test): per condition, mean / median / std over
-// seeds of the test action, policy and observation MSEs, the best mean and median per metric in
+// The results table (docs/statistics.md, the paper's Table exp_test): per condition, mean /
+// median / std over seeds of the test action, policy and observation MSEs, the best mean and median per metric in
 // bold, and against +D+A+C the Mann-Whitney U p-value and the Hodges–Lehmann shift with its 95%
 // interval. Under the conditions, in the table's foot, what the dataset's trivial predictors
 // score in the columns they have (persistence, linear, rank_k; zero and ones for actions).
