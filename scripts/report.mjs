@@ -25,7 +25,7 @@ import { renderHtml, renderMarkdown } from './report/document.mjs';
 import { latentSvg, learningCurveSvg, openLoopSvg, reservoirSvg } from './report/figures.mjs';
 import { gitInfo, machineInfo } from './report/machine.mjs';
 import {
-  REFERENCE, comparisonTable, conditionName, fmt, fmtSeconds, openLoopTable, representativeJob,
+  REFERENCE, comparisonTable, conditionName, fmt, fmtSeconds, openLoopComparisonTable, openLoopTable, representativeJob,
   resultTable, separabilityTable, sweepWall, timesTable,
 } from './report/sections.mjs';
 import { formatJson, reportSummary } from './report/summary.mjs';
@@ -102,7 +102,14 @@ function overview(data) {
   }
   const unfinished = data.jobs.filter((j) => j.state !== 'succeeded');
   if (unfinished.length) {
-    blocks.push({ p: `**Not finished or not succeeded** (left out of every statistic): ${unfinished.map((j) => `job ${j.id} (${j.condition}, seed ${j.seed}, ${j.state})`).join(', ')}.` });
+    // Per condition and state: "+D+A+C seeds 2, 3 running (jobs 3, 4)".
+    const groups = new Map();
+    for (const j of unfinished) {
+      const key = `${j.condition} ${j.state}`;
+      groups.set(key, [...(groups.get(key) || []), j]);
+    }
+    const text = [...groups.values()].map((js) => `${js[0].condition} ${js.length === 1 ? 'seed' : 'seeds'} ${js.map((j) => j.seed).join(', ')} ${js[0].state} (${js.length === 1 ? 'job' : 'jobs'} ${js.map((j) => j.id).join(', ')})`);
+    blocks.push({ p: `**Not finished or not succeeded**, left out of every statistic: ${text.join('; ')}.` });
   }
   const simulator = dataset.simulator
     ? ` Simulator record: \`${JSON.stringify(dataset.simulator)}\` — seed ${s.seed}, ${(s.per_condition || []).join('/')} train/val/test trajectories per condition, ${s.steps} steps, stance **${s.stance ?? 'not recorded'}** (docs/simulator.md).`
@@ -134,8 +141,10 @@ function resultSection(data) {
 function openLoopSection(data, figures) {
   const blocks = [
     { h: heading(data, 'Open-loop prediction (test)') },
-    { p: `From every 30th step the model runs up to ${data.openLoop.horizon || 30} steps without reading an observation (docs/metrics.md). **memory k**: \`rollout_obs_mse\` at horizon k, the state from the prior on the reservoir's memory; **dyn k**: \`dyn_rollout_obs_mse\`, the state fed back through the dynamics f(s, a) (at k = 1 both are the same one-step prediction). Mean ± std over seeds, best mean in bold, p and the Hodges–Lehmann shift [95%] against ${data.table.reference || REFERENCE} as in the table above; under them the open-loop \`persistence\` (ô_{t0+k} = o_{t0}) and \`linear\` (the one-step linear map iterated with the true actions) baselines.` },
+    { p: `From every 30th step the model runs up to ${data.openLoop.horizon || 30} steps without reading an observation (docs/metrics.md). **memory k**: \`rollout_obs_mse\` at horizon k, the state from the prior on the reservoir's memory; **dyn k**: \`dyn_rollout_obs_mse\`, the state fed back through the dynamics f(s, a) (at k = 1 both are the same one-step prediction). Mean ± std over seeds, best mean in bold; under them the open-loop \`persistence\` (ô_{t0+k} = o_{t0}) and \`linear\` (the one-step linear map iterated with the true actions) baselines on the test split.` },
     { table: openLoopTable(data.table) },
+    { p: `Against ${data.table.reference || REFERENCE}: the Mann-Whitney p and the Hodges–Lehmann shift with its 95% interval, as for the one-step MSEs above.` },
+    { table: openLoopComparisonTable(data.table) },
   ];
   const curves = data.datasetBaselines?.test?.open_loop_obs_mse || null;
   const file = figureFile(data, 'open-loop.svg');

@@ -2,7 +2,8 @@
 # Reproduces the paper's experiment end to end: the simulated rope dataset (the simulator's
 # defaults of docs/formats.md#simulator-record, 136 trajectories), the 8-condition ±D ±A ±C
 # sweep, then reports/<name>/report.md and report.html with the table, learning curves,
-# latents, separability, reservoir spectra and run times (scripts/report.mjs). Starts its own
+# latents, separability, reservoir spectra and run times (scripts/report.mjs), and summary.json
+# with every job's per-seed test values, checked by scripts/report/check-summary.mjs. Starts its own
 # `phri serve` on a free loopback port with the data folder <out>/server-data, stopped on exit,
 # or uses a running server (--url or $PHRI_URL, with
 # $PHRI_TOKEN if set). Rerun with the same name and options to pick up an interrupted sweep.
@@ -128,5 +129,7 @@ sweep_id=$(cat "$out/sweep-id")
 
 node scripts/report.mjs --url "$url" --sweep "$sweep_id" --out "$out" \
   --command "$command_line" --started "$started"
-echo "reproduce: wrote $out/report.md and $out/report.html" >&2
+echo "reproduce: wrote $out/report.md, $out/report.html and $out/summary.json" >&2
 [ "$sweep_status" -eq 0 ] || die "sweep $sweep_id finished with failed or cancelled jobs (named above)"
+# The summary's statistics follow from its per-seed values, its commit and epochs hold.
+node scripts/report/check-summary.mjs "$out" >&2

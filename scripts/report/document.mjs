@@ -56,7 +56,7 @@ function htmlTable({ head, rows }) {
   return `<table><thead>${tr('th', head)}</thead><tbody>${rows.map(row).join('')}</tbody></table>`;
 }
 
-const STYLE = `body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}
+const STYLE = `body{font-family:sans-serif;max-width:1300px;margin:2em auto;padding:0 1em;color:#222}
 table{border-collapse:collapse;margin:1em 0;font-size:13px}th,td{border:1px solid #ccc;padding:3px 7px}
 th{background:#f3f3f3}td.num,th.num{text-align:right;font-variant-numeric:tabular-nums}
 tr.divider td{border-top:3px double #888;background:#eee;color:#555;font-style:italic}

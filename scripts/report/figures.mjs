@@ -55,7 +55,7 @@ export function learningCurveSvg(curves, metric, title) {
 export function openLoopSvg(openLoop, baselineCurves) {
   const P = 430;
   const H = 380;
-  const W = 2 * P + 130;
+  const W = 2 * P + 160;
   const kinds = [['rollout_obs_mse', 'memory-driven (rollout_obs_mse)'], ['dyn_rollout_obs_mse', 'dynamics-driven (dyn_rollout_obs_mse)']];
   const curve = (mean, std) => (mean || []).map((m, i) => [i + 1, m, std?.[i] ?? 0]).filter(([, m]) => Number.isFinite(m));
   const refs = [['persistence', '#000', '2,3'], ['linear', '#000', '8,3,2,3']]

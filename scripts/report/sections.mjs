@@ -78,20 +78,30 @@ export const OPEN_LOOP_METRICS = ['rollout_obs_mse_k1', 'rollout_obs_mse_k10', '
 const isOpenLoop = (m) => /^(dyn_)?rollout_obs_mse_k\d+$/.test(m);
 const shortName = (m) => m.replace(/^dyn_rollout_obs_mse_k/, 'dyn k').replace(/^rollout_obs_mse_k/, 'memory k');
 
-export const fmtMeanStd = (s) => (s && Number.isFinite(s.mean) ? `${fmt(s.mean)} ± ${fmt(s.std, 2)}` : '–');
+export const fmtMeanStd = (s) => (s && Number.isFinite(s.mean) ? `${fmt(s.mean)}\u00a0±\u00a0${fmt(s.std, 2)}` : '–');
 
-// The test open-loop errors (GET /sweeps/{id}/table): per column mean ± std over seeds, the
-// Mann-Whitney p against +D+A+C and the Hodges–Lehmann shift with its 95% interval, best mean
-// in bold; under them the open-loop persistence and linear baselines.
+// The test open-loop errors (GET /sweeps/{id}/table): per column mean ± std over seeds, best
+// mean in bold; under them the open-loop persistence and linear baselines.
 export function openLoopTable(table) {
   const metrics = OPEN_LOOP_METRICS.filter((m) => (table.metrics || []).includes(m));
   const rows = table.rows;
   const bold = Object.fromEntries(metrics.map((m) => [m, bestOf(rows.map((r) => r[m]?.mean))]));
-  const head = ['Condition', 'n', ...metrics.flatMap((m) => [`${shortName(m)} mean ± std`, `p ${shortName(m)}`, `shift ${shortName(m)} [95%]`])];
+  const head = ['Condition', 'n', ...metrics.map(shortName)];
   const body = rows.map((r, i) => [conditionName(r.condition), String(r.n),
-    ...metrics.flatMap((m) => [{ text: fmtMeanStd(r[m]), bold: bold[m][i] }, fmtP(r[m]?.p), fmtShift(r[m]?.hl)])]);
-  const references = baselineRows(table, ['persistence', 'linear'], metrics.map((m) => [m, 3, (v) => [fmt(v), '', '']]));
+    ...metrics.map((m) => ({ text: fmtMeanStd(r[m]), bold: bold[m][i] }))]);
+  const references = baselineRows(table, ['persistence', 'linear'], metrics.map((m) => [m, 1, (v) => [fmt(v)]]));
   return { head, rows: [...body, ...references] };
+}
+
+// The open-loop columns against +D+A+C: the Mann-Whitney p and the Hodges–Lehmann shift with
+// its 95% interval per column.
+export function openLoopComparisonTable(table) {
+  const metrics = OPEN_LOOP_METRICS.filter((m) => (table.metrics || []).includes(m));
+  const rows = table.rows.filter((r) => r.condition !== (table.reference || REFERENCE));
+  return {
+    head: ['Condition', 'n', ...metrics.flatMap((m) => [`p ${shortName(m)}`, `shift ${shortName(m)} [95%]`])],
+    rows: rows.map((r) => [conditionName(r.condition), String(r.n), ...metrics.flatMap((m) => [fmtP(r[m]?.p), fmtShift(r[m]?.hl)])]),
+  };
 }
 
 // A signed number with three significant digits and a true minus sign.
@@ -108,7 +118,8 @@ export function fmtShift(hl) {
   if (!hl || !Number.isFinite(hl.shift)) return '–';
   const low = Number.isFinite(hl.low) ? signed(hl.low) : '−∞';
   const high = Number.isFinite(hl.high) ? signed(hl.high) : '+∞';
-  return `${signed(hl.shift, true)} [${low}, ${high}]`;
+  // No-break spaces inside the number and the interval: a narrow cell wraps only between them.
+  return `${signed(hl.shift, true)} [${low},\u00a0${high}]`;
 }
 
 // Each condition against +D+A+C (GET /sweeps/{id}/table): per metric of the table's "metrics"

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Pins scripts/reproduce.sh: the smoke preset (8 conditions × 1 seed × 1 epoch on the paper-sized
 # simulated dataset) against the given phri binary, into a temporary folder removed afterwards,
-# then checks the report's table rows, figures and self-containedness, and the error exits.
+# then checks the report's table rows and baseline rows, figures and self-containedness, that
+# scripts/report/check-summary.mjs accepts its summary.json and rejects a changed one, and the
+# error exits.
 # Usage: tests/scripts/reproduce_test.sh PATH_TO_PHRI
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -31,14 +33,30 @@ scripts/reproduce.sh --binary "$binary" --preset smoke --seeds 1 --epochs 1 --jo
 [ -f "$out/report.md" ] || fail "no report.md"
 [ -f "$out/report.html" ] || fail "no report.html"
 # Table exp_test: one row per condition, each from one seed, with 14 columns.
-table=$(awk '/^## Test MSEs/{on=1; next} /^## /{on=0} on' "$out/report.md")
+# The first table of a section of report.md.
+first_table() {
+  awk -v section="$1" 'index($0, "## " section) == 1 {on=1; next} /^## /{on=0}
+    on && /^\|/ {seen=1; print; next} on && seen {exit}' "$out/report.md"
+}
+table=$(first_table 'Test MSEs')
 rows=$(grep -cE '^\| [+-]D[+-]A[+-]C( \((conventional|proposed)\))? \| 1 \|' <<<"$table" || true)
 [ "$rows" -eq 8 ] || fail "expected 8 condition rows in Table exp_test, found $rows"
 for condition in -D-A-C -D-A+C -D+A-C -D+A+C +D-A-C +D-A+C +D+A-C +D+A+C; do
   grep -qF -- "| $condition" <<<"$table" || fail "Table exp_test has no row $condition"
 done
 [ "$(grep -m1 -E '^\| [+-]D' <<<"$table" | tr -cd '|' | wc -c)" -eq 15 ] || fail "Table exp_test rows do not have 14 columns"
-for svg in learning-action learning-policy learning-obs latent reservoir; do
+# The trivial predictors under the model rows, in the one-step and the open-loop table.
+for baseline in persistence linear 'rank_k (k = 3)' zero ones; do
+  grep -qF -- "| *$baseline* |" <<<"$table" || fail "Table exp_test has no baseline row $baseline"
+done
+openloop=$(first_table 'Open-loop prediction')
+[ "$(grep -cE '^\| [+-]D[+-]A[+-]C( \((conventional|proposed)\))? \| 1 \| (\*\*)?[0-9.]+[^|]*±' <<<"$openloop" || true)" -eq 8 ] ||
+  fail "the open-loop table does not have 8 condition rows with values"
+grep -qF -- '| *persistence* |' <<<"$openloop" || fail "the open-loop table has no persistence row"
+grep -q 'stance \*\*random\*\*' "$out/report.md" || fail "report.md does not give the dataset's stance"
+grep -q 'n=50 (n_rc)' "$out/report.md" || fail "Fig. sim_crc is not at the smoke preset's n_rc"
+for svg in learning-action learning-policy learning-obs learning-rollout-k10 learning-dyn-rollout-k30 \
+  open-loop latent reservoir; do
   [ -s "$out/$svg.svg" ] || fail "no $svg.svg"
   head -c 4 "$out/$svg.svg" | grep -q '<svg' || fail "$svg.svg is not SVG"
   grep -q "($svg.svg)" "$out/report.md" || fail "report.md does not show $svg.svg"
@@ -49,4 +67,24 @@ grep -qE "Commit: .[0-9a-f]{40}." "$out/report.md" || fail "report.md does not n
 grep -qE 'Command: .(nice -n [0-9]+ )?scripts/reproduce.sh --binary' "$out/report.md" || fail "report.md does not give the command"
 grep -q '8/8 jobs done, 100%' "$tmp/stderr" || fail "no final progress line"
 grep -q 'stopping phri serve' "$tmp/stderr" || fail "the server was not stopped"
+
+# summary.json: reproduce.sh ran the checker; it passes again here and fails on a changed value.
+[ -s "$out/summary.json" ] || fail "no summary.json"
+grep -q 'check-summary: .*: ok' "$tmp/stderr" || fail "reproduce.sh did not check summary.json"
+node scripts/report/check-summary.mjs "$out" >"$tmp/check.out" 2>&1 ||
+  { cat "$tmp/check.out" >&2; fail "check-summary.mjs rejects the report's summary.json"; }
+grep -q '8 conditions, 8 jobs' "$tmp/check.out" || fail "check-summary did not cover 8 jobs: $(cat "$tmp/check.out")"
+mkdir "$tmp/tampered"
+node -e '
+  const fs = require("fs");
+  const s = JSON.parse(fs.readFileSync(process.argv[1], "utf8"));
+  const job = s.sweeps[0].per_condition[1].jobs[0];
+  job.test.obs_mse *= 1.001;
+  job.values.obs_mse = job.test.obs_mse;
+  fs.writeFileSync(process.argv[2], JSON.stringify(s));
+' "$out/summary.json" "$tmp/tampered/summary.json"
+if node scripts/report/check-summary.mjs "$tmp/tampered" 2>"$tmp/tampered.err"; then
+  fail "check-summary accepted a changed per-seed value"
+fi
+grep -q 'obs_mse: mean is' "$tmp/tampered.err" || fail "check-summary did not name the changed statistic: $(cat "$tmp/tampered.err")"
 echo "reproduce_test: ok"
