@@ -19,11 +19,12 @@
 // Jobs still queued or running are left out (the table is over the succeeded jobs) and named.
 import { mkdirSync, writeFileSync } from 'node:fs';
 import path from 'node:path';
+import { fileURLToPath } from 'node:url';
 import { parseArgs } from 'node:util';
 import { apiClient, ApiError } from './report/api.mjs';
 import { renderHtml, renderMarkdown } from './report/document.mjs';
 import { latentSvg, learningCurveSvg, openLoopSvg, reservoirSvg } from './report/figures.mjs';
-import { gitInfo, machineInfo } from './report/machine.mjs';
+import { REPO_ROOT, gitInfo, machineInfo } from './report/machine.mjs';
 import {
   REFERENCE, comparisonTable, conditionName, fmt, fmtSeconds, openLoopComparisonTable, openLoopTable, representativeJob,
   resultTable, separabilityTable, sweepWall, timesTable,
@@ -46,7 +47,12 @@ async function fetchSweep(api, sweepId, only) {
     api.get(`/sweeps/${sweepId}/curves`),
     api.get(`/sweeps/${sweepId}/separability`),
     api.get(`/sweeps/${sweepId}/open-loop`),
-    api.get(`/datasets/${sweep.dataset_id}/baselines?state_dim=${stateDim}`),
+    // The table's baseline rows are null too when the server cannot score the dataset.
+    api.get(`/datasets/${sweep.dataset_id}/baselines?state_dim=${stateDim}`).catch((err) => {
+      if (!(err instanceof ApiError)) throw err;
+      process.stderr.write(`report: no baselines for dataset ${sweep.dataset_id}: ${err.message}\n`);
+      return null;
+    }),
   ]);
   const reference = table.reference || REFERENCE;
   const conditions = sweep.conditions.filter((c) => !only || only.includes(c) || c === reference);
@@ -218,7 +224,7 @@ function latentSection(data, figures) {
   ];
 }
 
-function reservoirSection(reservoirs, figures) {
+function reservoirSection(reservoirs, sweepCount, figures) {
   const blocks = [{ h: 'CRC vs RC free response (Fig. sim_crc)' }];
   reservoirs.forEach((r, i) => {
     const { crc, rc } = r;
@@ -227,7 +233,7 @@ function reservoirSection(reservoirs, figures) {
     const row = (name, fr) => [name, fmt(fr.rms_input), fmt(fr.rms_free), fmt(fr.ratio), fr.dominant_frequencies.map((f) => fmt(f, 3)).join(', ') || 'none'];
     const capped = r.nRc > r.n ? ` (the sweep's n_rc = ${r.nRc} is above the route's limit)` : '';
     blocks.push(
-      { p: `${reservoirs.length > 1 ? `(${i + 1}) ` : ''}The reservoir size the sweep${r.sweeps.length > 1 ? `s ${r.sweeps.join(', ')}` : ''} trains: GET /reservoir/free-response with n=${r.n} (n_rc)${capped}, inputs=${r.inputs} (state_dim, the state reservoir's inputs), seed=${RESERVOIR.seed}: random inputs U[-1,1] for ${crc.input_steps} steps, then none for ${crc.free_steps} (b = 0).` },
+      { p: `${reservoirs.length > 1 ? `(${i + 1}) ` : ''}The reservoir size ${sweepCount === 1 ? 'the sweep trains' : `sweep${r.sweeps.length > 1 ? 's' : ''} ${r.sweeps.join(', ')} train${r.sweeps.length > 1 ? '' : 's'}`}: GET /reservoir/free-response with n=${r.n} (n_rc)${capped}, inputs=${r.inputs} (state_dim, the state reservoir's inputs), seed=${RESERVOIR.seed}: random inputs U[-1,1] for ${crc.input_steps} steps, then none for ${crc.free_steps} (b = 0).` },
       { figure: { file, svg: figures[file], caption: `(a) Re(h) of sampled neurons of N = ${r.n}; (b), (c) mean FFT magnitude over all neurons during and after the inputs.` } },
       { table: { head: ['kind', 'RMS steps [0,100)', 'RMS steps [400,500)', 'ratio', 'dominant frequencies (cycles/step)'], rows: [row('CRC', crc), row('RC', rc)] } },
     );
@@ -304,14 +310,15 @@ async function main() {
       ...latentSection(s, figures),
       ...timeSection(s, i === sweeps.length - 1 ? started : null),
     ]),
-    ...reservoirSection(reservoirs, figures),
+    ...reservoirSection(reservoirs, sweeps.length, figures),
     ...provenanceSection(sweeps[0], o.command, commit),
   ];
   const one = sweeps[0].sweep;
   const title = o.title || (multi
     ? `phri: ${sweeps.map((s) => `${s.sweep.name} (sweep ${s.sweep.id})`).join(' + ')}`
     : `phri ablation: ${one.name} (preset ${one.preset}, ${plural(one.config.epochs, 'epoch')}, ${plural(one.seeds.length, 'seed')})`);
-  const summary = reportSummary({ sweeps, health, url: o.url, command: o.command, commit, conditionsFilter: only });
+  const reportCommand = ['node', path.relative(REPO_ROOT, fileURLToPath(import.meta.url)), ...process.argv.slice(2)].join(' ');
+  const summary = reportSummary({ sweeps, health, url: o.url, command: o.command, reportCommand, commit, conditionsFilter: only });
   mkdirSync(o.out, { recursive: true });
   for (const [file, svg] of Object.entries(figures)) writeFileSync(path.join(o.out, file), svg + '\n');
   writeFileSync(path.join(o.out, 'report.md'), renderMarkdown(title, blocks));

@@ -3,7 +3,9 @@
 // the API answers the report was drawn from (README "API").
 //
 // {
-//   "format": "phri-report-summary/1", "generated_at", "command",
+//   "format": "phri-report-summary/1", "generated_at",
+//   "command" (what made the report folder, e.g. scripts/reproduce.sh …; null when not given),
+//   "report_command" (the scripts/report.mjs invocation itself),
 //   "commit": {sha, subject, dirty}, "server": {url, version, schema_version, executor},
 //   "conditions_filter": null | [conditions asked for],
 //   "sweeps": [{
@@ -97,11 +99,12 @@ export function sweepSummary(s) {
   };
 }
 
-export function reportSummary({ sweeps, health, url, command, commit, conditionsFilter }) {
+export function reportSummary({ sweeps, health, url, command, reportCommand, commit, conditionsFilter }) {
   return {
     format: FORMAT,
     generated_at: new Date().toISOString(),
     command: command || null,
+    report_command: reportCommand || null,
     commit: { sha: commit.commit, subject: commit.subject, dirty: commit.dirty },
     server: { url, version: health.version, schema_version: health.schema_version, executor: health.executor ?? null },
     conditions_filter: conditionsFilter,
