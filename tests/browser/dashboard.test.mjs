@@ -1,7 +1,10 @@
 // Browser tests of the dashboard in Debian's Chromium (headless, driven by playwright-core)
 // against a real `phri serve` at PHRI_URL: generate a small dataset through its form, submit a
 // smoke sweep through the sweep form, watch it finish, and check the table, the plots, a
-// checkpoint download, a form error from the API and that no page logs a console error.
+// checkpoint download, a form error from the API; then a grid sweep through the form, name,
+// notes and tags and the tag filter, the compare page, deleting sweeps and datasets through the
+// confirm dialog, paging past 100 sweeps, the CSV downloads, and that no page logs a console
+// error. A step whose API route the server does not have yet is skipped and says which route.
 // Screenshots of every page go to tests/browser/artifacts/.
 import assert from "node:assert/strict";
 import { mkdirSync, mkdtempSync, readFileSync, rmSync } from "node:fs";
@@ -24,15 +27,25 @@ let context;
 let page;
 let profile;
 const consoleErrors = [];
+// Which of the routes the later steps need the server has (probed in before()).
+const supports = {};
+const ROUTE_NAMES = {
+  order: "GET /sweeps?order=desc", tag: "GET /sweeps?tag=", patch: "PATCH /sweeps/{id} and /jobs/{id}",
+  deleteSweep: "DELETE /sweeps/{id}", deleteDataset: "DELETE /datasets/{id}", compare: "GET /compare",
+  csv: "GET /sweeps/{id}/table.csv, jobs.csv, metrics.csv", grid: "grid in POST /sweeps",
+};
 // URLs whose 4xx answer a step provokes on purpose; Chromium logs those as console errors.
 const expectedFailures = new Set();
+// The same for the whole run (a refusal the dashboard expects from an older server).
+const runFailures = new Set();
 const state = {};
 
 function watch(p) {
   p.on("console", (msg) => {
     if (msg.type() !== "error") return;
     const where = msg.location()?.url || "";
-    if (msg.text().startsWith("Failed to load resource") && expectedFailures.has(where.split("?")[0])) return;
+    const url = where.split("?")[0];
+    if (msg.text().startsWith("Failed to load resource") && (expectedFailures.has(url) || runFailures.has(url))) return;
     consoleErrors.push(`${p.url()}: ${msg.text()} (${where})`);
   });
   p.on("pageerror", (err) => consoleErrors.push(`${p.url()}: uncaught ${err.message}`));
@@ -49,7 +62,73 @@ async function api(method, path, body) {
     body: body ? JSON.stringify(body) : undefined,
   });
   const text = await res.text();
-  return { status: res.status, json: text ? JSON.parse(text) : null };
+  let json = null;
+  try {
+    json = text ? JSON.parse(text) : null;
+  } catch {
+    json = null;
+  }
+  return { status: res.status, json, text };
+}
+
+// True when the server has a route for this method and path (an unknown id still answers 404
+// with field "id", an unknown route 404 with field "path" or 405).
+function routed(r) {
+  return !(r.status === 405 || (r.status === 404 && r.json?.error?.field === "path"));
+}
+
+async function probe() {
+  supports.order = (await api("GET", "/sweeps?order=desc&limit=1")).status === 200;
+  supports.tag = (await api("GET", "/sweeps?tag=x&limit=1")).status === 200;
+  supports.patch = routed(await api("PATCH", "/sweeps/999999", { notes: "" })) &&
+                   routed(await api("PATCH", "/jobs/999999", { notes: "" }));
+  supports.deleteSweep = routed(await api("DELETE", "/sweeps/999999"));
+  supports.deleteDataset = routed(await api("DELETE", "/datasets/999999"));
+  supports.compare = routed(await api("GET", "/compare?sweeps=999998,999999"));
+  supports.csv = routed(await api("GET", "/sweeps/999999/table.csv"));
+  // Until the sweep list can ask for newest first it falls back to the server's order, after one
+  // refused request.
+  if (!supports.order) runFailures.add(`${API}/sweeps`);
+}
+
+// Skips the step (as pending) unless the server has every route it needs.
+function needs(t, ...features) {
+  const missing = features.filter((f) => !supports[f]);
+  if (!missing.length) return true;
+  t.skip(`pending: the server has no ${missing.map((f) => ROUTE_NAMES[f]).join(", ")} yet`);
+  return false;
+}
+
+// Polls the API until the sweep has no queued or running job.
+async function waitSweep(id, timeout = 60000) {
+  const end = Date.now() + timeout;
+  for (;;) {
+    const sweep = (await api("GET", `/sweeps/${encodeURIComponent(id)}`)).json;
+    if (!["queued", "running"].includes(sweep.state)) return sweep;
+    if (Date.now() > end) throw new Error(`sweep ${id} still ${sweep.state} after ${timeout} ms`);
+    await new Promise((r) => setTimeout(r, 200));
+  }
+}
+
+// A smoke sweep of one job made through the API.
+async function tinySweep(name, extra = {}) {
+  const r = await api("POST", "/sweeps", { name, dataset_id: state.dataset.id, preset: "smoke",
+                                           conditions: ["+D+A+C"], seeds: [0], ...extra });
+  assert.equal(r.status, 201, `POST /sweeps: ${r.status} ${r.text}`);
+  return r.json;
+}
+
+// Runs fn over items with at most `n` at a time.
+async function pool(items, n, fn) {
+  const out = new Array(items.length);
+  let next = 0;
+  await Promise.all(Array.from({ length: n }, async () => {
+    while (next < items.length) {
+      const i = next++;
+      out[i] = await fn(items[i], i);
+    }
+  }));
+  return out;
 }
 
 // The traces Plotly holds for the plot div with this id (its `data` property).
@@ -98,6 +177,7 @@ describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
     page = context.pages()[0] || (await context.newPage());
     page.setDefaultTimeout(30000);
     page.setDefaultNavigationTimeout(120000); // the first load parses the 4.8 MB Plotly bundle
+    await probe();
   });
 
   after(async () => {
@@ -124,6 +204,7 @@ describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
     assert.ok(key && key.length >= 8, `an Idempotency-Key header (got ${key})`);
     await page.waitForURL(/#\/datasets\/[^/?]+/, { timeout: 120000 });
     state.datasetId = decodeURIComponent(page.url().match(/#\/datasets\/([^/?]+)/)[1]);
+    state.dataset = (await api("GET", `/datasets/${encodeURIComponent(state.datasetId)}`)).json;
     const stance = page.locator("dl.facts dt", { hasText: /^Stance$/ }).locator("xpath=following-sibling::dd[1]");
     assert.equal((await stance.textContent()).trim(), "arm", "the dataset page shows the stance it was made with");
     const actions = await waitTraces("preview-actions", 3);
@@ -291,6 +372,365 @@ describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
       }
     }
     await shot("reservoir");
+  });
+
+  it("opens the sweep list at #/ and without a hash", async () => {
+    await page.goto(`${BASE}/#/`);
+    await page.locator(`#sweeps-table tbody tr[data-id="${state.sweepId}"]`).waitFor();
+    assert.equal((await page.locator("main h1").textContent()).trim(), "Sweeps");
+    assert.equal(await page.locator('nav a[data-nav="sweeps"][aria-current="page"]').count(), 1);
+    await page.goto(`${BASE}/`);
+    await page.locator(`#sweeps-table tbody tr[data-id="${state.sweepId}"]`).waitFor();
+    assert.equal((await page.locator("main h1").textContent()).trim(), "Sweeps");
+  });
+
+  it("submits a grid sweep through the form and shows the grid point per row and a metric against value", async (t) => {
+    // A grid key that is not a config key is refused with field grid.<key> by a server that
+    // knows grids; an older one refuses "grid" itself.
+    const refused = await api("POST", "/sweeps", { name: "grid probe", dataset_id: state.dataset.id, preset: "smoke",
+                                                   conditions: ["+D+A+C"], seeds: [0], grid: { not_a_key: [1] } });
+    assert.ok(refused.status >= 400, `a grid with an unknown key is refused (got ${refused.status})`);
+    supports.grid = String(refused.json?.error?.field || "").startsWith("grid.");
+    if (!needs(t, "grid")) return;
+    await page.goto(`${BASE}/#/sweeps`);
+    const form = page.locator("#sweep-form");
+    await page.waitForFunction(() => document.querySelector("#sweep-form select[name=dataset_id]")?.options.length > 0);
+    await form.getByLabel("Name", { exact: true }).fill("browser grid");
+    await form.getByLabel("Preset", { exact: true }).selectOption("smoke");
+    for (const box of await form.locator("input[name=conditions]").all()) {
+      await box.setChecked(["+D+A+C", "-D-A-C"].includes(await box.getAttribute("value")));
+    }
+    await form.getByLabel("Seeds", { exact: true }).fill("0,1");
+    // A line the form cannot read: its message next to the Grid field, and nothing sent.
+    const grid = form.getByLabel("Grid", { exact: true });
+    await grid.fill("n_rc 20 40");
+    let posted = false;
+    const onRequest = (r) => { if (r.method() === "POST" && r.url().endsWith("/api/v1/sweeps")) posted = true; };
+    page.on("request", onRequest);
+    await form.getByRole("button", { name: "Submit sweep" }).click();
+    const error = form.locator('[data-field="grid"] .field-error');
+    await page.waitForFunction(() => document.querySelector('#sweep-form [data-field="grid"] .field-error')?.textContent);
+    assert.match(await error.textContent(), /line 1: write key=v1,v2/);
+    assert.equal(await grid.getAttribute("aria-invalid"), "true");
+    page.off("request", onRequest);
+    assert.equal(posted, false, "no POST for a grid the form cannot read");
+    await shot("sweep-form-grid-error");
+    await grid.fill("n_rc=20,40");
+    await form.getByRole("button", { name: "Submit sweep" }).click();
+    await page.waitForURL(/#\/sweeps\/[^/?]+/);
+    state.gridSweepId = decodeURIComponent(page.url().match(/#\/sweeps\/([^/?]+)/)[1]);
+    const sweep = (await api("GET", `/sweeps/${encodeURIComponent(state.gridSweepId)}`)).json;
+    assert.deepEqual(sweep.grid, { n_rc: [20, 40] }, "the grid as the form sent it, numbers as numbers");
+    await page.waitForSelector("main[data-finished=true]", { timeout: SWEEP_TIMEOUT_MS });
+    // The job grid: a row per (condition, grid point), a column per seed.
+    assert.equal(await page.locator("#job-grid tbody tr").count(), 4, "2 conditions × 2 grid points");
+    assert.equal(await page.locator("#job-grid a.job-cell[data-state=succeeded]").count(), 8);
+    assert.deepEqual(await page.$$eval("#job-grid th.grid-point", (ths) => ths.map((th) => th.textContent)),
+                     ["n_rc=20", "n_rc=40", "n_rc=20", "n_rc=40"]);
+    // The table: one row per (condition, grid point), the point in its own column.
+    await page.locator("#sweep-table tbody tr").nth(3).waitFor();
+    assert.equal(await page.locator("#sweep-table thead th[data-grid-key=n_rc]").count(), 1);
+    const rows = await page.$$eval("#sweep-table tbody tr", (trs) => trs.map((tr) => [
+      tr.dataset.condition, tr.querySelector("td.grid-value[data-grid-key=n_rc]")?.textContent,
+      tr.querySelector("td[data-metric=obs_mse][data-stat=mean]")?.textContent]));
+    assert.deepEqual(rows.map((r) => r.slice(0, 2)),
+                     [["-D-A-C", "20"], ["-D-A-C", "40"], ["+D+A+C", "20"], ["+D+A+C", "40"]]);
+    assert.ok(rows.every((r) => Number.isFinite(Number(r[2]))), "a mean obs MSE per row");
+    // Metric against value: a line per condition over n_rc = 20, 40.
+    await waitTraces("sweep-grid-plot", 2);
+    const plotted = await page.evaluate(() => (document.getElementById("sweep-grid-plot")?.data || [])
+      .map((tr) => ({ name: tr.name, x: tr.x, y: tr.y, std: tr.error_y?.array })));
+    assert.equal(plotted.length, 2, "a line per condition");
+    for (const line of plotted) {
+      assert.deepEqual(line.x, [20, 40], `${line.name}: x is the grid value`);
+      assert.ok(line.y.every(Number.isFinite) && line.std.every(Number.isFinite), `${line.name}: mean ± std`);
+    }
+    const table = (await api("GET", `/sweeps/${encodeURIComponent(state.gridSweepId)}/table`)).json;
+    const proposed = table.rows.filter((r) => r.condition === "+D+A+C")
+      .sort((a, b) => a.grid.n_rc - b.grid.n_rc).map((r) => r.obs_mse.mean);
+    assert.deepEqual(plotted.find((l) => l.name.startsWith("+D+A+C")).y, proposed, "the table's obs MSE means");
+    await page.locator("#sweep-grid-plot-metric").selectOption("action_mse");
+    await page.waitForFunction(() => document.getElementById("sweep-grid-plot").layout.yaxis.title.text.includes("action_mse"));
+    // The learning curves name the grid point.
+    const curves = await waitTraces("sweep-curves-obs", 8);
+    assert.deepEqual(curves.filter((x) => !x.fill).map((x) => x.name).sort(),
+                     ["+D+A+C (proposed) · n_rc=20", "+D+A+C (proposed) · n_rc=40",
+                      "-D-A-C (conventional) · n_rc=20", "-D-A-C (conventional) · n_rc=40"]);
+    await shot("sweep-grid");
+  });
+
+  it("edits a sweep's and a job's name, notes and tags, and filters the sweep list by a tag", async (t) => {
+    if (!needs(t, "patch", "tag", "order")) return;
+    const sweepUrl = `${API}/sweeps/${encodeURIComponent(state.sweepId)}`;
+    await page.goto(`${BASE}/#/sweeps/${encodeURIComponent(state.sweepId)}`);
+    await page.waitForSelector("main[data-finished=true]");
+    await page.locator("#sweep-meta-edit").click();
+    const form = page.locator("#sweep-meta-form");
+    await form.getByLabel("Name", { exact: true }).fill("browser smoke (all conditions)");
+    await form.getByLabel("Notes", { exact: true }).fill("The first sweep of the browser tests.\nSmoke preset.");
+    // A tag the API refuses: its message next to the Tags field.
+    await form.getByLabel("Tags", { exact: true }).fill("paper, bad tag!");
+    const expected = await api("PATCH", `/sweeps/${encodeURIComponent(state.sweepId)}`, { tags: ["paper", "bad", "tag!"] });
+    assert.equal(expected.status, 400, `PATCH with tag "tag!": ${expected.status}`);
+    expectedFailures.add(sweepUrl);
+    await form.getByRole("button", { name: "Save" }).click();
+    const shown = form.locator('[data-field="tags"] .field-error');
+    await page.waitForFunction(() => document.querySelector('#sweep-meta-form [data-field="tags"] .field-error')?.textContent);
+    assert.equal(await shown.textContent(), expected.json.error.message);
+    assert.equal(await form.getByLabel("Tags", { exact: true }).getAttribute("aria-invalid"), "true");
+    await shot("sweep-meta-error");
+    expectedFailures.delete(sweepUrl);
+    await form.getByLabel("Tags", { exact: true }).fill("paper, smoke-check, paper");
+    await form.getByRole("button", { name: "Save" }).click();
+    await form.waitFor({ state: "hidden" });
+    assert.deepEqual(await page.$$eval("#sweep-tags .tag", (els) => els.map((e) => e.textContent)), ["paper", "smoke-check"]);
+    assert.match(await page.locator("#sweep-notes").textContent(), /first sweep of the browser tests\.\nSmoke preset/);
+    assert.equal((await page.locator("main h1").textContent()).trim(), "Sweep browser smoke (all conditions)");
+    const saved = (await api("GET", `/sweeps/${encodeURIComponent(state.sweepId)}`)).json;
+    assert.deepEqual(saved.tags, ["paper", "smoke-check"], "duplicates removed, order kept");
+    assert.equal(saved.name, "browser smoke (all conditions)");
+    await shot("sweep-meta");
+
+    // The job page edits its own.
+    const jobId = await page.locator("#job-grid a.job-cell").first().getAttribute("data-job-id");
+    await page.goto(`${BASE}/#/jobs/${encodeURIComponent(jobId)}`);
+    await page.waitForSelector("main[data-finished=true]");
+    await page.locator("#job-meta-edit").click();
+    const jobForm = page.locator("#job-meta-form");
+    await jobForm.getByLabel("Tags", { exact: true }).fill("seed-0 reference");
+    await jobForm.getByLabel("Notes", { exact: true }).fill("kept for the figure");
+    await jobForm.getByRole("button", { name: "Save" }).click();
+    await jobForm.waitFor({ state: "hidden" });
+    assert.deepEqual(await page.$$eval("#job-tags .tag", (els) => els.map((e) => e.textContent)), ["seed-0", "reference"]);
+    const job = (await api("GET", `/jobs/${encodeURIComponent(jobId)}`)).json;
+    assert.deepEqual(job.tags, ["seed-0", "reference"]);
+    assert.equal(job.notes, "kept for the figure");
+
+    // The list shows each sweep's tags and filters by one.
+    await page.goto(`${BASE}/#/sweeps`);
+    const row = page.locator(`#sweeps-table tbody tr[data-id="${state.sweepId}"]`);
+    await row.locator(".tag").first().waitFor();
+    assert.deepEqual(await row.locator(".tag").allTextContents(), ["paper", "smoke-check"]);
+    const filter = page.locator("#sweeps-filter");
+    await filter.getByLabel("Tag", { exact: true }).fill("paper");
+    await filter.getByRole("button", { name: "Filter" }).click();
+    await page.waitForFunction(() => document.querySelector("#sweeps-page")?.textContent.includes('tagged "paper"'));
+    assert.deepEqual(await page.$$eval("#sweeps-table tbody tr", (trs) => trs.map((tr) => tr.dataset.id)), [String(state.sweepId)]);
+    assert.equal((await page.locator("#sweeps-page").textContent()).trim(), 'sweeps 1–1 of 1 tagged "paper"');
+    assert.match(page.url(), /#\/sweeps\?tag=paper$/);
+    await shot("sweeps-tag-filter");
+    // A tag no sweep has, then the tag of a row clicked, then no filter.
+    await filter.getByLabel("Tag", { exact: true }).fill("nothing-has-this");
+    await filter.getByRole("button", { name: "Filter" }).click();
+    await page.locator("#sweeps-empty:not([hidden])").waitFor();
+    assert.equal((await page.locator("#sweeps-empty").textContent()).trim(), 'No sweep is tagged "nothing-has-this".');
+    await filter.getByRole("button", { name: "Clear" }).click();
+    await row.locator('.tag[data-tag="smoke-check"]').click();
+    await page.waitForFunction(() => document.querySelector("#sweeps-page")?.textContent.includes('tagged "smoke-check"'));
+    assert.equal(await page.locator("#sweeps-table tbody tr").count(), 1);
+    await filter.getByRole("button", { name: "Clear" }).click();
+    await page.waitForFunction(() => document.querySelectorAll("#sweeps-table tbody tr").length > 1);
+  });
+
+  it("compares two sweeps: both tables side by side and their curves overlaid", async (t) => {
+    if (!needs(t, "compare", "order")) return;
+    const second = state.gridSweepId ?? (await tinySweep("compare partner", { conditions: ["+D+A+C", "-D-A-C"], seeds: [0, 1] })).id;
+    await waitSweep(second);
+    await page.goto(`${BASE}/#/sweeps`);
+    for (const id of [state.sweepId, second]) {
+      await page.locator(`#sweeps-table tbody tr[data-id="${id}"] input.compare-box`).check();
+    }
+    await page.locator("#sweeps-compare:not([disabled])").click();
+    await page.waitForURL(/#\/compare\?sweeps=/);
+    await page.waitForSelector("main[data-loaded=true]");
+    const ids = decodeURIComponent(page.url().match(/sweeps=([^&]+)/)[1]).split(",");
+    assert.deepEqual(ids.sort(), [String(state.sweepId), String(second)].sort());
+    const order = await page.$$eval("#compare-tables .compare-table", (els) => els.map((e) => e.dataset.sweep));
+    const first = order.indexOf(String(state.sweepId));
+    const other = order.indexOf(String(second));
+    assert.equal(await page.locator(`#compare-table-${first} tbody tr`).count(), 8, "8 conditions of the first sweep");
+    const partnerRows = state.gridSweepId ? 4 : 2;
+    assert.equal(await page.locator(`#compare-table-${other} tbody tr`).count(), partnerRows);
+    const boxes = await page.locator(`#compare-tables .compare-table`).evaluateAll((els) => els.map((e) => e.getBoundingClientRect().top));
+    assert.ok(Math.abs(boxes[0] - boxes[1]) < 2, "the tables side by side");
+    assert.equal(await page.locator("#compare-summary thead th a").count(), 2);
+    // Curves: +D+A+C and -D-A-C chosen at first; one colour per condition, one dash per sweep.
+    const lines = async () => page.evaluate(() => (document.getElementById("compare-curves")?.data || [])
+      .filter((tr) => !tr.fill).map((tr) => ({ sweep: String(tr.meta.sweep), condition: tr.meta.condition,
+                                               color: tr.line.color, dash: tr.line.dash })));
+    await page.waitForFunction(() => (document.getElementById("compare-curves")?.data || []).length > 0);
+    let drawn = await lines();
+    assert.equal(drawn.length, 2 + partnerRows, "a line per (sweep, condition, grid point)");
+    for (const condition of ["+D+A+C", "-D-A-C"]) {
+      assert.equal(new Set(drawn.filter((l) => l.condition === condition).map((l) => l.color)).size, 1, `${condition}: one colour`);
+    }
+    assert.notEqual(drawn.find((l) => l.condition === "+D+A+C").color, drawn.find((l) => l.condition === "-D-A-C").color);
+    for (const id of ids) assert.equal(new Set(drawn.filter((l) => l.sweep === id).map((l) => l.dash)).size, 1, `sweep ${id}: one dash`);
+    assert.notEqual(drawn.find((l) => l.sweep === ids[0]).dash, drawn.find((l) => l.sweep === ids[1]).dash);
+    await page.locator('#compare-conditions input[value="-D-A-C"]').uncheck();
+    await page.waitForFunction((n) => (document.getElementById("compare-curves")?.data || []).filter((tr) => !tr.fill).length === n,
+                               1 + partnerRows / 2);
+    drawn = await lines();
+    assert.ok(drawn.every((l) => l.condition === "+D+A+C"));
+    assert.match(decodeURIComponent(page.url()), /conditions=\+D\+A\+C(&|$)/);
+    await page.locator('#compare-conditions input[value="+D-A-C"]').check();
+    await page.waitForFunction(() => (document.getElementById("compare-curves")?.data || [])
+      .some((tr) => !tr.fill && tr.meta.condition === "+D-A-C"));
+    await shot("compare");
+    // Ids typed in: an unknown one gets the API's message next to the field.
+    const missing = await api("GET", "/compare?sweeps=999998,999999");
+    assert.equal(missing.status, 404);
+    expectedFailures.add(`${API}/compare`);
+    const form = page.locator("#compare-form");
+    await form.getByLabel("Sweep ids", { exact: true }).fill("999998, 999999");
+    await form.getByRole("button", { name: "Compare" }).click();
+    await page.waitForURL(/sweeps=999998/);
+    await page.waitForFunction(() => document.querySelector('#compare-form [data-field="sweeps"] .field-error')?.textContent);
+    assert.equal(await form.locator('[data-field="sweeps"] .field-error').textContent(), missing.json.error.message);
+    expectedFailures.delete(`${API}/compare`);
+    await form.getByLabel("Sweep ids", { exact: true }).fill(String(state.sweepId));
+    await form.getByRole("button", { name: "Compare" }).click();
+    await page.waitForFunction(() => /2 to 10/.test(document.querySelector('#compare-form [data-field="sweeps"] .field-error')?.textContent));
+  });
+
+  it("deletes a sweep and a dataset through the confirm dialog, and shows why when it cannot", async (t) => {
+    if (!needs(t, "deleteSweep", "deleteDataset", "order")) return;
+    const doomed = await tinySweep("browser to delete");
+    await waitSweep(doomed.id);
+    const path = `/sweeps/${encodeURIComponent(doomed.id)}`;
+    await page.goto(`${BASE}/#${path}`);
+    await page.waitForSelector("main[data-finished=true]");
+    // Dismissed: nothing happens.
+    page.once("dialog", (d) => d.dismiss());
+    await page.locator("#sweep-delete").click();
+    await page.waitForTimeout(200);
+    assert.equal((await api("GET", path)).status, 200, "a dismissed dialog deletes nothing");
+    let message = "";
+    page.once("dialog", (d) => { message = d.message(); d.accept(); });
+    await page.locator("#sweep-delete").click();
+    await page.waitForURL(/#\/sweeps$/);
+    assert.match(message, /"browser to delete"/, "the dialog names the sweep");
+    assert.match(message, /its 1 job\b/, "and its job count");
+    expectedFailures.add(`${API}${path}`);
+    assert.equal((await api("GET", path)).status, 404);
+    await page.locator(`#sweeps-table tbody tr[data-id="${state.sweepId}"]`).waitFor();
+    assert.equal(await page.locator(`#sweeps-table tbody tr[data-id="${doomed.id}"]`).count(), 0, "gone from the list");
+
+    // A sweep with a job still queued or running: the API's 409 message on the page.
+    const busy = await tinySweep("browser busy", { config: { epochs: 400 } });
+    const busyPath = `/sweeps/${encodeURIComponent(busy.id)}`;
+    await page.goto(`${BASE}/#${busyPath}`);
+    await page.locator("#sweep-delete").waitFor();
+    expectedFailures.add(`${API}${busyPath}`);
+    page.once("dialog", (d) => d.accept());
+    await page.locator("#sweep-delete").click();
+    await page.waitForFunction(() => document.getElementById("sweep-action-error")?.textContent);
+    const refusal = await api("DELETE", busyPath);
+    assert.equal(refusal.status, 409, `DELETE of a busy sweep: ${refusal.status}`);
+    assert.equal(await page.locator("#sweep-action-error").textContent(), refusal.json.error.message);
+    assert.match(page.url(), new RegExp(`#${busyPath}$`), "still on the sweep's page");
+    await shot("sweep-delete-refused");
+    await api("POST", `${busyPath}/cancel`, {});
+    await waitSweep(busy.id);
+    expectedFailures.delete(`${API}${busyPath}`);
+
+    // A dataset that sweeps use: 409 in the list. An unused one: deleted from its page.
+    const datasetPath = `/datasets/${encodeURIComponent(state.datasetId)}`;
+    expectedFailures.add(`${API}${datasetPath}`);
+    await page.goto(`${BASE}/#/datasets`);
+    const row = page.locator(`#datasets-table tbody tr[data-id="${state.datasetId}"]`);
+    page.once("dialog", (d) => d.accept());
+    await row.getByRole("button", { name: /delete dataset/ }).click();
+    await page.waitForFunction(() => document.getElementById("datasets-error")?.textContent);
+    const used = await api("DELETE", datasetPath);
+    assert.equal(used.status, 409);
+    assert.equal(await page.locator("#datasets-error").textContent(), used.json.error.message);
+    expectedFailures.delete(`${API}${datasetPath}`);
+    const spare = await api("POST", "/datasets", { name: "browser spare",
+      simulator: { seed: 3, per_condition: [1, 1, 1], steps: 61 } });
+    assert.equal(spare.status, 201);
+    await page.goto(`${BASE}/#/datasets/${encodeURIComponent(spare.json.id)}`);
+    await page.locator("#dataset-delete:not([disabled])").waitFor();
+    message = "";
+    page.once("dialog", (d) => { message = d.message(); d.accept(); });
+    expectedFailures.add(`${API}/datasets/${encodeURIComponent(spare.json.id)}`);
+    await page.locator("#dataset-delete").click();
+    await page.waitForURL(/#\/datasets$/);
+    assert.match(message, /"browser spare"/);
+    await page.locator(`#datasets-table tbody tr[data-id="${state.datasetId}"]`).waitFor();
+    assert.equal(await page.locator(`#datasets-table tbody tr[data-id="${spare.json.id}"]`).count(), 0);
+    await shot("datasets-after-delete");
+  });
+
+  it("pages past 100 sweeps, newest first", async (t) => {
+    if (!needs(t, "order")) return;
+    const before = (await api("GET", "/sweeps?limit=1")).json.total;
+    const wanted = Math.max(0, 105 - before);
+    // Tiny sweeps, each cancelled as soon as it exists: 2 requests a sweep, 4 at a time.
+    const started = Date.now();
+    await pool(Array.from({ length: wanted }, (_, i) => i), 4, async (i) => {
+      const s = await tinySweep(`bulk ${String(i + 1).padStart(3, "0")}`);
+      await api("POST", `/sweeps/${encodeURIComponent(s.id)}/cancel`, {});
+    });
+    const made = Date.now() - started;
+    const total = (await api("GET", "/sweeps?limit=1")).json.total;
+    assert.ok(total > 100, `${total} sweeps (made ${wanted} in ${made} ms)`);
+    const newest = (await api("GET", "/sweeps?order=desc&limit=1")).json.items[0].id;
+    const oldest = (await api("GET", "/sweeps?order=asc&limit=1")).json.items[0].id;
+    await page.goto(`${BASE}/#/sweeps`);
+    const text = page.locator("#sweeps-page");
+    await page.waitForFunction((n) => document.getElementById("sweeps-page")?.textContent === `sweeps 1–50 of ${n}`, total);
+    const ids = async () => page.$$eval("#sweeps-table tbody tr", (trs) => trs.map((tr) => tr.dataset.id));
+    let shown = await ids();
+    assert.equal(shown.length, 50);
+    assert.equal(shown[0], String(newest), "the newest sweep first");
+    assert.ok(await page.locator("#sweeps-newer").isDisabled(), "no newer page");
+    await shot("sweeps-paged");
+    await page.locator("#sweeps-older").click();
+    await page.waitForFunction((n) => document.getElementById("sweeps-page")?.textContent === `sweeps 51–100 of ${n}`, total);
+    const lastStart = Math.floor((total - 1) / 50) * 50;
+    while (!(await text.textContent()).startsWith(`sweeps ${lastStart + 1}–`)) {
+      await page.locator("#sweeps-older").click();
+      await page.waitForFunction((w) => !document.getElementById("sweeps-page")?.textContent.startsWith(w),
+                                 (await text.textContent()).split(" of")[0]);
+    }
+    assert.equal((await text.textContent()).trim(), `sweeps ${lastStart + 1}–${total} of ${total}`);
+    shown = await ids();
+    assert.equal(shown.at(-1), String(oldest), "the oldest sweep last on the last page");
+    assert.ok(await page.locator("#sweeps-older").isDisabled(), "no older page");
+    assert.match(page.url(), new RegExp(`#/sweeps\\?offset=${lastStart}$`));
+    // The page is in the address: opened again, it shows the same sweeps.
+    await page.goto(`${BASE}/#/datasets`);
+    await page.goto(`${BASE}/#/sweeps?offset=${lastStart}`);
+    await page.waitForFunction((w) => document.getElementById("sweeps-page")?.textContent === w,
+                               `sweeps ${lastStart + 1}–${total} of ${total}`);
+    await page.locator("#sweeps-newer").click();
+    await page.waitForFunction((w) => document.getElementById("sweeps-page")?.textContent === w,
+                               `sweeps ${lastStart - 49}–${lastStart} of ${total}`);
+  });
+
+  it("links the sweep's CSV files: table, jobs and metrics", async (t) => {
+    if (!needs(t, "csv")) return;
+    const id = state.gridSweepId ?? state.sweepId;
+    const keys = state.gridSweepId ? ["n_rc"] : [];
+    await page.goto(`${BASE}/#/sweeps/${encodeURIComponent(id)}`);
+    await page.waitForSelector("main[data-finished=true]");
+    const [download] = await Promise.all([
+      page.waitForEvent("download"),
+      page.locator('#sweep-downloads a.download[data-kind="table.csv"]').click(),
+    ]);
+    const csv = readFileSync(await download.path(), "utf8").split(/\r?\n/).filter(Boolean);
+    assert.equal(csv[0].split(",").slice(0, 2 + keys.length).join(","), ["condition", ...keys, "n"].join(","));
+    assert.equal(csv.length - 1, state.gridSweepId ? 4 : 8, "a row per (condition, grid point)");
+    for (const [kind, head] of [["jobs.csv", ["job_id", "condition", "seed", ...keys]],
+                                ["metrics.csv", ["job_id", "condition", "seed", ...keys, "epoch", "split", "metric", "value"]]]) {
+      const href = await page.locator(`#sweep-downloads a.download[data-kind="${kind}"]`).getAttribute("href");
+      const res = await fetch(`${BASE}/${href}`);
+      assert.equal(res.status, 200, `${kind}: ${res.status}`);
+      assert.match(res.headers.get("content-type") || "", /text\/csv/);
+      const first = (await res.text()).split(/\r?\n/)[0].split(",");
+      assert.deepEqual(first.slice(0, head.length), head, `${kind} header`);
+    }
   });
 
   it("logs no console error on any page", () => {

@@ -67,6 +67,8 @@ async function request(method, path, { query, body, headers = {} } = {}) {
 
 export const get = (path, query) => request("GET", path, { query });
 export const post = (path, body, headers) => request("POST", path, { body, headers });
+export const patch = (path, body) => request("PATCH", path, { body });
+export const del = (path) => request("DELETE", path);
 
 // All items of a paged list (README: limit max 500), following offset until total is reached.
 export async function getAll(path, query = {}) {

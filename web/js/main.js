@@ -1,4 +1,4 @@
-// Entry point: hash routes (#/sweeps/ID, #/jobs/ID, ...) to pages, the health line and the
+// Entry point: hash routes (#/sweeps/ID, #/jobs/ID, ...; #/ and no hash: the sweep list) to pages, the health line and the
 // API token form. Each route change disposes the previous page's scope.
 import * as api from "./api.js";
 import { h, replace } from "./dom.js";
@@ -9,15 +9,18 @@ import * as job from "./pages/job.js";
 import * as datasets from "./pages/datasets.js";
 import * as dataset from "./pages/dataset.js";
 import * as reservoir from "./pages/reservoir.js";
+import * as compare from "./pages/compare.js";
 
 // [pattern, page module, nav section]; captured groups are the route's parameters.
 const ROUTES = [
+  [/^\/?$/, sweeps, "sweeps"],
   [/^\/sweeps\/?$/, sweeps, "sweeps"],
   [/^\/sweeps\/([^/]+)$/, sweep, "sweeps"],
   [/^\/jobs\/([^/]+)$/, job, "sweeps"],
   [/^\/datasets\/?$/, datasets, "datasets"],
   [/^\/datasets\/([^/]+)$/, dataset, "datasets"],
   [/^\/reservoir\/?$/, reservoir, "reservoir"],
+  [/^\/compare\/?$/, compare, "compare"],
 ];
 
 let current = null;

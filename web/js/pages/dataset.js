@@ -4,7 +4,8 @@
 import * as api from "../api.js";
 import { facts, h, replace, when } from "../dom.js";
 import { baseLayout, draw } from "../plots.js";
-import { simulatorText, splitsText } from "./datasets.js";
+import { go } from "../nav.js";
+import { deleteDataset, simulatorText, splitsText } from "./datasets.js";
 
 // ZED2 BODY_18 order: keypoint k is o{3k}..o{3k+2} = (x, y, z).
 const KEYPOINTS = ["nose", "neck", "r-shoulder", "r-elbow", "r-wrist", "l-shoulder", "l-elbow", "l-wrist",
@@ -19,6 +20,8 @@ const COLOURS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b
 
 export function render(view, [id], query, scope) {
   const title = h("h1", {}, `Dataset ${id}`);
+  const remove = h("button", { type: "button", class: "danger", id: "dataset-delete", disabled: true }, "Delete dataset");
+  const message = h("p", { class: "action-error", id: "dataset-error", role: "alert" });
   const info = h("div");
   const pick = h("select", { id: "trajectory-select" });
   const prev = h("button", { type: "button", "aria-label": "previous trajectory" }, "◀");
@@ -37,7 +40,7 @@ export function render(view, [id], query, scope) {
                                           "aria-label": "the active wrist's path in 3-D" }));
   const note = h("p", { class: "muted", "aria-live": "polite" });
   view.append(
-    title, info,
+    h("div", { class: "title-row" }, title, remove), message, info,
     h("section", { "aria-labelledby": "preview-title" },
       h("h2", { id: "preview-title" }, "Preview a trajectory"),
       h("div", { class: "controls" }, h("label", { for: "trajectory-select" }, "Trajectory"), prev, pick, next, csv),
@@ -87,8 +90,18 @@ export function render(view, [id], query, scope) {
   coord.addEventListener("change", drawKeypoints);
   keypoints.addEventListener("change", drawKeypoints);
 
+  remove.addEventListener("click", async () => {
+    remove.disabled = true;
+    try {
+      if (await deleteDataset(dataset, message)) go("#/datasets");
+    } finally {
+      remove.disabled = false;
+    }
+  });
+
   (async () => {
     dataset = await api.get(`/datasets/${api.seg(id)}`);
+    remove.disabled = false;
     title.textContent = `Dataset ${dataset.name || id}`;
     document.title = `${title.textContent} · phri`;
     replace(info, facts([

@@ -1,24 +1,47 @@
-// #/datasets: the datasets, and the form that generates one with the rope simulator
-// (docs/simulator.md).
+// #/datasets: the datasets (each with Delete, refused while a sweep uses it), and the form that
+// generates one with the rope simulator (docs/simulator.md).
 import * as api from "../api.js";
 import { h, when } from "../dom.js";
 import { field, idempotencyKeys, onSubmit, submitRow } from "../forms.js";
 import { datasetHref, go } from "../nav.js";
 
+// Asks, then deletes the dataset; resolves to true once it is gone. A refusal (409: sweeps use
+// it) goes to `message`.
+export async function deleteDataset(dataset, message) {
+  const name = dataset.name ? `"${dataset.name}"` : String(dataset.id);
+  if (!window.confirm(`Delete dataset ${name} (id ${dataset.id}, ${dataset.trajectories ?? "?"} trajectories)? ` +
+                      "This cannot be undone.")) return false;
+  message.textContent = "";
+  try {
+    await api.del(`/datasets/${api.seg(dataset.id)}`);
+    return true;
+  } catch (err) {
+    message.textContent = err.message;
+    return false;
+  }
+}
+
 export function render(view, _params, _query, scope) {
   const body = h("tbody");
   const empty = h("p", { class: "muted", hidden: true }, "No dataset yet: generate one below.");
+  const message = h("p", { class: "action-error", id: "datasets-error", role: "alert" });
   view.append(
     h("h1", {}, "Datasets"),
+    message,
     h("table", { class: "data", id: "datasets-table" },
-      h("thead", {}, h("tr", {}, ["Dataset", "Trajectories", "Splits", "obs dim", "act dim", "dt (s)", "Created"]
-        .map((c) => h("th", { scope: "col" }, c)))),
+      h("thead", {}, h("tr", {}, ["Dataset", "Trajectories", "Splits", "obs dim", "act dim", "dt (s)", "Created", ""]
+        .map((c) => h("th", { scope: "col" }, c || h("span", { class: "sr-only" }, "Actions"))))),
       body),
     empty,
     generateForm(),
   );
-  scope.every(5000, async () => {
-    const items = await api.getAll("/datasets");
+  let items = [];
+  let generation = 0;
+  const load = async () => {
+    const mine = ++generation;
+    const got = await api.getAll("/datasets");
+    if (mine !== generation) return;
+    items = got;
     empty.hidden = items.length > 0;
     body.replaceChildren(...items.map((d) => h("tr", { dataset: { id: String(d.id) } },
       h("td", {}, h("a", { href: datasetHref(d.id) }, d.name || `dataset ${d.id}`), " ",
@@ -28,8 +51,25 @@ export function render(view, _params, _query, scope) {
       h("td", { class: "num" }, String(d.obs_dim ?? "—")),
       h("td", { class: "num" }, String(d.act_dim ?? "—")),
       h("td", { class: "num" }, d.dt ? Number(d.dt).toFixed(4) : "—"),
-      h("td", {}, when(d.created_at)))));
+      h("td", {}, when(d.created_at)),
+      h("td", {}, h("button", { type: "button", class: "danger small-button", dataset: { delete: String(d.id) },
+                                "aria-label": `delete dataset ${d.name || d.id}` }, "Delete")))));
+  };
+  body.addEventListener("click", async (event) => {
+    const button = event.target.closest("button[data-delete]");
+    if (!button) return;
+    const dataset = items.find((d) => String(d.id) === button.dataset.delete);
+    if (!dataset) return;
+    button.disabled = true;
+    try {
+      if (await deleteDataset(dataset, message)) await load();
+    } catch (err) {
+      scope.onError(err);
+    } finally {
+      button.disabled = false;
+    }
   });
+  scope.every(5000, load);
 }
 
 // {"train": 88, "val": 24, "test": 24} → "88 train · 24 val · 24 test".

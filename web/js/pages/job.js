@@ -1,9 +1,11 @@
 // #/jobs/ID: one job — state and progress, config, per-epoch curves, test metrics, the test
 // latents in 3-D, one test trajectory predicted open-loop and the downloads (checkpoint,
-// metrics.csv, latent.tsv).
+// metrics.csv, latent.tsv); its name, notes and tags are editable.
 import * as api from "../api.js";
 import { duration, h, liveFacts, num, progressBar, replace, setProgress, stateBadge, when } from "../dom.js";
+import { pointLabel } from "../grid.js";
 import { sweepHref } from "../nav.js";
+import { metaPanel } from "../views/meta_form.js";
 import { openLoopPathPanel } from "../views/open_loop_path.js";
 import { baseLayout, COLOUR_BY, conditionLabel, draw, epochAxis, latentLayout, latentTraces, logAxis } from "../plots.js";
 
@@ -14,6 +16,7 @@ export function render(view, [id], _query, scope) {
   const bar = progressBar(0, "job progress");
   const actions = h("div", { class: "actions" });
   const info = liveFacts();
+  const meta = metaPanel(scope, { kind: "job", path: `/jobs/${api.seg(id)}`, onSaved: (job) => showTitle(job) });
   const config = h("div");
   const test = h("div");
   const valPlot = scope.plot(h("div", { class: "plot", id: "job-val", role: "img",
@@ -31,6 +34,7 @@ export function render(view, [id], _query, scope) {
   const openLoop = h("div", {}, h("p", { class: "muted" }, "Open-loop predictions need the final model."));
   view.append(
     h("div", { class: "title-row" }, title, actions),
+    meta.el,
     info.el,
     h("section", { "aria-labelledby": "job-curves-title" },
       h("h2", { id: "job-curves-title" }, "Per-epoch curves"),
@@ -58,10 +62,19 @@ export function render(view, [id], _query, scope) {
   };
   by.addEventListener("change", drawLatent);
 
+  let shown = null;
+  const showTitle = (job) => {
+    shown = { ...shown, ...job };
+    const g = pointLabel(shown.grid);
+    title.textContent = `${shown.name ? `${shown.name} (job ${shown.id})` : `Job ${shown.id}`}: ` +
+      `${conditionLabel(shown.condition)}${g ? `, ${g}` : ""}, seed ${shown.seed}`;
+    document.title = `Job ${shown.id} · phri`;
+  };
   scope.every(1500, async () => {
     const job = await api.get(`/jobs/${api.seg(id)}`);
-    title.textContent = `Job ${job.id}: ${conditionLabel(job.condition)}, seed ${job.seed}`;
-    document.title = `Job ${job.id} · phri`;
+    if (!scope.alive) return false;
+    showTitle(job);
+    meta.update(job);
     view.dataset.state = job.state || "";
     setProgress(bar, job.progress);
     info.update(jobFacts(job, bar));
@@ -102,6 +115,7 @@ function jobFacts(job, bar) {
     ["Sweep", job.sweep_id !== undefined && job.sweep_id !== null
       ? h("a", { href: sweepHref(job.sweep_id) }, `sweep ${job.sweep_id}`) : "—"],
     ["Condition", conditionLabel(job.condition)],
+    ...(Object.keys(job.grid || {}).length ? [["Grid point", h("code", {}, pointLabel(job.grid))]] : []),
     ["Seed", String(job.seed ?? "—")],
     ["Started", when(job.started_at)],
     ["Finished", when(job.finished_at)],

@@ -1,11 +1,16 @@
-// #/sweeps/ID: one sweep — its job grid (conditions × seeds), the Table exp_test
-// reproduction, the validation learning curves (Fig. exp_learn), the test latent trajectories
-// of two conditions side by side (Fig. exp_state) and the separability numbers.
+// #/sweeps/ID: one sweep — its name, notes and tags (editable), Delete, its job grid
+// (conditions × grid points × seeds), the Table exp_test reproduction, for a grid sweep a
+// metric against a grid key's value, the validation learning curves (Fig. exp_learn), the test
+// latent trajectories of two conditions side by side (Fig. exp_state), the separability numbers
+// and the CSV downloads.
 import * as api from "../api.js";
 import { duration, h, liveFacts, progressBar, replace, setProgress, stateBadge } from "../dom.js";
-import { datasetHref } from "../nav.js";
+import { gridPoints, valueText } from "../grid.js";
+import { datasetHref, go } from "../nav.js";
 import { byConditionOrder, PROPOSED } from "../plots.js";
+import { gridPlotPanel } from "../views/grid_plot.js";
 import { jobGrid, updateJobGrid } from "../views/job_grid.js";
+import { metaPanel } from "../views/meta_form.js";
 import { openLoopTable, sweepTable } from "../views/sweep_table.js";
 import { curvesPanel } from "../views/curves.js";
 import { openLoopPanel } from "../views/open_loop.js";
@@ -19,15 +24,35 @@ export function render(view, [id], query, scope) {
   const header = liveFacts();
   const bar = progressBar(0, "sweep progress");
   const cancel = h("button", { type: "button", class: "danger", hidden: true }, "Cancel sweep");
+  const remove = h("button", { type: "button", class: "danger", id: "sweep-delete" }, "Delete sweep");
+  const actionError = h("p", { class: "action-error", id: "sweep-action-error", role: "alert" });
+  const meta = metaPanel(scope, {
+    kind: "sweep", path: `/sweeps/${api.seg(id)}`,
+    tagHref: (t) => `#/sweeps?tag=${encodeURIComponent(t)}`,
+    onSaved: (sweep) => showName(sweep),
+  });
   const grid = h("div", { class: "grid-wrap" });
   const table = h("div", { class: "table-wrap" });
+  const gridPlot = gridPlotPanel(scope, { id: "sweep-grid-plot" });
+  const gridSection = h("section", { "aria-labelledby": "grid-plot-title", hidden: true, id: "sweep-grid-section" },
+    h("h2", { id: "grid-plot-title" }, "Test metric against a grid key"),
+    h("p", { class: "muted" }, "Per condition (and per value of the other grid keys) mean ± std over seeds of ",
+      "the chosen test metric, from the table above."),
+    gridPlot.el);
+  const downloads = h("ul", { class: "downloads", id: "sweep-downloads" },
+    [["table.csv", "Table per condition and grid point (CSV)"], ["jobs.csv", "Test metrics per job (CSV)"],
+     ["metrics.csv", "Every job's metrics per epoch, long form (CSV)"]].map(([file, label]) =>
+      h("li", {}, h("a", { class: "download", href: api.url(`/sweeps/${api.seg(id)}/${file}`), download: "",
+                           dataset: { kind: file } }, label), " ", h("code", {}, file))));
   const curves = curvesPanel(scope, { id: "sweep-curves" });
   const openLoop = openLoopPanel(scope, { id: "sweep-open-loop" });
   const openLoopTableEl = h("div", { class: "table-wrap" });
   const latent = latentPanel(scope, query);
   const separability = h("div", { class: "separability" });
   view.append(
-    h("div", { class: "title-row" }, title, cancel),
+    h("div", { class: "title-row" }, title, cancel, remove),
+    actionError,
+    meta.el,
     header.el,
     h("section", { "aria-labelledby": "grid-title" },
       h("h2", { id: "grid-title" }, "Jobs"), grid),
@@ -35,8 +60,10 @@ export function render(view, [id], query, scope) {
       h("h2", { id: "table-title" }, "Test MSE per condition (Table exp_test)"),
       h("p", { class: "muted" }, "Mean, median and std over seeds of the test MSEs in normalized ",
         "units; bold is the best per column; p is the two-sided Mann-Whitney U test against ",
-        PROPOSED, ". Policy MSE is the mean of π against the true action, whatever D is."),
+        PROPOSED, " (in a grid sweep, at the same grid point). Policy MSE is the mean of π against ",
+        "the true action, whatever D is."),
       table),
+    gridSection,
     h("section", { "aria-labelledby": "curves-title" },
       h("h2", { id: "curves-title" }, "Validation learning curves (Fig. exp_learn)"),
       h("p", { class: "muted" }, "Per condition, mean ± std over seeds; log scale."),
@@ -51,7 +78,33 @@ export function render(view, [id], query, scope) {
     h("section", { "aria-labelledby": "latent-title" },
       h("h2", { id: "latent-title" }, "Test latent trajectories (Fig. exp_state)"), latent.el,
       h("h3", {}, "Separability"), separability),
+    h("section", { "aria-labelledby": "sweep-dl-title" },
+      h("h2", { id: "sweep-dl-title" }, "Downloads"), downloads),
   );
+
+  let last = null;
+  const showName = (sweep) => {
+    last = { ...last, ...sweep };
+    title.textContent = sweep.name ? `Sweep ${sweep.name}` : `Sweep ${id}`;
+    document.title = `${title.textContent} · phri`;
+  };
+  remove.addEventListener("click", async () => {
+    const name = last?.name ? `"${last.name}"` : `${id}`;
+    const n = last?.counts?.total;
+    const jobs = Number.isFinite(n) ? `its ${n} job${n === 1 ? "" : "s"}` : "its jobs";
+    if (!window.confirm(`Delete sweep ${name} and ${jobs} (checkpoints, metrics, latents)? ` +
+                        "This cannot be undone.")) return;
+    remove.disabled = true;
+    actionError.textContent = "";
+    try {
+      await api.del(`/sweeps/${api.seg(id)}`);
+      go("#/sweeps");
+    } catch (err) {
+      actionError.textContent = err.message;
+    } finally {
+      remove.disabled = false;
+    }
+  });
 
   cancel.addEventListener("click", async () => {
     if (!window.confirm("Cancel every job of this sweep that has not finished?")) return;
@@ -74,8 +127,9 @@ export function render(view, [id], query, scope) {
       api.get(`/sweeps/${api.seg(id)}`),
       api.getAll("/jobs", { sweep_id: id }),
     ]);
-    title.textContent = sweep.name ? `Sweep ${sweep.name}` : `Sweep ${id}`;
-    document.title = `${title.textContent} · phri`;
+    if (!scope.alive) return false;
+    showName(sweep);
+    meta.update(sweep);
     view.dataset.state = sweep.state || "";
     setProgress(bar, sweep.progress);
     if (datasetName === null && sweep.dataset_id !== undefined && sweep.dataset_id !== null) {
@@ -92,9 +146,10 @@ export function render(view, [id], query, scope) {
       .slice().sort(byConditionOrder);
     const seeds = sweep.seeds || [...new Set(jobs.map((j) => j.seed))].sort((a, b) => a - b);
     if (!gridEl) {
-      gridEl = jobGrid(conditions, seeds);
+      gridEl = jobGrid(conditions, seeds, gridPoints(jobs));
       replace(grid, gridEl);
     }
+    gridSection.hidden = !Object.keys(sweep.grid || {}).length;
     updateJobGrid(gridEl, jobs);
     latent.setJobs(conditions, seeds, jobs);
 
@@ -102,7 +157,8 @@ export function render(view, [id], query, scope) {
     if (succeeded !== lastSucceeded || (finished && !finalDone)) {
       lastSucceeded = succeeded;
       finalDone = finished;
-      await refreshResults(id, sweep, { table, openLoopTableEl, curves, openLoop, separability }, succeeded > 0);
+      await refreshResults(id, sweep, { table, openLoopTableEl, curves, openLoop, separability, gridPlot },
+                           succeeded > 0);
     } else if (jobs.some((j) => j.state === "running")) {
       curves.update(await api.get(`/sweeps/${api.seg(id)}/curves`));
     }
@@ -113,7 +169,8 @@ export function render(view, [id], query, scope) {
 
 // Table, curves, open-loop errors and separability load independently: one that fails shows
 // its own message. The dataset's baselines are asked for once.
-async function refreshResults(id, sweep, { table, openLoopTableEl, curves, openLoop, separability }, anySucceeded) {
+async function refreshResults(id, sweep, { table, openLoopTableEl, curves, openLoop, separability, gridPlot },
+                              anySucceeded) {
   const base = `/sweeps/${api.seg(id)}`;
   const unavailable = (el, err) => replace(el, h("p", { class: "muted" }, `Not available (${err.message}).`));
   if (openLoop.baselines === undefined && sweep.dataset_id !== undefined) {
@@ -127,6 +184,7 @@ async function refreshResults(id, sweep, { table, openLoopTableEl, curves, openL
     api.get(`${base}/table`).then((rows) => {
       replace(table, sweepTable(rows));
       replace(openLoopTableEl, openLoopTable(rows));
+      if (Object.keys(sweep.grid || {}).length) gridPlot.update(rows);
     }, (err) => unavailable(table, err)),
     api.get(`${base}/curves`).then((data) => curves.update(data), (err) => unavailable(curves.note, err)),
     anySucceeded
@@ -150,9 +208,18 @@ function sweepFacts(sweep, bar) {
       : "—"],
     ["Preset", sweep.preset || "—"],
     ["Seeds", (sweep.seeds || []).join(", ") || "—"],
+    ...(Object.keys(sweep.grid || {}).length ? [["Grid", gridText(sweep.grid)]] : []),
     ["Overrides", sweep.overrides ? configText(sweep.overrides) : "—"],
     ["Config", configDetails(sweep.config)],
   ];
+}
+
+// "lr = 0.0001, 0.001 × n_rc = 200, 1000 (4 points)"
+function gridText(grid) {
+  const entries = Object.entries(grid).sort(([a], [b]) => a.localeCompare(b));
+  const n = entries.reduce((p, [, v]) => p * (Array.isArray(v) ? v.length : 1), 1);
+  return h("code", { id: "sweep-grid" }, `${entries.map(([k, v]) =>
+    `${k} = ${(Array.isArray(v) ? v : [v]).map(valueText).join(", ")}`).join(" × ")} (${n} point${n === 1 ? "" : "s"})`);
 }
 
 function configText(config) {

@@ -1,7 +1,9 @@
 // The sweep's validation learning curves (paper Fig. exp_learn): (a) robot action and
 // (b) human observation, per condition mean ± std over seeds, log y.
 import { h } from "../dom.js";
-import { bandTraces, baseLayout, byConditionOrder, conditionLabel, conditionStyle, draw, epochAxis, logAxis } from "../plots.js";
+// In a grid sweep each (condition, grid point) is a line, named after both.
+import { byCondition, gridPoints, seriesLabel, seriesStyle } from "../grid.js";
+import { bandTraces, baseLayout, draw, epochAxis, logAxis } from "../plots.js";
 
 const ACTION_METRICS = [
   { value: "action_mse", label: "action MSE (what feeds dyn: π for +D, ones for −D)" },
@@ -23,8 +25,7 @@ export function curvesPanel(scope, { id }) {
   let last = null;
   const redraw = () => {
     if (!last) return;
-    const conditions = (last.conditions || []).slice()
-      .sort((a, b) => byConditionOrder(a.condition, b.condition));
+    const conditions = byCondition(last.conditions);
     const lastEpoch = Math.max(1, ...conditions.flatMap((c) => c.epochs || []));
     draw(action, traces(conditions, select.value), layout(select.value.replace("_", " "), lastEpoch));
     draw(obs, traces(conditions, "obs_mse"), layout("obs mse", lastEpoch));
@@ -43,11 +44,13 @@ export function curvesPanel(scope, { id }) {
 
 function traces(conditions, metric) {
   const out = [];
+  const points = gridPoints(conditions);
+  const names = [...new Set(conditions.map((c) => c.condition))];
   for (const c of conditions) {
     const m = c[metric];
     if (!m || !c.epochs?.length) continue;
     out.push(...bandTraces(c.epochs, m.mean || [], m.std || [],
-                           { name: conditionLabel(c.condition), ...conditionStyle(c.condition) }));
+                           { name: seriesLabel(c.condition, c.grid), ...seriesStyle(c.condition, c.grid, points, names) }));
   }
   return out;
 }

@@ -3,6 +3,7 @@
 // route's query (?left=&right=&seed=&by=) so the view has its own URL.
 import * as api from "../api.js";
 import { h, replace } from "../dom.js";
+import { gridPoints, pointKey, pointLabel } from "../grid.js";
 import { jobHref } from "../nav.js";
 import { COLOUR_BY, conditionLabel, CONVENTIONAL, draw, latentLayout, latentTraces, PROPOSED } from "../plots.js";
 
@@ -10,6 +11,10 @@ export function latentPanel(scope, query) {
   const left = h("select", { id: "latent-left" });
   const right = h("select", { id: "latent-right" });
   const seed = h("select", { id: "latent-seed" });
+  // In a grid sweep: which grid point both sides show.
+  const point = h("select", { id: "latent-grid" });
+  const pointLabelEl = h("label", { for: "latent-grid", hidden: true }, "Grid point");
+  point.hidden = true;
   const by = h("fieldset", { class: "choices inline-set" }, h("legend", {}, "Colour by"),
     COLOUR_BY.map((c) => h("label", { class: "choice" },
       h("input", { type: "radio", name: "latent-by", value: c.value,
@@ -25,7 +30,7 @@ export function latentPanel(scope, query) {
     h("div", { class: "controls" },
       h("label", { for: "latent-left" }, "Left"), left,
       h("label", { for: "latent-right" }, "Right"), right,
-      h("label", { for: "latent-seed" }, "Seed"), seed, by),
+      h("label", { for: "latent-seed" }, "Seed"), seed, pointLabelEl, point, by),
     h("div", { class: "two-col" }, sides.map((s) =>
       h("figure", {}, h("figcaption", {}, s.link), s.plot, s.note))));
 
@@ -38,13 +43,16 @@ export function latentPanel(scope, query) {
   const remember = () => {
     const [path] = location.hash.split("?");
     const q = new URLSearchParams({ left: left.value, right: right.value, seed: seed.value, by: colourBy() });
+    if (!point.hidden) q.set("grid", point.selectedIndex);
     history.replaceState(null, "", `${path}?${q}`);
   };
 
+  const find = (condition) => jobs.find((j) => j.condition === condition && String(j.seed) === seed.value &&
+                                            (point.hidden || pointKey(j.grid) === point.value));
   const show = async () => {
     for (const side of sides) {
       const condition = side.select.value;
-      const job = jobs.find((j) => j.condition === condition && String(j.seed) === seed.value);
+      const job = find(condition);
       if (!job) {
         side.note.textContent = `No job for ${condition}, seed ${seed.value}.`;
         side.link.hidden = true;
@@ -52,7 +60,8 @@ export function latentPanel(scope, query) {
       }
       side.link.hidden = false;
       side.link.href = jobHref(job.id);
-      side.link.textContent = `${conditionLabel(condition)}, seed ${job.seed} (job ${job.id})`;
+      const g = pointLabel(job.grid);
+      side.link.textContent = `${conditionLabel(condition)}${g ? `, ${g}` : ""}, seed ${job.seed} (job ${job.id})`;
       if (job.state !== "succeeded") {
         side.note.textContent = `Job ${job.id} is ${job.state}: its latents come after the last epoch.`;
         window.Plotly.purge(side.plot);
@@ -74,7 +83,7 @@ export function latentPanel(scope, query) {
     remember();
     show().catch((err) => scope.onError(err));
   };
-  for (const s of [left, right, seed]) s.addEventListener("change", changed);
+  for (const s of [left, right, seed, point]) s.addEventListener("change", changed);
   by.addEventListener("change", changed);
 
   return {
@@ -94,10 +103,17 @@ export function latentPanel(scope, query) {
         replace(seed, seeds.map((s) => h("option", { value: String(s) }, String(s))));
         const wantedSeed = query.get("seed") ?? String(seeds.length > 1 ? seeds[1] : seeds[0]);
         seed.value = seeds.map(String).includes(wantedSeed) ? wantedSeed : String(seeds[0]);
+        const points = gridPoints(jobs);
+        if (points.length > 1) {
+          replace(point, points.map((p) => h("option", { value: pointKey(p) }, pointLabel(p))));
+          point.selectedIndex = Math.min(points.length - 1, Math.max(0, Number(query.get("grid")) || 0));
+          point.hidden = false;
+          pointLabelEl.hidden = false;
+        }
         show().catch((err) => scope.onError(err));
         return;
       }
-      const shown = sides.map((s) => jobs.find((j) => j.condition === s.select.value && String(j.seed) === seed.value));
+      const shown = sides.map((s) => find(s.select.value));
       if (shown.some((j) => j && before.get(String(j.id)) !== j.state)) {
         show().catch((err) => scope.onError(err));
       }

@@ -3,7 +3,8 @@
 // back), beside the dataset's open-loop baselines (persistence: nothing moves; linear: a linear
 // predictor iterated with the true actions), drawn dashed in grey.
 import { h } from "../dom.js";
-import { bandTraces, baseLayout, byConditionOrder, conditionLabel, conditionStyle, draw, logAxis } from "../plots.js";
+import { byCondition, gridPoints, seriesLabel, seriesStyle } from "../grid.js";
+import { bandTraces, baseLayout, draw, logAxis } from "../plots.js";
 
 const KINDS = [
   { value: "rollout_obs_mse", label: "memory-driven (prior of the reservoirs)" },
@@ -27,8 +28,9 @@ export function openLoopPanel(scope, { id }) {
   let baselines = null;
   const redraw = () => {
     if (!curves) return;
-    const conditions = (curves.conditions || []).filter((c) => c.n > 0)
-      .sort((a, b) => byConditionOrder(a.condition, b.condition));
+    const conditions = byCondition((curves.conditions || []).filter((c) => c.n > 0));
+    const points = gridPoints(conditions);
+    const names = [...new Set(conditions.map((c) => c.condition))];
     if (!conditions.length || !curves.horizon) {
       note.textContent = "No test open-loop errors yet (they exist once a job has finished).";
       return;
@@ -39,7 +41,7 @@ export function openLoopPanel(scope, { id }) {
     for (const c of conditions) {
       const m = c[select.value] || {};
       data.push(...bandTraces(ks, m.mean || [], m.std || [],
-                              { name: conditionLabel(c.condition), ...conditionStyle(c.condition) }));
+                              { name: seriesLabel(c.condition, c.grid), ...seriesStyle(c.condition, c.grid, points, names) }));
     }
     const reference = baselines?.test?.open_loop_obs_mse || {};
     for (const [name, style] of Object.entries(BASELINE_STYLE)) {

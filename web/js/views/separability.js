@@ -4,7 +4,7 @@
 // points: the accuracy of all the condition's trajectories with its Wilson 95% interval and
 // their count, each seed's own in the cell's title.
 import { h } from "../dom.js";
-import { byConditionOrder, conditionLabel } from "../plots.js";
+import { byCondition, pointKey, seriesLabel } from "../grid.js";
 
 const FACTOR_ORDER = ["motion", "arm", "speed"];
 
@@ -39,9 +39,8 @@ function factorsOf(rows) {
 }
 
 export function separabilityView(data) {
-  const rows = (Array.isArray(data?.conditions) ? data.conditions : [])
-    .filter((r) => r && r.condition !== undefined)
-    .slice().sort((a, b) => byConditionOrder(a.condition, b.condition));
+  const rows = byCondition((Array.isArray(data?.conditions) ? data.conditions : [])
+    .filter((r) => r && r.condition !== undefined));
   if (!rows.length) return h("p", { class: "muted" }, "No separability numbers yet.");
   const factors = factorsOf(rows);
   const k = data?.k ?? 5;
@@ -53,8 +52,8 @@ export function separabilityView(data) {
     head2.append(h("th", { scope: "col" }, h("abbr", { title: "accuracy over test points, mean ± std over seeds" }, "points")),
                  h("th", { scope: "col" }, h("abbr", { title: "accuracy over test trajectories (majority of each trajectory's point votes), all seeds' trajectories together, with the Wilson 95% interval and the trajectory count" }, "trajectories [95%]")));
   }
-  const body = h("tbody", {}, rows.map((r) => h("tr", { dataset: { condition: r.condition } },
-    h("th", { scope: "row" }, conditionLabel(r.condition)),
+  const body = h("tbody", {}, rows.map((r) => h("tr", { dataset: { condition: r.condition, grid: pointKey(r.grid) } },
+    h("th", { scope: "row" }, seriesLabel(r.condition, r.grid)),
     h("td", { class: "num" }, r.n ?? "—"),
     h("td", { class: "num", dataset: { metric: "silhouette" } }, meanStd(r.silhouette)),
     factors.map((f) => [

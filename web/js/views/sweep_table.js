@@ -3,8 +3,11 @@
 // bold, and against +D+A+C the Mann-Whitney U p-value and the Hodges–Lehmann shift with its 95%
 // interval. Under the conditions, in the table's foot, what the dataset's trivial predictors
 // score in the columns they have (persistence, linear, rank_k; zero and ones for actions).
+// In a grid sweep a row is one (condition, grid point), with a column per grid key, and p and
+// shift compare it with +D+A+C at the same grid point.
 import { h, num, pvalue } from "../dom.js";
-import { byConditionOrder, conditionLabel, PROPOSED } from "../plots.js";
+import { byCondition, gridKeys, pointKey, valueText } from "../grid.js";
+import { conditionLabel, PROPOSED } from "../plots.js";
 
 const METRICS = [
   { key: "action_mse", label: "Robot action MSE", p: "p_action" },
@@ -41,15 +44,33 @@ function best(rows, metric, stat) {
   return values.length ? Math.min(...values) : null;
 }
 
-export function sweepTable(data) {
-  const rows = (data?.rows || []).slice().sort((a, b) => byConditionOrder(a.condition, b.condition));
+// The head cells of the condition and grid-key columns (rowspan 2) of a results table.
+function rowHeads(keys) {
+  return [h("th", { scope: "col", rowspan: 2 }, "Condition"),
+          keys.map((k) => h("th", { scope: "col", rowspan: 2, class: "grid-key", dataset: { gridKey: k } }, k)),
+          h("th", { scope: "col", rowspan: 2 }, "n")];
+}
+
+// A row's first cells: its condition, its grid point's values and n.
+function rowStart(row, keys) {
+  return h("tr", { dataset: { condition: row.condition, grid: pointKey(row.grid) } },
+           h("th", { scope: "row" }, conditionLabel(row.condition)),
+           keys.map((k) => h("td", { class: "grid-value", dataset: { gridKey: k } },
+                             row.grid && k in row.grid ? valueText(row.grid[k]) : "—")),
+           h("td", { class: "num" }, row.n ?? "—"));
+}
+
+// options.id: the table's id ("sweep-table" on the sweep page).
+export function sweepTable(data, { id = "sweep-table" } = {}) {
+  const rows = byCondition(data?.rows);
   if (!rows.length) return h("p", { class: "muted" }, "No finished job yet.");
-  const head1 = h("tr", {}, h("th", { scope: "col", rowspan: 2 }, "Condition"),
-                  h("th", { scope: "col", rowspan: 2 }, "n"));
+  const keys = gridKeys(rows);
+  const head1 = h("tr", {}, rowHeads(keys));
   const head2 = h("tr");
   for (const m of METRICS) {
     head1.append(h("th", { scope: "colgroup", colspan: m.p ? 5 : 3, class: "group" }, m.label));
-    for (const s of STATS) head2.append(h("th", { scope: "col" }, s === "std" ? "STD" : s[0].toUpperCase() + s.slice(1)));
+    STATS.forEach((s, i) => head2.append(h("th", { scope: "col", class: i === 0 ? "group-start" : null },
+                                          s === "std" ? "STD" : s[0].toUpperCase() + s.slice(1))));
     if (m.p) {
       head2.append(h("th", { scope: "col" }, h("abbr", { title: `two-sided Mann-Whitney U p-value against ${PROPOSED}` }, "p")),
                    h("th", { scope: "col" }, h("abbr", { title: SHIFT_TITLE }, "Shift [95%]")));
@@ -59,13 +80,13 @@ export function sweepTable(data) {
   for (const m of METRICS) for (const s of STATS) bests[`${m.key}.${s}`] = best(rows, m.key, s);
   const body = h("tbody");
   for (const row of rows) {
-    const tr = h("tr", { dataset: { condition: row.condition } },
-                 h("th", { scope: "row" }, conditionLabel(row.condition)), h("td", { class: "num" }, row.n ?? "—"));
+    const tr = rowStart(row, keys);
     for (const m of METRICS) {
       for (const s of STATS) {
         const v = row[m.key]?.[s];
         const isBest = BOLD_STATS.has(s) && Number.isFinite(v) && v === bests[`${m.key}.${s}`];
-        tr.append(h("td", { class: `num${isBest ? " best" : ""}`, dataset: { metric: m.key, stat: s } },
+        const start = s === STATS[0] ? " group-start" : "";
+        tr.append(h("td", { class: `num${isBest ? " best" : ""}${start}`, dataset: { metric: m.key, stat: s } },
                     isBest ? h("strong", { title: "best" }, num(v)) : num(v)));
       }
       if (m.p) {
@@ -80,22 +101,22 @@ export function sweepTable(data) {
   }
   const columns = METRICS.flatMap((m) => [...STATS.map((st) => ({ key: m.key, stat: st })),
                                             ...(m.p ? [{ key: m.key, stat: "p" }, { key: m.key, stat: "hl" }] : [])]);
-  return h("table", { class: "data results", id: "sweep-table" },
-           h("caption", { class: "sr-only" }, "Test MSEs per condition"),
-           h("thead", {}, head1, head2), body, baselineFoot(data?.baselines, columns));
+  return h("table", { class: "data results", id },
+           h("caption", { class: "sr-only" }, keys.length ? "Test MSEs per condition and grid point" : "Test MSEs per condition"),
+           h("thead", {}, head1, head2), body, baselineFoot(data?.baselines, columns, keys));
 }
 
 // Baseline rows: the value in the mean column of each metric it has, a dash elsewhere.
-function baselineFoot(baselines, columns) {
+function baselineFoot(baselines, columns, keys = []) {
   const rows = baselines?.rows || [];
   if (!rows.length) return null;
   const foot = h("tfoot", { class: "baselines" },
-    h("tr", {}, h("th", { scope: "rowgroup", colspan: 2 + columns.length, class: "group" },
+    h("tr", {}, h("th", { scope: "rowgroup", colspan: 2 + keys.length + columns.length, class: "group" },
                   "Baselines: trivial predictors on the same test steps (no training)")));
   for (const b of rows) {
     const label = b.name === "rank_k" ? `rank_${baselines.state_dim ?? "k"}` : b.name;
     const tr = h("tr", { class: "baseline", dataset: { baseline: b.name } },
-                 h("th", { scope: "row" }, label), h("td", { class: "num" }, "—"));
+                 h("th", { scope: "row" }, label), keys.map(() => h("td", {}, "")), h("td", { class: "num" }, "—"));
     for (const c of columns) {
       const v = c.stat === "mean" ? b[c.key] : undefined;
       tr.append(h("td", { class: "num", dataset: { metric: c.key, stat: c.stat } },
@@ -116,16 +137,16 @@ const OPEN_LOOP = [
 
 // The open-loop errors of the same table: mean ± std, p and shift per horizon, baselines below.
 export function openLoopTable(data) {
-  const rows = (data?.rows || []).slice().sort((a, b) => byConditionOrder(a.condition, b.condition));
+  const rows = byCondition(data?.rows);
   if (!rows.length || !rows.some((r) => Number.isFinite(r.rollout_obs_mse_k1?.mean))) {
     return h("p", { class: "muted" }, "No open-loop errors yet (trajectories need 61 steps or more).");
   }
-  const head1 = h("tr", {}, h("th", { scope: "col", rowspan: 2 }, "Condition"),
-                  h("th", { scope: "col", rowspan: 2 }, "n"));
+  const keys = gridKeys(rows);
+  const head1 = h("tr", {}, rowHeads(keys));
   const head2 = h("tr");
   for (const m of OPEN_LOOP) {
     head1.append(h("th", { scope: "colgroup", colspan: 3, class: "group" }, m.label));
-    head2.append(h("th", { scope: "col" }, "Mean ± STD"),
+    head2.append(h("th", { scope: "col", class: "group-start" }, "Mean ± STD"),
                  h("th", { scope: "col" }, h("abbr", { title: `two-sided Mann-Whitney U p-value against ${PROPOSED}` }, "p")),
                  h("th", { scope: "col" }, h("abbr", { title: SHIFT_TITLE }, "Shift [95%]")));
   }
@@ -133,13 +154,12 @@ export function openLoopTable(data) {
   const body = h("tbody");
   for (const row of rows) {
     const reference = row.condition === PROPOSED;
-    const tr = h("tr", { dataset: { condition: row.condition } },
-                 h("th", { scope: "row" }, conditionLabel(row.condition)), h("td", { class: "num" }, row.n ?? "—"));
+    const tr = rowStart(row, keys);
     for (const m of OPEN_LOOP) {
       const c = row[m.key] || {};
       const isBest = Number.isFinite(c.mean) && c.mean === lowest[m.key];
       const text = `${num(c.mean)} ± ${num(c.std)}`;
-      tr.append(h("td", { class: `num${isBest ? " best" : ""}`, dataset: { metric: m.key, stat: "mean" } },
+      tr.append(h("td", { class: `num group-start${isBest ? " best" : ""}`, dataset: { metric: m.key, stat: "mean" } },
                   isBest ? h("strong", { title: "best" }, text) : text),
                 h("td", { class: "num p", dataset: { metric: m.key } }, reference ? "—" : pvalue(c.p)),
                 h("td", { class: "num hl" }, reference ? "—" : shiftText(c.hl)));
@@ -150,5 +170,5 @@ export function openLoopTable(data) {
                                             { key: m.key, stat: "hl" }]);
   return h("table", { class: "data results", id: "sweep-open-loop-table" },
            h("caption", { class: "sr-only" }, "Test open-loop MSEs per condition"),
-           h("thead", {}, head1, head2), body, baselineFoot(data?.baselines, columns));
+           h("thead", {}, head1, head2), body, baselineFoot(data?.baselines, columns, keys));
 }
