@@ -74,7 +74,7 @@ export function render(view, _params, query, scope) {
       h("p", { class: "muted" }, "Mean ± std over seeds; one colour per condition, one dash style per sweep",
         " (and one marker per grid point); log scale."),
       h("div", { class: "controls" }, conditionBoxes,
-        h("label", { for: "compare-metric" }, "Metric"), metric),
+        h("label", { class: "inline" }, "Metric ", metric)),
       note,
       h("figure", {}, plot)));
   view.append(h("h1", {}, "Compare sweeps"), form, results);
