@@ -19,10 +19,14 @@ option(PHRI_NATIVE "Tune for the build machine (-march=native)" ON)
 set(PHRI_MARCH "" CACHE STRING "Explicit -march value (overrides PHRI_NATIVE), e.g. x86-64-v3")
 
 add_compile_options(-Wall -Wextra -Werror)
-# GCC 12 reports false "(maybe) uninitialized" values inside its own AVX-512 intrinsics when
-# Eigen's complex kernels are inlined; keep the warning visible but not fatal.
+# GCC 12 reports false -W(maybe-)uninitialized inside its own AVX-512 intrinsics when Eigen's
+# kernels are inlined. Everywhere these warnings stay visible but not fatal; the targets that
+# compile those kernels (the engine, its tests, the microbenchmarks) leave them out with
+# target_compile_options(<target> PRIVATE ${PHRI_EIGEN_KERNEL_WARNINGS}): there they are never
+# about phri's code.
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   add_compile_options(-Wno-error=maybe-uninitialized -Wno-error=uninitialized)
+  set(PHRI_EIGEN_KERNEL_WARNINGS -Wno-maybe-uninitialized -Wno-uninitialized)
 endif()
 if(PHRI_MARCH)
   add_compile_options(-march=${PHRI_MARCH})
@@ -40,9 +44,8 @@ if(PHRI_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
     message(FATAL_ERROR "PHRI_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++)")
   endif()
-  # GCC-only pragmas (-Wmaybe-uninitialized) are not errors here.
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
-                      -fno-sanitize-recover=undefined -Wno-unknown-warning-option)
+                      -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

@@ -1,8 +1,3 @@
-// GCC 12 reports false -W(maybe-)uninitialized inside its AVX-512 intrinsics when Eigen's
-// kernels are inlined here; the pragmas must precede every include to reach them.
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#pragma GCC diagnostic ignored "-Wuninitialized"
-
 // FCN forward + backward at the model's largest layer (feat_s / feat_a: B = 44, in = N = 1000,
 // H = 100, out = history_dim = 16), in float, against a plain Eigen GEMM of the first layer's
 // shape for the machine's reference rate.

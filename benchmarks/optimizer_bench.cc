@@ -1,8 +1,3 @@
-// GCC 12 reports false -W(maybe-)uninitialized inside its AVX-512 intrinsics when Eigen's
-// kernels are inlined here; the pragmas must precede every include to reach them.
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#pragma GCC diagnostic ignored "-Wuninitialized"
-
 // One optimizer step over a 100×1000 float tensor (the size of feat_s.0.weight), td-AmsGrad
 // and Adam. Bytes counted: θ, g, m, v, v_max read and θ, m, v, v_max written.
 #include <benchmark/benchmark.h>

@@ -4,9 +4,9 @@
 #include "api.h"
 #include "api_json.h"
 #include "archive_import.h"
-#include "file_io.h"
 #include "http_reply.h"
 #include "http_upload.h"
+#include "phri/file_io.h"
 #include "phri/rope_simulator.h"
 #include "request_fields.h"
 

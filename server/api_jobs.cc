@@ -6,10 +6,10 @@
 
 #include "api.h"
 #include "api_json.h"
-#include "file_io.h"
 #include "http_reply.h"
 #include "job_files.h"
 #include "phri/checkpoint.h"
+#include "phri/file_io.h"
 #include "phri/open_loop.h"
 #include "request_fields.h"
 

@@ -10,7 +10,7 @@
 #include <memory>
 #include <vector>
 
-#include "file_io.h"
+#include "phri/file_io.h"
 
 namespace phri::server {
 namespace {

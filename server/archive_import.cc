@@ -7,7 +7,7 @@
 #include <fstream>
 #include <memory>
 
-#include "file_io.h"
+#include "phri/file_io.h"
 
 namespace phri::server {
 namespace {

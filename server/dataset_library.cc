@@ -6,8 +6,8 @@
 
 #include "archive_export.h"
 #include "clock.h"
-#include "file_io.h"
 #include "phri/baselines.h"
+#include "phri/file_io.h"
 
 namespace phri::server {
 namespace {

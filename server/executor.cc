@@ -9,10 +9,10 @@
 #include <iostream>
 
 #include "clock.h"
-#include "file_io.h"
 #include "job_files.h"
 #include "job_outcome.h"
 #include "latent_separability.h"
+#include "phri/file_io.h"
 #include "phri/resume_state.h"
 #include "phri/train_config.h"
 #include "phri/trainer.h"
@@ -176,17 +176,13 @@ void Executor::run(const JobRecord& job, const std::shared_ptr<Running>& running
           last_write = now;
           telemetry_.add_sample_steps(unreported);
           unreported = 0;
-          const double within = steps_per_epoch > 0 ? static_cast<double>(step + 1) /
-                                                          static_cast<double>(steps_per_epoch)
-                                                    : 0.0;
-          const double progress = (epoch - 1 + std::min(1.0, within)) / epochs;
-          store_.update_progress(job.id, std::min(0.999, std::max(0.0, progress)));
+          store_.update_progress(
+              job.id, job_progress(epochs_trained(epoch, step, steps_per_epoch), epochs));
         };
         hooks.on_epoch = [&](const EpochRecord& record) {
           telemetry_.add_sample_steps(unreported);
           unreported = 0;
-          Status r = store_.record_epoch(
-              job.id, record, std::min(0.999, static_cast<double>(record.epoch) / epochs));
+          Status r = store_.record_epoch(job.id, record, job_progress(record.epoch, epochs));
           if (!r.ok()) log_job(job.id, "cannot record epoch: " + r.message());
         };
         outcome = train(**dataset, *config, *flags, job.seed, hooks);

@@ -5,7 +5,7 @@
 #include <cstring>
 #include <memory>
 
-#include "file_io.h"
+#include "phri/file_io.h"
 
 namespace phri::server {
 

@@ -1,10 +1,11 @@
 #include "job_outcome.h"
 
+#include <algorithm>
 #include <filesystem>
 
-#include "file_io.h"
 #include "job_files.h"
 #include "latent_separability.h"
+#include "phri/file_io.h"
 
 namespace phri::server {
 
@@ -22,6 +23,17 @@ double epoch_sample_steps(const JobData& data) {
     if (t.split == "train" && t.steps > 1) n += static_cast<double>(t.steps - 1);
   }
   return n;
+}
+
+double epochs_trained(int epoch, long step, long steps_per_epoch) {
+  const double within = steps_per_epoch > 0
+                            ? static_cast<double>(step + 1) / static_cast<double>(steps_per_epoch)
+                            : 0.0;
+  return epoch - 1 + std::min(1.0, within);
+}
+
+double job_progress(double epochs_done, int epochs) {
+  return std::min(0.999, std::max(0.0, epochs_done / epochs));
 }
 
 Result<std::string> keep_checkpoint(const std::string& data_dir, int64_t job_id) {

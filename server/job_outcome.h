@@ -20,6 +20,13 @@ Result<TrainConfig> job_config(const nlohmann::json& sweep_config);
 // Σ (T − 1) over the training trajectories: the sample-steps of one epoch.
 double epoch_sample_steps(const JobData& data);
 
+// The epochs a job has trained after step `step` (0-based) of `steps_per_epoch` in epoch
+// `epoch` (1-based): epoch − 1 plus the fraction of this one.
+double epochs_trained(int epoch, long step, long steps_per_epoch);
+// A job's progress with `epochs_done` of its `epochs` trained: in [0, 0.999], since 1 is kept
+// for a job that has succeeded.
+double job_progress(double epochs_done, int epochs);
+
 // Moves the checkpoint written at "<checkpoint_path>.partial" into place (when there is one)
 // and returns its digest, the ETag.
 Result<std::string> keep_checkpoint(const std::string& data_dir, int64_t job_id);

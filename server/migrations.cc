@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <set>
 
-#include "file_io.h"
+#include "phri/file_io.h"
 
 namespace phri::server {
 namespace {

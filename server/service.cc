@@ -14,7 +14,7 @@
 
 #include "api_json.h"
 #include "clock.h"
-#include "file_io.h"
+#include "phri/file_io.h"
 #include "phri/rope_simulator.h"
 #include "phri/train_config.h"
 

@@ -10,9 +10,9 @@
 #include <sstream>
 
 #include "clock.h"
-#include "file_io.h"
 #include "job_files.h"
 #include "job_outcome.h"
+#include "phri/file_io.h"
 #include "subprocess.h"
 
 namespace phri::server {

@@ -14,9 +14,9 @@
 #include <thread>
 
 #include "archive_import.h"
-#include "file_io.h"
 #include "http.h"
 #include "job_outcome.h"
+#include "phri/file_io.h"
 #include "phri/job_data.h"
 #include "phri/trainer.h"
 #include "worker_protocol.h"
@@ -271,10 +271,8 @@ class Worker {
       if (steps_per_epoch > 0) unreported += per_epoch / static_cast<double>(steps_per_epoch);
       if (Clock::now() - last < kProgressPeriod) return;
       last = Clock::now();
-      const double within =
-          steps_per_epoch > 0 ? static_cast<double>(step + 1) / steps_per_epoch : 0.0;
       const double progress =
-          std::min(0.999, std::max(0.0, (epoch - 1 + std::min(1.0, within)) / config.epochs));
+          job_progress(epochs_trained(epoch, step, steps_per_epoch), config.epochs);
       const json body = {{"progress", progress}, {"sample_steps", unreported}};
       unreported = 0;
       check_report("progress", session_.call("POST", "/progress", body.dump()));
@@ -285,7 +283,7 @@ class Worker {
       Result<Answer> put = session_.call("PUT", "/state", *state, "application/octet-stream");
       check_report("the resume state", put);
       if (stop_) return;
-      const double progress = std::min(0.999, static_cast<double>(record.epoch) / config.epochs);
+      const double progress = job_progress(record.epoch, config.epochs);
       check_report("epoch " + std::to_string(record.epoch),
                    session_.call("POST", "/epochs", epoch_report_json(record, progress).dump()));
       std::cerr << "phri worker: epoch " << record.epoch << "/" << config.epochs << " loss "

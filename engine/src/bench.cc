@@ -1,7 +1,3 @@
-// GCC 12 reports a false -Wmaybe-uninitialized inside its AVX-512 intrinsics when Eigen's
-// kernels are inlined here; the pragma must precede every include to reach them.
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-
 #include "phri/bench.h"
 
 #include <sys/resource.h>

@@ -1,15 +1,12 @@
 #include "phri/checkpoint.h"
 
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <algorithm>
-#include <cerrno>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
+
+#include "phri/file_io.h"
 
 namespace phri {
 namespace {
@@ -28,19 +25,6 @@ Result<DType> parse_dtype(const std::string& name) {
 
 Status bad(const std::string& what) {
   return Status::InvalidArgument("safetensors: " + what);
-}
-
-Status write_all(int fd, const char* data, size_t size) {
-  while (size > 0) {
-    const ssize_t n = ::write(fd, data, size);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      return Status::IoError(std::string("write failed: ") + std::strerror(errno));
-    }
-    data += n;
-    size -= static_cast<size_t>(n);
-  }
-  return Status::Ok();
 }
 
 }  // namespace
@@ -337,6 +321,17 @@ Result<CheckpointModel> model_from_checkpoint(const SafetensorsFile& file) {
     if (!v.ok()) return v.status();
     *fields[i] = *v;
   }
+  // Reservoir knobs: checkpoints written before they existed have the defaults.
+  for (const auto& [key, knob] :
+       {std::pair{"rc_radius", &shape.knobs.radius}, std::pair{"rc_leak", &shape.knobs.leak},
+        std::pair{"rc_phase", &shape.knobs.phase}}) {
+    if (!config.contains(key)) continue;
+    if (!config[key].is_number()) {
+      return Status::InvalidArgument(std::string("the checkpoint's config has a non-number ") +
+                                     key);
+    }
+    *knob = config[key].get<double>();
+  }
   if (!config.contains("flags") || !config["flags"].is_string() || !config.contains("seed") ||
       !config["seed"].is_number_unsigned()) {
     return Status::InvalidArgument("the checkpoint's config needs flags and seed");
@@ -360,36 +355,8 @@ Result<CheckpointModel> model_from_checkpoint(const SafetensorsFile& file) {
   return out;
 }
 
-Status write_file_atomically(const std::string& path, std::string_view bytes) {
-  namespace fs = std::filesystem;
-  const fs::path target(path);
-  const fs::path tmp = target.parent_path() / ("." + target.filename().string() + ".tmp");
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) return Status::IoError("cannot create " + tmp.string() + ": " + std::strerror(errno));
-  Status s = write_all(fd, bytes.data(), bytes.size());
-  if (s.ok() && ::fsync(fd) != 0)
-    s = Status::IoError(std::string("fsync failed: ") + std::strerror(errno));
-  if (::close(fd) != 0 && s.ok())
-    s = Status::IoError(std::string("close failed: ") + std::strerror(errno));
-  if (s.ok() && std::rename(tmp.c_str(), target.c_str()) != 0) {
-    s = Status::IoError("cannot rename to " + path + ": " + std::strerror(errno));
-  }
-  if (!s.ok()) {
-    ::unlink(tmp.c_str());
-    return Status::IoError(path + ": " + s.message());
-  }
-  // Make the rename itself durable.
-  const fs::path dir = target.parent_path().empty() ? fs::path(".") : target.parent_path();
-  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dfd >= 0) {
-    ::fsync(dfd);
-    ::close(dfd);
-  }
-  return Status::Ok();
-}
-
 Status write_safetensors(const std::string& path, const SafetensorsFile& file) {
-  return write_file_atomically(path, encode_safetensors(file));
+  return write_file_atomic(path, encode_safetensors(file));
 }
 
 Result<SafetensorsFile> read_safetensors(const std::string& path) {

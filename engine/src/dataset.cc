@@ -1,21 +1,16 @@
 // Dataset folder format (SPEC §7): reading with validation, writing, normalization.
 #include "phri/dataset.h"
 
-#include <fcntl.h>
-#include <unistd.h>
-
-#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <set>
-#include <sstream>
 #include <string_view>
+
+#include "phri/file_io.h"
 
 namespace phri {
 namespace {
@@ -53,12 +48,7 @@ Result<std::string> read_text(const fs::path& path, const std::string& name) {
   // A link could point outside the folder (archives can carry them): regular files only.
   if (fs::is_symlink(st)) return Status::InvalidArgument(name + ": is a symbolic link");
   if (!fs::is_regular_file(st)) return Status::InvalidArgument(name + ": not a regular file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::IoError(name + ": cannot open for reading");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) return Status::IoError(name + ": read error");
-  return ss.str();
+  return read_file(path.string(), name);
 }
 
 Status check_keys(const json& obj, const std::set<std::string>& allowed, const std::string& where) {
@@ -305,37 +295,6 @@ void append_number(double x, std::string* out) {
   char buf[32];
   const auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, x);  // shortest round-trip
   out->append(buf, ec == std::errc() ? ptr : buf);
-}
-
-// Writes to "<path>.tmp", flushes to disk and renames over path.
-Status write_file_atomically(const fs::path& path, const std::string& data) {
-  const fs::path tmp = path.string() + ".tmp";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) {
-    return Status::IoError(tmp.string() + ": cannot open for writing: " + std::strerror(errno));
-  }
-  size_t done = 0;
-  while (done < data.size()) {
-    const ssize_t n = ::write(fd, data.data() + done, data.size() - done);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      const std::string why = std::strerror(errno);  // e.g. "No space left on device"
-      ::close(fd);
-      ::unlink(tmp.c_str());
-      return Status::IoError(tmp.string() + ": write failed: " + why);
-    }
-    done += static_cast<size_t>(n);
-  }
-  const bool synced = ::fsync(fd) == 0;
-  const std::string why = synced ? "" : std::strerror(errno);
-  if (::close(fd) != 0 || !synced) {
-    ::unlink(tmp.c_str());
-    return Status::IoError(tmp.string() + ": flush failed: " + (why.empty() ? "close" : why));
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) return Status::IoError(path.string() + ": rename failed: " + ec.message());
-  return Status::Ok();
 }
 
 json vector_json(const VectorD& v) {
@@ -605,7 +564,8 @@ Status write_dataset(const Dataset& dataset, const std::string& dir) {
   if (ec) return Status::IoError(dir + ": cannot create directory: " + ec.message());
   const fs::path root(dir);
   for (const Trajectory& t : dataset.trajectories) {
-    if (Status s = write_file_atomically(root / t.file, trajectory_csv(t)); !s.ok()) return s;
+    if (Status s = write_file_atomic((root / t.file).string(), trajectory_csv(t)); !s.ok())
+      return s;
   }
   json m = {{"name", dataset.name},
             {"dt", dataset.dt},
@@ -617,7 +577,7 @@ Status write_dataset(const Dataset& dataset, const std::string& dir) {
               {"obs_std", vector_json(norm.obs_std)},
               {"act_mean", vector_json(norm.act_mean)},
               {"act_std", vector_json(norm.act_std)}}}};
-  return write_file_atomically(root / kManifest, m.dump(1) + "\n");
+  return write_file_atomic((root / kManifest).string(), m.dump(1) + "\n");
 }
 
 std::vector<int> split_indices(const Dataset& dataset, const std::string& split) {

@@ -1,4 +1,4 @@
-#include "file_io.h"
+#include "phri/file_io.h"
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -10,7 +10,7 @@
 #include <fstream>
 #include <sstream>
 
-namespace phri::server {
+namespace phri {
 namespace {
 
 namespace fs = std::filesystem;
@@ -33,7 +33,7 @@ Status sync_file(const std::string& path) {
   return ok ? Status::Ok() : Status::IoError(path + ": flush failed");
 }
 
-Status write_file_atomic(const std::string& path, const std::string& bytes) {
+Status write_file_atomic(const std::string& path, std::string_view bytes) {
   const std::string tmp = path + ".tmp";
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) return Status::IoError(tmp + ": cannot open for writing: " + std::strerror(errno));
@@ -78,14 +78,15 @@ Status rename_durable(const std::string& from, const std::string& to) {
   return Status::Ok();
 }
 
-Result<std::string> read_file(const std::string& path) {
+Result<std::string> read_file(const std::string& path, const std::string& name) {
+  const std::string& shown = name.empty() ? path : name;
   std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) return Status::NotFound(path + ": no such file");
+  if (!fs::is_regular_file(path, ec)) return Status::NotFound(shown + ": no such file");
   std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::IoError(path + ": cannot open for reading");
+  if (!in) return Status::IoError(shown + ": cannot open for reading");
   std::ostringstream ss;
   ss << in.rdbuf();
-  if (in.bad()) return Status::IoError(path + ": read error");
+  if (in.bad()) return Status::IoError(shown + ": read error");
   return ss.str();
 }
 
@@ -137,4 +138,4 @@ Result<std::string> file_digest(const std::string& path) {
   return std::string(hex);
 }
 
-}  // namespace phri::server
+}  // namespace phri

@@ -6,11 +6,6 @@
 // so the lanes of a vector and any scalar remainder compute the same bits, and a trajectory's
 // numbers do not depend on the batch it is in or its row there.
 
-// GCC 12 reports false -W(maybe-)uninitialized inside its AVX-512 intrinsics when Eigen's
-// kernels are inlined here; the pragmas must precede every include to reach them.
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#pragma GCC diagnostic ignored "-Wuninitialized"
-
 #include <immintrin.h>
 
 #include <algorithm>

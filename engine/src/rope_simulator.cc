@@ -1,13 +1,5 @@
 #include "phri/rope_simulator.h"
 
-// GCC 12 with -march=native on AVX-512 machines reports false positives from inside Eigen's
-// packet reductions (-Wmaybe-uninitialized on _mm512_undefined_pd, -Warray-bounds on a
-// 512-bit load); they are not about this file's code.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#pragma GCC diagnostic ignored "-Warray-bounds"
-#endif
-
 #include <tbb/parallel_for.h>
 
 #include <algorithm>

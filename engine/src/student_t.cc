@@ -1,8 +1,3 @@
-// GCC 12 reports false -W(maybe-)uninitialized inside its AVX-512 intrinsics when Eigen's
-// kernels are inlined here; the pragmas must precede every include to reach them.
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#pragma GCC diagnostic ignored "-Wuninitialized"
-
 #include "phri/student_t.h"
 
 #include <algorithm>

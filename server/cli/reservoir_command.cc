@@ -2,7 +2,6 @@
 // Writes DIR/traces.csv and DIR/spectrum.csv when --out is given, and prints one JSON line.
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -11,6 +10,7 @@
 
 #include "cli/commands.h"
 #include "cli/exit_code.h"
+#include "phri/file_io.h"
 #include "phri/free_response.h"
 
 namespace phri::cli {
@@ -24,21 +24,6 @@ struct ReservoirArgs {
   uint64_t seed = 0;
   std::string out;
 };
-
-// Writes text to path through a temporary file renamed into place.
-Status write_file(const std::filesystem::path& path, const std::string& text) {
-  const std::filesystem::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    f << text;
-    f.flush();
-    if (!f) return Status::IoError(tmp.string() + ": cannot write");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) return Status::IoError(path.string() + ": " + ec.message());
-  return Status::Ok();
-}
 
 std::string number(double x) {
   char buf[32];
@@ -77,9 +62,9 @@ Status write_outputs(const std::string& dir, const FreeResponse& r) {
   }
   fs::create_directories(dir, ec);
   if (ec) return Status::IoError(dir + ": " + ec.message());
-  Status s = write_file(fs::path(dir) / "traces.csv", traces_csv(r));
+  Status s = write_file_atomic((fs::path(dir) / "traces.csv").string(), traces_csv(r));
   if (!s.ok()) return s;
-  return write_file(fs::path(dir) / "spectrum.csv", spectrum_csv(r));
+  return write_file_atomic((fs::path(dir) / "spectrum.csv").string(), spectrum_csv(r));
 }
 
 int run_reservoir(const ReservoirArgs& a) {

@@ -13,6 +13,7 @@
 #include "cli/exit_code.h"
 #include "cli/stop_signals.h"
 #include "phri/checkpoint.h"
+#include "phri/file_io.h"
 #include "phri/job_data.h"
 #include "phri/resume_state.h"
 #include "phri/train_config.h"
@@ -76,10 +77,6 @@ class Progress {
   Clock::time_point last_{};
 };
 
-Status write_text(const std::string& path, const std::string& text) {
-  return write_file_atomically(path, text);
-}
-
 int run_train(const TrainArgs& a) {
   // SIGINT or SIGTERM stops the job between two steps; it can be resumed.
   std::atomic<bool> interrupted{false};
@@ -132,7 +129,7 @@ int run_train(const TrainArgs& a) {
     nlohmann::json m = {{"config", job}, {"epochs", nlohmann::json::array()}, {"test", nullptr}};
     partial.epochs.push_back(r);
     for (const EpochRecord& e : partial.epochs) m["epochs"].push_back(to_json(e));
-    if (Status s = write_text(metrics_path, m.dump(2) + "\n"); !s.ok()) write_status = s;
+    if (Status s = write_file_atomic(metrics_path, m.dump(2) + "\n"); !s.ok()) write_status = s;
   };
 
   Result<TrainOutcome> outcome = train(*data, config, *flags, a.seed, hooks);
@@ -145,10 +142,11 @@ int run_train(const TrainArgs& a) {
     return exit_code_for(outcome.status());
   }
   if (!write_status.ok()) return exit_code_for(write_status);
-  if (Status s = write_text(metrics_path, metrics_json(job, *outcome).dump(2) + "\n"); !s.ok()) {
+  if (Status s = write_file_atomic(metrics_path, metrics_json(job, *outcome).dump(2) + "\n");
+      !s.ok()) {
     return exit_code_for(s);
   }
-  if (Status s = write_text((fs::path(a.out) / "latent.csv").string(), latent_csv(*outcome));
+  if (Status s = write_file_atomic((fs::path(a.out) / "latent.csv").string(), latent_csv(*outcome));
       !s.ok()) {
     return exit_code_for(s);
   }

@@ -55,8 +55,7 @@ std::string encode_safetensors(const SafetensorsFile& file);
 // InvalidArgument saying what is wrong otherwise.
 Result<SafetensorsFile> decode_safetensors(std::string_view bytes);
 
-// Writes bytes to path through a temporary name in the same folder, fsync'ed, then renamed.
-Status write_file_atomically(const std::string& path, std::string_view bytes);
+// Writes the file atomically (phri/file_io.h).
 Status write_safetensors(const std::string& path, const SafetensorsFile& file);
 // NotFound when the file is missing, IoError when unreadable, InvalidArgument when malformed.
 Result<SafetensorsFile> read_safetensors(const std::string& path);

@@ -10,11 +10,11 @@
 #include <string>
 #include <vector>
 
+#include "phri/epoch_record.h"
 #include "phri/parameter.h"
 #include "phri/rng.h"
 #include "phri/status.h"
 #include "phri/td_amsgrad.h"
-#include "phri/trainer.h"
 
 namespace phri {
 

@@ -9,41 +9,18 @@
 #include <functional>
 #include <map>
 #include <string>
-#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "phri/dataset.h"
+#include "phri/epoch_record.h"
 #include "phri/job_data.h"
 #include "phri/status.h"
 #include "phri/tensor.h"
 #include "phri/train_config.h"
 
 namespace phri {
-
-// Pooled MSEs in normalized units over steps t = 0 … T-2 (SPEC §5).
-struct SplitMetrics {
-  double obs_mse = 0;
-  double action_mse = 0;  // ã_t (π mean for +D, ones for -D) against a_t
-  double policy_mse = 0;  // π mean against a_t, whatever D is
-  // Open-loop MSEs per horizon k = 1 … K (index k − 1; phri/open_loop.h): memory-driven and
-  // dynamics-driven. Empty when no trajectory of the split has a start.
-  std::vector<double> rollout_obs_mse = {};
-  std::vector<double> dyn_rollout_obs_mse = {};
-};
-
-// The metrics a sweep table compares, by name and in column order: action_mse, obs_mse,
-// policy_mse, then rollout_obs_mse_k<k> and dyn_rollout_obs_mse_k<k> for k = 1, 10, 30 (NaN
-// where a curve is shorter).
-std::vector<std::pair<std::string, double>> named_metrics(const SplitMetrics& metrics);
-
-struct EpochRecord {
-  int epoch = 0;    // 1-based
-  double loss = 0;  // mean training L_t over the epoch's steps
-  SplitMetrics val;
-  double seconds = 0;  // wall time of the epoch
-};
 
 // μ_q (the state s_t) along one trajectory, steps t = 0 … T-2, evaluated with the final model.
 struct LatentTrajectory {
@@ -90,14 +67,6 @@ Result<TrainOutcome> train(const JobData& data, const TrainConfig& config, const
 Result<TrainOutcome> train(const Dataset& dataset, const TrainConfig& config, const Flags& flags,
                            uint64_t seed, const TrainHooks& hooks);
 
-// JSON shapes of the results (metrics.json of phri train, the API's metrics): a SplitMetrics is
-// {"obs_mse", "action_mse", "policy_mse", "rollout_obs_mse": [K], "dyn_rollout_obs_mse": [K]}
-// (NaN, for an empty split, becomes null; the rollout arrays may be absent on input); an epoch
-// {"epoch", "loss", "val": {...}, "seconds"}.
-nlohmann::json to_json(const SplitMetrics& metrics);
-nlohmann::json to_json(const EpochRecord& record);
-Result<SplitMetrics> split_metrics_from_json(const nlohmann::json& j);
-Result<EpochRecord> epoch_record_from_json(const nlohmann::json& j);
 // {"config": config, "epochs": [...], "test": {...}}.
 nlohmann::json metrics_json(const nlohmann::json& config, const TrainOutcome& outcome);
 // The CSV of the latent trajectories: header trajectory,split,<label keys…>,step,s0,s1,…
