@@ -371,6 +371,12 @@ describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
         assert.ok(s.every((x) => x.n > 1), `${kind} ${panel}: a spectrum`);
       }
     }
+    // The CRC's natural frequencies in Hz, with the chosen dataset's wrist bands over them.
+    await page.goto(`${BASE}/#/reservoir?n=200&inputs=3&seed=0&dataset=${encodeURIComponent(state.datasetId)}`);
+    const modes = await waitTraces("res-frequencies", 2, 60000);
+    assert.equal(modes[0].type, "bar", "a histogram of the neurons' frequencies");
+    assert.ok(modes.slice(1).every((t) => / Hz$/.test(t.name)), "the wrist frequencies per motion and speed");
+    await waitTraces("res-decays", 1);
     await shot("reservoir");
   });
 
@@ -617,7 +623,7 @@ describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
     assert.equal(await page.locator(`#sweeps-table tbody tr[data-id="${doomed.id}"]`).count(), 0, "gone from the list");
 
     // A sweep with a job still queued or running: the API's 409 message on the page.
-    const busy = await tinySweep("browser busy", { config: { epochs: 400 } });
+    const busy = await tinySweep("browser busy", { config: { epochs: 5000 } });
     const busyPath = `/sweeps/${encodeURIComponent(busy.id)}`;
     await page.goto(`${BASE}/#${busyPath}`);
     await page.locator("#sweep-delete").waitFor();
