@@ -1,0 +1,215 @@
+#!/usr/bin/env python3
+"""Writes the figures of one scripts/bench.sh run into docs/performance.md.
+
+Usage: report.py WORK OUT COMMIT CPU CORES BLAS TORCH_BLAS COMMAND
+  WORK  the run's raw results, one JSON file per measurement (scripts/bench.sh writes them to
+        $PHRI_BENCH_BUILD/bench-results)
+  OUT   the Markdown file; the part between its "bench:begin" and "bench:end" markers is
+        replaced and the rest kept (a missing file is created with the markers)
+  COMMIT CPU CORES BLAS TORCH_BLAS COMMAND
+        what the report's first lines say about the run and the machine
+"""
+import json, os, sys
+
+work, out, commit, cpu, cores, blas, torch_blas, command = sys.argv[1:9]
+
+
+def load(name):
+    path = os.path.join(work, name)
+    if not os.path.exists(path):
+        return None
+    with open(path) as f:
+        text = f.read().strip()
+    return json.loads(text.splitlines()[-1]) if text else None
+
+
+def read(name):
+    with open(os.path.join(work, name)) as f:
+        return f.read().strip()
+
+
+def fmt(x, digits=0):
+    return f"{x:,.{digits}f}"
+
+
+def mark(ok):
+    return "met" if ok else "**not met**"
+
+
+lines = []
+w = lines.append
+w(f"Measured {read('date')} by `{command}` at commit `{commit}`.")
+w("")
+w(f"- Machine: {cpu}, {cores} cores.")
+w(f"- Load (`uptime`) at the start: `{read('uptime_start')}`")
+w(f"- Load at the end: `{read('uptime_end')}`")
+w("- BLAS: phri multiplies with Eigen's own GEMM kernels (no BLAS library); PyTorch "
+  f"{load('torch_paper.json')['torch']} was built with BLAS_INFO={torch_blas} and its "
+  f"libblas.so.3 resolves to `{blas}`.")
+w("- Single-thread runs have OPENBLAS_NUM_THREADS = OMP_NUM_THREADS = 1; PyTorch runs right "
+  "after phri at the same sizes (obs 60, act 3, state 3, batch 44), one td-AmsGrad step per "
+  "time step.")
+w("")
+
+targets = []
+w("### One thread: phri against PyTorch")
+w("")
+w("| preset | phri sample-steps/s | PyTorch sample-steps/s | ratio | phri ms/step | PyTorch ms/step |")
+w("|---|---:|---:|---:|---:|---:|")
+for preset in ("quick", "paper"):
+    p, t = load(f"phri_{preset}.json"), load(f"torch_{preset}.json")
+    ratio = p["sample_steps_per_s"] / t["sample_steps_per_s"]
+    w(f"| {preset} | {fmt(p['sample_steps_per_s'])} | {fmt(t['sample_steps_per_s'])} | "
+      f"{ratio:.2f}× | {p['ms_per_step']:.3f} | {t['ms_per_step']:.3f} |")
+    if preset == "paper":
+        targets.append(("phri ≥ 6× PyTorch at one thread (paper)", f"{ratio:.2f}×", ratio >= 6))
+w("")
+rounds = int(read("rounds"))
+
+
+def median(xs):
+    xs = sorted(xs)
+    n = len(xs)
+    return xs[n // 2] if n % 2 else (xs[n // 2 - 1] + xs[n // 2]) / 2
+
+
+w("### Efficiency: achieved GFLOP/s over the Eigen GEMM rate at the largest layer")
+w("")
+w("| preset | flop per sample-step | achieved GFLOP/s | GEMM GFLOP/s [B,N]·[N,H] | efficiency |")
+w("|---|---:|---:|---:|---:|")
+for preset in ("quick", "paper"):
+    p = load(f"phri_{preset}.json")
+    w(f"| {preset} | {fmt(p['flop_per_sample_step'])} | {p['achieved_gflops']:.1f} | "
+      f"{p['gemm_gflops']:.1f} | {p['efficiency']:.3f} |")
+w("")
+# Every single-thread paper run of this report measures efficiency against its own GEMM probe:
+# the run above and each round's lone run below. The target is checked on their median, as
+# the other targets are on the rounds'.
+paper_runs = [load("phri_paper.json")] + [load(f"phri_alone_{r}.json") for r in range(1, rounds + 1)]
+efficiencies = [run["efficiency"] for run in paper_runs]
+w(f"Paper preset, every single-thread phri run of this report (the run above, then each "
+  f"round's lone run below): {', '.join(f'{e:.3f}' for e in efficiencies)}; median "
+  f"{median(efficiencies):.3f}.")
+w("")
+targets.append(("efficiency ≥ 0.6 (paper, 1 thread, median of the runs)",
+                f"{median(efficiencies):.3f}", median(efficiencies) >= 0.6))
+
+def alone_and_pair(name, r):
+    alone = load(f"{name}_alone_{r}.json")["sample_steps_per_s"]
+    pair = sum(load(f"{name}_pair_{r}_{i}.json")["sample_steps_per_s"] for i in range(2))
+    return alone, pair
+
+
+w("### The whole 2-core machine: one process alone, then two at once (paper)")
+w("")
+w(f"{rounds} rounds, each one process alone and then two at once, phri then PyTorch; "
+  "sample-steps per second, the two processes summed.")
+w("")
+w("| round | phri alone | 2 phri | ratio | PyTorch alone | 2 PyTorch | ratio | 2 phri / 2 PyTorch |")
+w("|---:|---:|---:|---:|---:|---:|---:|---:|")
+p_ratio, t_ratio, machine = [], [], []
+for r in range(1, rounds + 1):
+    pa, pp = alone_and_pair("phri", r)
+    ta, tp = alone_and_pair("torch", r)
+    p_ratio.append(pp / pa)
+    t_ratio.append(tp / ta)
+    machine.append(pp / tp)
+    w(f"| {r} | {fmt(pa)} | {fmt(pp)} | {pp / pa:.2f} | {fmt(ta)} | {fmt(tp)} | {tp / ta:.2f} | "
+      f"{pp / tp:.2f}× |")
+w(f"| median | | | {median(p_ratio):.2f} | | | {median(t_ratio):.2f} | {median(machine):.2f}× |")
+w("")
+targets.append(("2 phri ≥ 6× 2 PyTorch processes (whole machine, median)",
+                f"{median(machine):.2f}×", median(machine) >= 6))
+# Three decimals for the 1.8× targets, so that a median just below 1.8 does not read as 1.80.
+targets.append(("2 concurrent phri bench ≥ 1.8× one (median)", f"{median(p_ratio):.3f}×",
+                median(p_ratio) >= 1.8))
+serve = [(load(f"serve_1_{r}.json"), load(f"serve_2_{r}.json")) for r in range(1, rounds + 1)]
+if all(s1 and s2 for s1, s2 in serve):
+    w("### Sweep throughput of the server executor (phri serve --jobs 1 against --jobs 2)")
+    w("")
+    w("One sweep of 4 jobs (quick preset, 8 epochs, conditions +D+A+C and −D−A−C × seeds 0, "
+      "1) on the default simulated dataset (11/3/3 trajectories per condition × 900 steps), "
+      f"timed from the sweep's submission until all its jobs succeeded; {rounds} rounds of "
+      "1 slot, then 2.")
+    w("")
+    w("| round | 1 slot: seconds | runs per hour | 2 slots: seconds | runs per hour | 2 slots / 1 |")
+    w("|---:|---:|---:|---:|---:|---:|")
+    ratios = []
+    for r, (s1, s2) in enumerate(serve, 1):
+        ratios.append(s2["runs_per_hour"] / s1["runs_per_hour"])
+        w(f"| {r} | {s1['seconds']:.1f} | {s1['runs_per_hour']:.0f} | {s2['seconds']:.1f} | "
+          f"{s2['runs_per_hour']:.0f} | {ratios[-1]:.2f} |")
+    w(f"| median | | | | | {median(ratios):.2f} |")
+    targets.append(("phri serve --jobs 2 ≥ 1.8× --jobs 1 (runs per hour, median)",
+                    f"{median(ratios):.3f}×", median(ratios) >= 1.8))
+    w("")
+rss = {t: load(f"rss_{t}.json") for t in (400, 800)}
+w("### Memory of one paper-preset job against trajectory length")
+w("")
+w("| T (steps per trajectory) | peak RSS MB | resident before training MB | staged data on disk MB | peak − resident before MB |")
+w("|---:|---:|---:|---:|---:|")
+
+
+def staged_mb(r):
+    # 44 trajectories × T × (60 + 3) normalized float32 values, in the job's scratch file.
+    return r["batch"] * r["trajectory_steps"] * 63 * 4 / 2**20
+
+
+for t, r in rss.items():
+    w(f"| {t} | {r['peak_rss_mb']:.1f} | {r['data_rss_mb']:.1f} | {staged_mb(r):.1f} | "
+      f"{r['peak_rss_mb'] - r['data_rss_mb']:.1f} |")
+a, b = rss[400], rss[800]
+change = b["peak_rss_mb"] / a["peak_rss_mb"] - 1
+own = (b["peak_rss_mb"] - b["data_rss_mb"]) / (a["peak_rss_mb"] - a["data_rss_mb"]) - 1
+w("")
+w(f"Doubling T changes peak RSS by {100 * change:+.1f}% "
+  f"({b['peak_rss_mb'] - a['peak_rss_mb']:+.1f} MB), and what train() adds on top of the "
+  f"resident size before it by {100 * own:+.1f}%. The data is staged once, normalized, in a "
+  f"scratch file ({staged_mb(b) - staged_mb(a):+.1f} MB more on disk at 2T) and read "
+  "64 steps at a time; the training state (model, optimizer, step buffers) does not depend "
+  "on T, since gradients never flow through time and no activations are kept per step. Most "
+  "of the peak comes from building the model before the first step (the reservoirs' "
+  "spectral radius by dense eigenvalue solves over N × N complex doubles, 16 MB at "
+  "N = 1000).")
+targets.append(("peak RSS: doubling T changes it by < 5%", f"{100 * change:+.1f}%",
+                abs(change) < 0.05))
+targets.append(("what train() adds to RSS does not grow with T (≤ +5% at 2T)",
+                f"{100 * own:+.1f}%", own <= 0.05))
+w("")
+w("### Targets")
+w("")
+w("| target | measured | |")
+w("|---|---:|---|")
+for name, value, ok in targets:
+    w(f"| {name} | {value} | {mark(ok)} |")
+w("")
+w("### Microbenchmarks (Google Benchmark, one thread)")
+w("")
+w("| benchmark | time per iteration | rate |")
+w("|---|---:|---|")
+for name in ("fcn_bench", "optimizer_bench", "reservoir_bench"):
+    with open(os.path.join(work, f"micro_{name}.json")) as f:
+        data = json.load(f)
+    for bm in data["benchmarks"]:
+        rate = []
+        if "GFLOPS" in bm:
+            rate.append(f"{bm['GFLOPS']:.1f} GFLOP/s")
+        if "bytes_per_second" in bm:
+            rate.append(f"{bm['bytes_per_second'] / 1e9:.1f} GB/s")
+        if "items_per_second" in bm:
+            rate.append(f"{bm['items_per_second'] / 1e6:.1f} M items/s")
+        w(f"| {bm['name']} | {bm['real_time']:.1f} {bm['time_unit']} | {', '.join(rate)} |")
+
+body = "\n".join(lines) + "\n"
+begin, end = "<!-- bench:begin -->", "<!-- bench:end -->"
+if os.path.exists(out):
+    with open(out) as f:
+        doc = f.read()
+else:
+    doc = "# Performance\n\n" + begin + "\n" + end + "\n"
+if begin not in doc or end not in doc:
+    doc = doc.rstrip("\n") + "\n\n" + begin + "\n" + end + "\n"
+head, rest = doc.split(begin, 1)
+_, tail = rest.split(end, 1)
+with open(out, "w") as f:
+    f.write(head + begin + "\n" + body + end + tail)
