@@ -696,9 +696,9 @@ describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
     await page.waitForFunction((n) => document.getElementById("sweeps-page")?.textContent === `sweeps 51–100 of ${n}`, total);
     const lastStart = Math.floor((total - 1) / 50) * 50;
     while (!(await text.textContent()).startsWith(`sweeps ${lastStart + 1}–`)) {
+      const before = await text.textContent();
       await page.locator("#sweeps-older").click();
-      await page.waitForFunction((w) => !document.getElementById("sweeps-page")?.textContent.startsWith(w),
-                                 (await text.textContent()).split(" of")[0]);
+      await page.waitForFunction((w) => document.getElementById("sweeps-page")?.textContent !== w, before);
     }
     assert.equal((await text.textContent()).trim(), `sweeps ${lastStart + 1}–${total} of ${total}`);
     shown = await ids();

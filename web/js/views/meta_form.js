@@ -59,14 +59,18 @@ export function metaPanel(scope, { kind, path, tagHref, onSaved }) {
     edit.focus();
   });
   onSubmit(form, async () => {
-    const updated = await api.patch(path, {
-      name: name.value.trim(),
-      notes: notesInput.value,
-      tags: parseTags(tagsInput.value),
-    });
-    panel.update(updated);
+    // Only what changed is sent.
+    const body = {};
+    if (name.value.trim() !== (current?.name || "")) body.name = name.value.trim();
+    if (notesInput.value !== (current?.notes || "")) body.notes = notesInput.value;
+    const tagsNow = parseTags(tagsInput.value);
+    if (tagsNow.join("\u0000") !== (current?.tags || []).join("\u0000")) body.tags = tagsNow;
+    if (Object.keys(body).length) {
+      const updated = await api.patch(path, body);
+      panel.update(updated);
+      if (onSaved) onSaved(updated);
+    }
     open(false);
-    if (onSaved) onSaved(updated);
   });
 
   const panel = {
