@@ -143,6 +143,8 @@ class Api {
   void health(const httplib::Request&, httplib::Response&, const Params&);
   void openapi(const httplib::Request&, httplib::Response&, const Params&);
   void prometheus(const httplib::Request&, httplib::Response&, const Params&);
+  void dataset_frequencies(const httplib::Request&, httplib::Response&, const Params&);
+  void reservoir_frequencies(const httplib::Request&, httplib::Response&, const Params&);
   void free_response(const httplib::Request&, httplib::Response&, const Params&);
 
   Store& store_;

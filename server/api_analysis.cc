@@ -1,6 +1,9 @@
 // Analyses on demand: a sweep's table (SPEC §5), learning curves and separability, and the
 // reservoir free response (SPEC §1).
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <map>
 #include <string>
 #include <utility>
 #include <vector>
@@ -10,7 +13,12 @@
 #include "latent_separability.h"
 #include "phri/free_response.h"
 #include "phri/open_loop.h"
+#include "phri/phri_model.h"
+#include "phri/reservoir_modes.h"
+#include "phri/rng.h"
+#include "phri/rope_simulator.h"
 #include "phri/sweep_table.h"
+#include "phri/train_config.h"
 #include "request_fields.h"
 #include "sweep_curves.h"
 
@@ -246,31 +254,91 @@ void Api::sweep_separability(const httplib::Request& req, httplib::Response& res
   write_json(res, 200, {{"sweep_id", sweep.id}, {"k", 5}, {"conditions", conditions}});
 }
 
-void Api::free_response(const httplib::Request& req, httplib::Response& res, const Params&) {
-  if (Refusal r = check_query(req, {"kind", "n", "inputs", "seed", "sample"})) {
-    return write_error(res, *r);
-  }
+namespace {
+
+// kind, n, inputs, seed and the reservoir knobs (rc_radius, rc_leak, rc_phase, checked as the
+// config keys are) of a reservoir the analysis routes draw.
+Refusal read_reservoir_query(const httplib::Request& req, FreeResponseOptions* o) {
   const std::string kind = req.has_param("kind") ? req.get_param_value("kind") : "crc";
   if (kind != "crc" && kind != "rc") {
-    return write_error(res,
-                       ApiError::bad_request("invalid_argument", "kind must be crc or rc", "kind"));
+    return ApiError::bad_request("invalid_argument", "kind must be crc or rc", "kind");
+  }
+  o->complex = kind == "crc";
+  int64_t n = 0, inputs = 0, seed = 0;
+  if (Refusal r = query_integer(req, "n", 1000, 1, FreeResponse::kMaxNeurons, &n)) return r;
+  if (Refusal r = query_integer(req, "inputs", 3, 1, FreeResponse::kMaxInputs, &inputs)) return r;
+  if (Refusal r = query_integer(req, "seed", 0, 0, (int64_t{1} << 53) - 1, &seed)) return r;
+  o->n = static_cast<int>(n);
+  o->inputs = static_cast<int>(inputs);
+  o->seed = static_cast<uint64_t>(seed);
+  TrainConfig knobs;
+  for (const char* key : {"rc_radius", "rc_leak", "rc_phase"}) {
+    if (!req.has_param(key)) continue;
+    Status s = apply_override(knobs, std::string(key) + "=" + req.get_param_value(key));
+    if (!s.ok()) return ApiError::from(s);
+  }
+  o->knobs = model_shape(knobs, 1, 1).knobs;
+  return std::nullopt;
+}
+
+json knobs_json(const ReservoirKnobs& k) {
+  return {{"rc_radius", k.radius}, {"rc_leak", k.leak}, {"rc_phase", k.phase}};
+}
+
+json histogram_json(const Histogram& h) {
+  return {{"edges", h.edges}, {"counts", h.counts}};
+}
+
+}  // namespace
+
+void Api::reservoir_frequencies(const httplib::Request& req, httplib::Response& res,
+                                const Params&) {
+  if (Refusal r = check_query(
+          req, {"kind", "n", "inputs", "seed", "rc_radius", "rc_leak", "rc_phase", "dt", "bins"})) {
+    return write_error(res, *r);
   }
   FreeResponseOptions o;
-  o.complex = kind == "crc";
-  int64_t n = 0, inputs = 0, seed = 0, sample = 0;
-  if (Refusal r = query_integer(req, "n", 1000, 1, FreeResponse::kMaxNeurons, &n)) {
+  if (Refusal r = read_reservoir_query(req, &o)) return write_error(res, *r);
+  int64_t bins = 0;
+  if (Refusal r = query_integer(req, "bins", 60, 1, 1000, &bins)) return write_error(res, *r);
+  double dt = 1.0 / 30.0;
+  if (req.has_param("dt")) {
+    char* end = nullptr;
+    const std::string text = req.get_param_value("dt");
+    dt = std::strtod(text.c_str(), &end);
+    if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(dt) || dt <= 0 ||
+        dt > 10) {
+      return write_error(res, ApiError::bad_request(
+                                  "out_of_range", "dt must be a number in (0, 10] seconds", "dt"));
+    }
+  }
+  Rng rng(o.seed);
+  const Reservoir reservoir = Reservoir::create(o.n, o.inputs, o.complex, rng, false, o.knobs);
+  NeuronModes modes = neuron_modes(reservoir);
+  std::vector<double> hz;
+  for (double f : modes.frequency) hz.push_back(f / dt);
+  write_json(res, 200,
+             {{"kind", o.complex ? "crc" : "rc"},
+              {"n", o.n},
+              {"inputs", o.inputs},
+              {"seed", o.seed},
+              {"knobs", knobs_json(o.knobs)},
+              {"dt", dt},
+              {"frequency_hz", histogram_json(histogram(hz, 0, 0.5 / dt, static_cast<int>(bins)))},
+              {"decay", histogram_json(histogram(modes.decay, 0, 1, static_cast<int>(bins)))},
+              {"neurons", {{"frequency_hz", hz}, {"decay", modes.decay}}}});
+}
+
+void Api::free_response(const httplib::Request& req, httplib::Response& res, const Params&) {
+  if (Refusal r = check_query(
+          req, {"kind", "n", "inputs", "seed", "sample", "rc_radius", "rc_leak", "rc_phase"})) {
     return write_error(res, *r);
   }
-  if (Refusal r = query_integer(req, "inputs", 3, 1, FreeResponse::kMaxInputs, &inputs)) {
-    return write_error(res, *r);
-  }
-  if (Refusal r = query_integer(req, "seed", 0, 0, (int64_t{1} << 53) - 1, &seed)) {
-    return write_error(res, *r);
-  }
+  FreeResponseOptions o;
+  if (Refusal r = read_reservoir_query(req, &o)) return write_error(res, *r);
+  const std::string kind = o.complex ? "crc" : "rc";
+  int64_t sample = 0;
   if (Refusal r = query_integer(req, "sample", 32, 1, 256, &sample)) return write_error(res, *r);
-  o.n = static_cast<int>(n);
-  o.inputs = static_cast<int>(inputs);
-  o.seed = static_cast<uint64_t>(seed);
   o.sample_neurons = static_cast<int>(sample);
   Result<FreeResponse> fr = phri::free_response(o);
   if (!fr.ok()) return write_error(res, ApiError::from(fr.status()));
@@ -286,6 +354,7 @@ void Api::free_response(const httplib::Request& req, httplib::Response& res, con
               {"n", o.n},
               {"inputs", o.inputs},
               {"seed", o.seed},
+              {"knobs", knobs_json(o.knobs)},
               {"input_steps", FreeResponse::kInputSteps},
               {"free_steps", FreeResponse::kFreeSteps},
               {"neurons", fr->neurons},
@@ -297,6 +366,53 @@ void Api::free_response(const httplib::Request& req, httplib::Response& res, con
               {"rms_free", fr->rms_free},
               {"ratio", fr->ratio},
               {"dominant_frequencies", fr->dominant_frequencies}});
+}
+
+// The dominant frequency of the active wrist per trajectory (the peak of its y-z spectrum),
+// summarized per (motion, speed): what the reservoirs' natural frequencies should cover.
+void Api::dataset_frequencies(const httplib::Request& req, httplib::Response& res,
+                              const Params& p) {
+  if (Refusal r = check_query(req, {})) return write_error(res, *r);
+  int64_t id = 0;
+  if (Refusal r = path_id(p[0], "dataset", &id)) return write_error(res, *r);
+  Result<std::shared_ptr<const DatasetIndex>> d = datasets_.index(id);
+  if (!d.ok()) return write_error(res, ApiError::from(d.status()));
+  const Dataset& header = (*d)->header;
+  if (header.obs_dim != 60) {
+    return write_error(res, ApiError::conflict("dataset " + std::to_string(id) +
+                                                   " has no 60-column skeleton observations "
+                                                   "to find the active wrist in",
+                                               "id"));
+  }
+  std::map<std::pair<std::string, std::string>, std::vector<double>> groups;
+  for (size_t i = 0; i < header.trajectories.size(); ++i) {
+    const auto& labels = header.trajectories[i].labels;
+    auto arm = labels.find("arm");
+    if (arm == labels.end() || (arm->second != "left" && arm->second != "right")) continue;
+    Result<Trajectory> t = datasets_.trajectory(id, **d, i);
+    if (!t.ok()) return write_error(res, ApiError::from(t.status()));
+    const WristStats w =
+        active_wrist_stats(t->obs, arm->second == "left" ? Arm::kLeft : Arm::kRight, header.dt);
+    if (w.period <= 0) continue;
+    const auto label = [&](const char* key) {
+      auto it = labels.find(key);
+      return it == labels.end() ? std::string() : it->second;
+    };
+    groups[{label("motion"), label("speed")}].push_back(1.0 / w.period);
+  }
+  json out = json::array();
+  for (const auto& [key, hz] : groups) {
+    const SampleSummary s = summarize(hz);
+    out.push_back({{"motion", key.first},
+                   {"speed", key.second},
+                   {"trajectories", s.n},
+                   {"frequency_hz",
+                    {{"mean", s.mean},
+                     {"std", s.std},
+                     {"min", *std::min_element(hz.begin(), hz.end())},
+                     {"max", *std::max_element(hz.begin(), hz.end())}}}});
+  }
+  write_json(res, 200, {{"dataset_id", id}, {"dt", header.dt}, {"groups", out}});
 }
 
 }  // namespace phri::server

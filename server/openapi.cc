@@ -46,6 +46,11 @@ json query_param(const std::string& name, const json& schema, const std::string&
   return {{"name", name}, {"in", "query"}, {"description", description}, {"schema", schema}};
 }
 
+// A reservoir knob as a query parameter: a number with its default.
+json knob(const std::string& name, double def, const std::string& description) {
+  return query_param(name, {{"type", "number"}, {"default", def}}, description);
+}
+
 json idempotency_key(const std::string& description) {
   return {{"name", "Idempotency-Key"},
           {"in", "header"},
@@ -107,7 +112,10 @@ json schemas() {
                         {"opt_beta2", number()},
                         {"opt_eps", number()},
                         {"opt_k_dof", number()},
-                        {"opt_decay", number()}});
+                        {"opt_decay", number()},
+                        {"rc_radius", number()},
+                        {"rc_leak", number()},
+                        {"rc_phase", number()}});
   config["additionalProperties"] = false;
   json condition = {{"type", "string"}, {"pattern", "^[+-]D[+-]A[+-]C$"}, {"example", "+D+A+C"}};
   json metrics =
@@ -395,6 +403,19 @@ std::map<std::string, Operation> operations() {
       {{"obs_mse", object({{"persistence", mse}, {"linear", mse}, {"rank_k", mse}})},
        {"action_mse", object({{"zero", mse}, {"ones", mse}, {"linear", mse}})},
        {"open_loop_obs_mse", object({{"persistence", array_of(mse)}, {"linear", array_of(mse)}})}});
+  ops["GET /api/v1/datasets/{id}/frequencies"] = {
+      "The active wrist's dominant frequency per motion and speed (mean, std, min, max in Hz)",
+      json::array({id}),
+      nullptr,
+      200,
+      "OK",
+      json_body(object({{"dataset_id", integer()},
+                        {"dt", number()},
+                        {"groups", array_of(object({{"motion", string()},
+                                                    {"speed", string()},
+                                                    {"trajectories", integer()},
+                                                    {"frequency_hz", object({})}}))}})),
+      {404, 409}};
   ops["GET /api/v1/datasets/{id}/baselines"] = {
       "What trivial predictors score on the val and test splits, in normalized units (null: "
       "nothing to score); computed once per state_dim",
@@ -566,11 +587,46 @@ std::map<std::string, Operation> operations() {
            query_param("seed", {{"type", "integer"}, {"minimum", 0}, {"default", 0}}, "seed"),
            query_param("sample",
                        {{"type", "integer"}, {"minimum", 1}, {"maximum", 256}, {"default", 32}},
-                       "neurons whose traces are returned (evenly spaced)")}),
+                       "neurons whose traces are returned (evenly spaced)"),
+           knob("rc_radius", 0.9, "spectral radius of w_rc, in (0, 2)"),
+           knob("rc_leak", 1.0, "largest leak magnitude, in (0, 1]"),
+           knob("rc_phase", 1.0, "fraction of CRC's leak phase bound, in [0, 1]")}),
       nullptr,
       200,
       "OK",
       json_body(ref("FreeResponse")),
+      {400}};
+  json histogram = object({{"edges", array_of(number())}, {"counts", array_of(integer())}});
+  ops["GET /api/v1/reservoir/frequencies"] = {
+      "Natural frequencies (Hz) and decays per step of a reservoir's neurons, as histograms",
+      json::array(
+          {query_param("kind", {{"type", "string"}, {"enum", {"crc", "rc"}}, {"default", "crc"}},
+                       "complex or real reservoir"),
+           query_param("n",
+                       {{"type", "integer"}, {"minimum", 1}, {"maximum", 2000}, {"default", 1000}},
+                       "neurons"),
+           query_param("inputs",
+                       {{"type", "integer"}, {"minimum", 1}, {"maximum", 64}, {"default", 3}},
+                       "input dimension"),
+           query_param("seed", {{"type", "integer"}, {"minimum", 0}, {"default", 0}}, "seed"),
+           knob("rc_radius", 0.9, "spectral radius of w_rc, in (0, 2)"),
+           knob("rc_leak", 1.0, "largest leak magnitude, in (0, 1]"),
+           knob("rc_phase", 1.0, "fraction of CRC's leak phase bound, in [0, 1]"),
+           query_param("dt", {{"type", "number"}, {"default", 1.0 / 30.0}},
+                       "seconds per step, for Hz"),
+           query_param("bins",
+                       {{"type", "integer"}, {"minimum", 1}, {"maximum", 1000}, {"default", 60}},
+                       "histogram bins")}),
+      nullptr,
+      200,
+      "OK",
+      json_body(object({{"kind", string()},
+                        {"n", integer()},
+                        {"dt", number()},
+                        {"frequency_hz", histogram},
+                        {"decay", histogram},
+                        {"neurons", object({{"frequency_hz", array_of(number())},
+                                            {"decay", array_of(number())}})}})),
       {400}};
   // The worker routes (api_worker.cc): the job's lease token, not the server's.
   const json binary = {

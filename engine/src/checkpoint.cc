@@ -321,6 +321,17 @@ Result<CheckpointModel> model_from_checkpoint(const SafetensorsFile& file) {
     if (!v.ok()) return v.status();
     *fields[i] = *v;
   }
+  // Reservoir knobs: checkpoints written before they existed have the defaults.
+  for (const auto& [key, knob] :
+       {std::pair{"rc_radius", &shape.knobs.radius}, std::pair{"rc_leak", &shape.knobs.leak},
+        std::pair{"rc_phase", &shape.knobs.phase}}) {
+    if (!config.contains(key)) continue;
+    if (!config[key].is_number()) {
+      return Status::InvalidArgument(std::string("the checkpoint's config has a non-number ") +
+                                     key);
+    }
+    *knob = config[key].get<double>();
+  }
   if (!config.contains("flags") || !config["flags"].is_string() || !config.contains("seed") ||
       !config["seed"].is_number_unsigned()) {
     return Status::InvalidArgument("the checkpoint's config needs flags and seed");

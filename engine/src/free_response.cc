@@ -83,7 +83,8 @@ Status check_options(const FreeResponseOptions& o) {
 MatrixF simulate(const FreeResponseOptions& o) {
   Rng rng(o.seed);
   Rng input_rng = rng.split(1);
-  const Reservoir reservoir = Reservoir::create(o.n, o.inputs, o.complex, rng, /*zero_bias=*/true);
+  const Reservoir reservoir =
+      Reservoir::create(o.n, o.inputs, o.complex, rng, /*zero_bias=*/true, o.knobs);
   ReservoirState state;
   state.reset(1, o.n);
   MatrixF u(1, o.inputs), re(1, o.n), all(FreeResponse::kSteps, o.n);

@@ -20,6 +20,9 @@ ModelShape model_shape(const TrainConfig& config, int obs_dim, int act_dim) {
   shape.n_rc = config.n_rc;
   shape.hidden = config.hidden;
   shape.history_dim = config.history_dim;
+  shape.knobs.radius = config.rc_radius;
+  shape.knobs.leak = config.rc_leak;
+  shape.knobs.phase = config.rc_phase;
   return shape;
 }
 
@@ -49,8 +52,8 @@ PhriModel<T>::PhriModel(const ModelShape& shape, const Flags& flags, Rng& init, 
     : shape_(shape), flags_(flags) {
   const int o = shape.obs_dim, a = shape.act_dim, s = shape.state_dim;
   const int n = shape.n_rc, h = shape.hidden, f = shape.history_dim;
-  rc_s_ = Reservoir::create(n, s, flags.complex_rc, rc_s_rng);
-  rc_a_ = Reservoir::create(n, a, flags.complex_rc, rc_a_rng);
+  rc_s_ = Reservoir::create(n, s, flags.complex_rc, rc_s_rng, false, shape.knobs);
+  rc_a_ = Reservoir::create(n, a, flags.complex_rc, rc_a_rng, false, shape.knobs);
   // Module order of SPEC §2 (and of the checkpoint).
   feat_s_ = Fcn<T>(n, h, f, init);
   feat_a_ = Fcn<T>(n, h, f, init);

@@ -305,7 +305,8 @@ double spectral_radius(int n, const std::vector<SparseEntry>& entries) {
   return radius_by_components(n, drawn);
 }
 
-Reservoir Reservoir::create(int n, int n_in, bool complex, Rng& rng, bool zero_bias) {
+Reservoir Reservoir::create(int n, int n_in, bool complex, Rng& rng, bool zero_bias,
+                            const ReservoirKnobs& knobs) {
   assert(n >= 1 && n_in >= 0);
   const double p = std::pow(static_cast<double>(n), -0.9);
 
@@ -326,7 +327,7 @@ Reservoir Reservoir::create(int n, int n_in, bool complex, Rng& rng, bool zero_b
   std::vector<DrawnEntry> w_rc;
   draw_sparse(n, n, p, complex, rng, w_rc);
   const double radius = radius_by_components(n, w_rc);
-  const double rc_scale = radius > 0.0 ? kSpectralRadius / radius : 1.0;
+  const double rc_scale = radius > 0.0 ? knobs.radius / radius : 1.0;
 
   const double in_scale = 1.0 / (1.0 + n_in);
   std::vector<cfloat> b(n, cfloat(0.0f, 0.0f));
@@ -337,9 +338,10 @@ Reservoir Reservoir::create(int n, int n_in, bool complex, Rng& rng, bool zero_b
 
   std::vector<cfloat> gamma(n);
   for (int j = 0; j < n; ++j) {
-    const double magnitude = 1.0 - rng.uniform();  // (0, 1]
+    const double magnitude = knobs.leak * (1.0 - rng.uniform());  // (0, leak]
     if (complex) {
-      const double phase = rng.uniform() * std::acos(magnitude / 2.0);  // [0, arccos(|γ|/2))
+      // [0, phase·arccos(|γ|/2))
+      const double phase = rng.uniform() * (knobs.phase * std::acos(magnitude / 2.0));
       gamma[j] = stable_gamma(magnitude, phase);
     } else {
       gamma[j] = cfloat(static_cast<float>(magnitude), 0.0f);

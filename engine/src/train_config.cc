@@ -90,6 +90,15 @@ const std::vector<KeySpec>& key_specs() {
       {"opt_decay", false,
        real_key(&C::opt_decay, "opt_decay", Bound::kOpen, 0, Bound::kClosed, 1, "in (0, 1]"),
        getter(&C::opt_decay)},
+      {"rc_radius", false,
+       real_key(&C::rc_radius, "rc_radius", Bound::kOpen, 0, Bound::kOpen, 2, "in (0, 2)"),
+       getter(&C::rc_radius)},
+      {"rc_leak", false,
+       real_key(&C::rc_leak, "rc_leak", Bound::kOpen, 0, Bound::kClosed, 1, "in (0, 1]"),
+       getter(&C::rc_leak)},
+      {"rc_phase", false,
+       real_key(&C::rc_phase, "rc_phase", Bound::kClosed, 0, Bound::kClosed, 1, "in [0, 1]"),
+       getter(&C::rc_phase)},
   };
   return specs;
 }

@@ -11,6 +11,7 @@
 #include <memory>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 #include "phri/batch.h"
 #include "phri/checkpoint.h"
@@ -155,6 +156,15 @@ nlohmann::json TrainingJob::identity() const {
   config.erase("epochs");  // a job may be resumed to train for more epochs
   // Once, at the top level, as before state_dim was a config key: states saved then still match.
   config.erase("state_dim");
+  // The reservoir knobs only when they differ from the defaults, so that states saved before
+  // they were config keys still match.
+  const TrainConfig defaults;
+  for (const auto& [key, value, standard] :
+       {std::tuple{"rc_radius", config_.rc_radius, defaults.rc_radius},
+        std::tuple{"rc_leak", config_.rc_leak, defaults.rc_leak},
+        std::tuple{"rc_phase", config_.rc_phase, defaults.rc_phase}}) {
+    if (value == standard) config.erase(key);
+  }
   return {{"config", config},
           {"flags", to_string(flags_)},
           {"seed", seed_},

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "phri/reservoir.h"
 #include "phri/status.h"
 #include "phri/tensor.h"
 
@@ -19,6 +20,7 @@ struct FreeResponseOptions {
   uint64_t seed = 0;        // the reservoir is Reservoir::create(n, inputs, complex, Rng(seed),
                             // zero_bias); the inputs come from Rng(seed).split(1)
   int sample_neurons = 16;  // traces kept, ≥ 1 (at most n are kept)
+  ReservoirKnobs knobs;     // radius, leak and phase of the drawn reservoir
 };
 
 struct FreeResponse {

@@ -34,6 +34,7 @@ struct ModelShape {
   int n_rc = 1000;
   int hidden = 100;
   int history_dim = 16;
+  ReservoirKnobs knobs;  // of both reservoirs
 };
 
 // The shape of a job's model: dimensions from the data, sizes from the config.

@@ -49,11 +49,15 @@ struct ReservoirState {
   MatrixF input, pre_re, pre_im, modulus, activation;
 };
 
+// What Reservoir::create may vary (docs/model.md#reservoirs); the defaults are the paper's.
+struct ReservoirKnobs {
+  double radius = 0.9;  // spectral radius w_rc is scaled to, 0 < radius < 2
+  double leak = 1.0;    // |γ| ~ U(0, leak], 0 < leak ≤ 1
+  double phase = 1.0;   // CRC: φ ~ U[0, phase·arccos(|γ|/2)), 0 ≤ phase ≤ 1 (0: a real leak)
+};
+
 class Reservoir {
  public:
-  // Target spectral radius of w_rc (paper §IV.B).
-  static constexpr double kSpectralRadius = 0.9;
-
   Reservoir() = default;
   // Draws a reservoir by every rule of SPEC §1 (sparsity N^-0.9, dead-input guard, spectral
   // radius 0.9, w_in and b divided by 1+n_in, leak γ with its phase bound).
@@ -67,9 +71,13 @@ class Reservoir {
   //      then the value as in 1;
   //   3. w_rc row-major over (i, j), as in 1;
   //   4. b over j, as in 1;
-  //   5. γ over j: |γ| = 1 − uniform() ∈ (0,1]; CRC then φ = uniform()·arccos(|γ|/2).
-  // The spectral radius is computed in double on the drawn values before rounding to float.
-  static Reservoir create(int n, int n_in, bool complex, Rng& rng, bool zero_bias = false);
+  //   5. γ over j: |γ| = leak·(1 − uniform()) ∈ (0, leak]; CRC then
+  //      φ = uniform()·(phase·arccos(|γ|/2)).
+  // The spectral radius is computed in double on the drawn values before rounding to float,
+  // and w_rc is scaled to knobs.radius. The same draws whatever the knobs, so the default knobs
+  // give the paper's reservoir bit for bit.
+  static Reservoir create(int n, int n_in, bool complex, Rng& rng, bool zero_bias = false,
+                          const ReservoirKnobs& knobs = {});
 
   // A reservoir from stored parameters (a checkpoint, SPEC §6): entries in any order, each
   // (row, col) at most once; b and gamma of size n. No rescaling is applied. InvalidArgument

@@ -26,7 +26,13 @@ struct TrainConfig {
   double opt_eps = 1e-8;
   double opt_k_dof = 1.0;
   double opt_decay = 0.999;  // λ of the decaying AmsGrad maximum
-  int state_dim = 3;         // dim s, the paper's 3; 1..32
+  // Reservoir knobs (docs/model.md#reservoirs): spectral radius of w_rc, the largest leak
+  // magnitude |γ| ~ U(0, rc_leak], and the fraction of CRC's phase bound φ ~ U[0,
+  // rc_phase·arccos(|γ|/2)). The defaults are the paper's.
+  double rc_radius = 0.9;
+  double rc_leak = 1.0;
+  double rc_phase = 1.0;
+  int state_dim = 3;  // dim s, the paper's 3; 1..32
 };
 
 // "paper", "quick" or "smoke"; any other name is an InvalidArgument naming the field "preset".

@@ -1,6 +1,9 @@
 // #/reservoir: the free response of a real RC and a complex CRC drawn with the same N and seed
 // (docs/model.md#free-response, paper Fig. sim_crc): Re(h) traces under 100 steps of random
-// input and 400 of zero input, and the FFT magnitude spectra of both phases. ?n=&inputs=&seed= keeps the choice.
+// input and 400 of zero input, and the FFT magnitude spectra of both phases; then the CRC's
+// natural frequencies (Hz) and decays as histograms, with a dataset's active-wrist frequencies
+// per motion and speed drawn over them. ?n=&inputs=&seed=&rc_radius=&rc_leak=&rc_phase=&dataset=
+// keeps the choice.
 import * as api from "../api.js";
 import { append, h, num, replace } from "../dom.js";
 import { field, onSubmit, submitRow } from "../forms.js";
@@ -16,15 +19,44 @@ const PANELS = [
   { key: "free", caption: "(c) FFT of the free response [100, 500)" },
 ];
 
+const KNOBS = [
+  { name: "rc_radius", label: "Spectral radius", value: 0.9, hint: "(0, 2)" },
+  { name: "rc_leak", label: "Leak |γ| ≤", value: 1, hint: "(0, 1]" },
+  { name: "rc_phase", label: "Leak phase", value: 1, hint: "[0, 1] of arccos(|γ|/2)" },
+];
+const FIELDS = ["n", "inputs", "seed", ...KNOBS.map((k) => k.name), "dataset"];
+
 export function render(view, _params, query, scope) {
   const value = (k, d) => query.get(k) ?? String(d);
   const input = (name, v, attrs = {}) => h("input", { name, type: "number", value: v, step: "1", ...attrs });
+  const datasetSelect = h("select", { name: "dataset", id: "reservoir-dataset" },
+                          h("option", { value: "" }, "none"));
   const form = h("form", { class: "card form-row", id: "reservoir-form", novalidate: true,
                            "aria-label": "free response parameters" },
     field({ label: "Neurons N", field: "n", input: input("n", value("n", 1000)) }),
     field({ label: "Inputs", field: "inputs", input: input("inputs", value("inputs", 3)) }),
     field({ label: "Seed", field: "seed", input: input("seed", value("seed", 0)) }),
+    KNOBS.map((k) => field({ label: k.label, field: k.name, hint: k.hint,
+                             input: input(k.name, value(k.name, k.value), { step: "any" }) })),
+    field({ label: "Task frequencies of", field: "dataset", input: datasetSelect }),
     submitRow("Draw"));
+  const freqPlot = scope.plot(h("div", { class: "plot", id: "res-frequencies", role: "img",
+                                         "aria-label": "histogram of the CRC neurons' natural frequencies in Hz" }));
+  const decayPlot = scope.plot(h("div", { class: "plot", id: "res-decays", role: "img",
+                                          "aria-label": "histogram of the CRC neurons' decay per step" }));
+  const freqNote = h("p", { class: "muted", "aria-live": "polite" });
+  const modes = h("section", { "aria-labelledby": "res-modes-title", class: "reservoir-row" },
+    h("h2", { id: "res-modes-title" }, "CRC natural frequencies against the task's"),
+    h("p", { class: "muted" }, "Without input a neuron turns by arg(1 − γ) and shrinks by |1 − γ| each step: its ",
+      "natural frequency is |arg(1 − γ)| / 2π cycles per step, shown in Hz at the dataset's step (30 Hz without one). ",
+      "The shaded bands are the active wrist's dominant frequencies per motion and speed (min to max over trajectories)."),
+    freqNote, h("div", { class: "two-col" }, h("figure", {}, freqPlot), h("figure", {}, decayPlot)));
+  api.getAll("/datasets").then((items) => {
+    for (const d of items) {
+      datasetSelect.append(h("option", { value: String(d.id) }, `${d.name || "dataset"} (id ${d.id})`));
+    }
+    datasetSelect.value = value("dataset", "");
+  }).catch(() => {});
   const rows = KINDS.map(({ kind, title }) => {
     const summary = h("p", { class: "muted", "aria-live": "polite" });
     const plots = PANELS.map((p) => scope.plot(h("div", { class: "plot plot-small", id: `res-${kind}-${p.key}`,
@@ -37,23 +69,29 @@ export function render(view, _params, query, scope) {
   append(view, [h("h1", {}, "Reservoir free response (Fig. sim_crc)"),
     h("p", { class: "muted" }, "b = 0; inputs U[-1, 1] for 100 steps, then zero input for 400. A real RC decays to ",
       "zero, a complex CRC keeps oscillating at its neurons' natural frequencies with bounded amplitude."),
-    form, rows.map((r) => r.section)]);
+    form, rows.map((r) => r.section), modes]);
 
   const drawAll = async (params) => {
     const [path] = location.hash.split("?");
     history.replaceState(null, "", `${path}?${new URLSearchParams(params)}`);
-    const query = { n: params.n, inputs: params.inputs, seed: params.seed };
+    const query = Object.fromEntries(FIELDS.filter((k) => k !== "dataset" && params[k] !== "" && params[k] !== undefined)
+      .map((k) => [k, params[k]]));
     const results = await Promise.all(rows.map((r) => api.get("/reservoir/free-response", { kind: r.kind, ...query })));
     const read = results.map(readFreeResponse);
     const ranges = sharedRanges(read);
     read.forEach((fr, i) => drawRow(rows[i], fr, ranges));
+    const task = params.dataset ? await api.get(`/datasets/${api.seg(params.dataset)}/frequencies`).catch(() => null) : null;
+    const dt = task?.dt ?? 1 / 30;
+    const freqs = await api.get("/reservoir/frequencies", { kind: "crc", ...query, dt, bins: 60 });
+    drawModes(freqPlot, decayPlot, freqNote, freqs, task);
   };
   onSubmit(form, async () => {
     const data = new FormData(form);
-    const params = Object.fromEntries(["n", "inputs", "seed"].map((k) => [k, String(data.get(k) ?? "").trim()]));
+    const params = Object.fromEntries(FIELDS.map((k) => [k, String(data.get(k) ?? "").trim()]));
     await drawAll(params);
   });
-  drawAll({ n: value("n", 1000), inputs: value("inputs", 3), seed: value("seed", 0) })
+  drawAll({ n: value("n", 1000), inputs: value("inputs", 3), seed: value("seed", 0),
+            ...Object.fromEntries(KNOBS.map((k) => [k.name, value(k.name, k.value)])), dataset: value("dataset", "") })
     .catch((err) => {
       const line = form.querySelector(".form-error");
       line.textContent = err.message;
@@ -139,4 +177,32 @@ function drawRow(row, fr, ranges) {
   if (fr.ratio !== null) parts.push(`RMS free / driven: ${num(fr.ratio, 4)}`);
   if (fr.dominant.length) parts.push(`dominant frequencies: ${fr.dominant.map((f) => num(f, 4)).join(", ")} cycles/step`);
   replace(row.summary, parts.join(" · "));
+}
+
+// Histograms of the neurons' natural frequencies (Hz) and decays, with the task's bands.
+function drawModes(freqPlot, decayPlot, note, freqs, task) {
+  const bars = (hist, color) => {
+    const e = hist.edges || [];
+    return { type: "bar", x: e.slice(0, -1).map((v, i) => (v + e[i + 1]) / 2), y: hist.counts || [],
+             width: e.length > 1 ? e[1] - e[0] : undefined, marker: { color }, name: "neurons", showlegend: false };
+  };
+  const groups = task?.groups || [];
+  const palette = ["#d62728", "#2ca02c", "#9467bd", "#ff7f0e"];
+  const shapes = groups.map((g, i) => ({ type: "rect", xref: "x", yref: "paper", y0: 0, y1: 1,
+                                         x0: g.frequency_hz.min, x1: g.frequency_hz.max,
+                                         fillcolor: palette[i % palette.length], opacity: 0.18, line: { width: 0 } }));
+  const labels = groups.map((g, i) => ({ type: "scatter", mode: "lines", x: [g.frequency_hz.mean, g.frequency_hz.mean],
+                                         y: [0, Math.max(1, ...(freqs.frequency_hz.counts || [1]))],
+                                         name: `${g.motion}/${g.speed} ${num(g.frequency_hz.mean, 3)} Hz`,
+                                         line: { color: palette[i % palette.length], width: 2, dash: "dash" } }));
+  draw(freqPlot, [bars(freqs.frequency_hz, "#1f4e79"), ...labels],
+       baseLayout({ height: 320, xaxis: { title: { text: "natural frequency (Hz)" }, range: [0, 5] },
+                    yaxis: { title: { text: "neurons" } }, shapes, legend: { font: { size: 11 } } }));
+  draw(decayPlot, [bars(freqs.decay, "#555555")],
+       baseLayout({ height: 320, xaxis: { title: { text: "decay per step |1 − γ|" } }, yaxis: { title: { text: "neurons" } } }));
+  const hz = freqs.neurons?.frequency_hz || [];
+  const covered = groups.length
+    ? hz.filter((f) => groups.some((g) => f >= g.frequency_hz.min && f <= g.frequency_hz.max)).length : null;
+  note.textContent = `${hz.length} neurons; ${hz.filter((f) => f >= 0.5 && f <= 1.2).length} between 0.5 and 1.2 Hz` +
+    (covered !== null ? `; ${covered} inside the dataset's wrist bands` : "");
 }
