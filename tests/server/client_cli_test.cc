@@ -1,0 +1,137 @@
+// The phri client subcommands (submit, list, show, wait, table, cancel, download) against a
+// real server, including a wrong token and a server that is down.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "server_harness.h"
+
+namespace phri::testing {
+namespace {
+
+struct CliRun {
+  int code;
+  std::string out, err;
+};
+
+class ClientCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    server_ = std::make_unique<ServerProcess>(
+        dir_.path() / "data", std::vector<std::string>{"--jobs", "2", "--token", "s3cret"});
+    ASSERT_TRUE(server_->start()) << server_->log();
+    url_ = "http://127.0.0.1:" + std::to_string(server_->port());
+  }
+
+  // phri ARGS with PHRI_URL and PHRI_TOKEN set as given (empty: unset).
+  CliRun phri(const std::string& args, const std::string& token = "s3cret",
+              const std::string& url = "") const {
+    const std::string err = dir_.file("client-stderr.txt");
+    std::string env = "PHRI_URL='" + (url.empty() ? url_ : url) + "' ";
+    env += token.empty() ? "PHRI_TOKEN= " : "PHRI_TOKEN='" + token + "' ";
+    const std::string cmd = env + phri_binary() + " " + args + " 2>" + err;
+    FILE* p = ::popen(cmd.c_str(), "r");
+    std::string out;
+    std::array<char, 4096> buf;
+    size_t n;
+    while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
+    const int status = ::pclose(p);
+    std::ifstream in(err);
+    std::stringstream e;
+    e << in.rdbuf();
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out, e.str()};
+  }
+
+  int64_t dataset() {
+    Reply created =
+        server_->post("/api/v1/datasets", tiny_dataset(61), {{"Authorization", "Bearer s3cret"}});
+    EXPECT_EQ(created.status, 201) << created.body;
+    return created.parsed()["id"].get<int64_t>();
+  }
+
+  ScratchDir dir_{"client-cli"};
+  std::unique_ptr<ServerProcess> server_;
+  std::string url_;
+};
+
+TEST_F(ClientCli, SubmitWaitTableAndDownload) {
+  const std::string id = std::to_string(dataset());
+  CliRun submitted = phri("submit --dataset " + id +
+                          " --preset smoke --conditions +D+A+C,-D-A-C --num-seeds 2 --name cli "
+                          "--set epochs=1");
+  ASSERT_EQ(submitted.code, 0) << submitted.err;
+  const std::string sweep = submitted.out.substr(0, submitted.out.find('\n'));
+  ASSERT_FALSE(sweep.empty());
+
+  CliRun waited = phri("wait " + sweep + " --interval 0.2 --timeout 120");
+  ASSERT_EQ(waited.code, 0) << waited.err;
+  EXPECT_NE(waited.err.find("succeeded, 4/4 jobs done"), std::string::npos) << waited.err;
+
+  CliRun table = phri("table " + sweep);
+  ASSERT_EQ(table.code, 0) << table.err;
+  EXPECT_NE(table.out.find("+D+A+C"), std::string::npos) << table.out;
+  EXPECT_NE(table.out.find("persistence"), std::string::npos) << table.out;  // baseline rows
+  CliRun table_json = phri("table " + sweep + " --json");
+  ASSERT_EQ(table_json.code, 0);
+  EXPECT_EQ(json::parse(table_json.out)["rows"].size(), 2u);
+
+  CliRun jobs = phri("list jobs --filter sweep_id=" + sweep + " --json");
+  ASSERT_EQ(jobs.code, 0) << jobs.err;
+  const json list = json::parse(jobs.out);
+  ASSERT_EQ(list.size(), 4u);
+  const std::string job = std::to_string(list[0]["id"].get<int64_t>());
+  EXPECT_EQ(json::parse(phri("show job " + job).out)["state"], "succeeded");
+  EXPECT_EQ(phri("list sweeps").out.find(sweep + "\tsucceeded\tcli"), 0u);
+
+  const std::string ckpt = dir_.file("model.safetensors");
+  CliRun dl = phri("download " + job + " --out " + ckpt);
+  ASSERT_EQ(dl.code, 0) << dl.err;
+  std::ifstream f(ckpt, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  EXPECT_GT(bytes.size(), 8u);
+  EXPECT_NE(bytes.find("phri-checkpoint/1"), std::string::npos);
+  CliRun csv = phri("download " + job + " --what metrics.csv");
+  ASSERT_EQ(csv.code, 0);
+  EXPECT_EQ(csv.out.rfind("epoch,loss,", 0), 0u) << csv.out;
+}
+
+TEST_F(ClientCli, RefusalsAndFailuresHaveExitCodesAndMessages) {
+  const std::string id = std::to_string(dataset());
+  // The API's message and field, exit 2.
+  CliRun bad = phri("submit --dataset " + id + " --preset smoke --set lr=-1");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("config.lr"), std::string::npos) << bad.err;
+  // A wrong token: 401, exit 2; reads need no token.
+  CliRun wrong = phri("submit --dataset " + id + " --preset smoke", "not-it");
+  EXPECT_EQ(wrong.code, 2);
+  EXPECT_NE(wrong.err.find("401"), std::string::npos) << wrong.err;
+  EXPECT_EQ(phri("list datasets", "").code, 0);
+  // Unknown ids: 404, exit 2.
+  CliRun missing = phri("show sweep 999");
+  EXPECT_EQ(missing.code, 2);
+  EXPECT_NE(missing.err.find("404"), std::string::npos) << missing.err;
+  // A server that is down: exit 1, saying so.
+  CliRun down = phri("list sweeps", "s3cret", "http://127.0.0.1:9");
+  EXPECT_EQ(down.code, 1);
+  EXPECT_NE(down.err.find("cannot reach the server at http://127.0.0.1:9"), std::string::npos)
+      << down.err;
+  // No dataset named: refused before any request.
+  EXPECT_EQ(phri("submit --preset smoke").code, 2);
+  // Cancel of a finished job is a 409.
+  CliRun submitted =
+      phri("submit --dataset " + id + " --preset smoke --conditions +D+A+C --seeds 1 --wait");
+  ASSERT_EQ(submitted.code, 0) << submitted.err;
+  const std::string sweep = submitted.out.substr(0, submitted.out.find('\n'));
+  const json jobs = json::parse(phri("list jobs --filter sweep_id=" + sweep + " --json").out);
+  CliRun cancel = phri("cancel job " + std::to_string(jobs[0]["id"].get<int64_t>()));
+  EXPECT_EQ(cancel.code, 2);
+  EXPECT_NE(cancel.err.find("409"), std::string::npos) << cancel.err;
+}
+
+}  // namespace
+}  // namespace phri::testing
