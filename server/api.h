@@ -81,6 +81,8 @@ class Api {
                      bool* path_known) const;
   // 429 for POST /sweeps while the queue holds options_.max_queued_jobs jobs.
   Refusal queue_full(httplib::Response& res) const;
+  // The sweep table's JSON (GET /sweeps/{id}/table), for the table, its CSV and compare.
+  Result<nlohmann::json> table_json(const SweepRecord& sweep);
   // Authentication and the body limits of the matched route (nullptr: none matched, the
   // defaults apply). before_body: only what must be refused unread.
   Refusal admit(const httplib::Request& req, const Route* route, bool before_body) const;
@@ -108,6 +110,11 @@ class Api {
   void sweep_table(const httplib::Request&, httplib::Response&, const Params&);
   void sweep_curves(const httplib::Request&, httplib::Response&, const Params&);
   void sweep_separability(const httplib::Request&, httplib::Response&, const Params&);
+  // --- CSV exports and compare (api_export.cc)
+  void sweep_table_csv(const httplib::Request&, httplib::Response&, const Params&);
+  void sweep_jobs_csv(const httplib::Request&, httplib::Response&, const Params&);
+  void sweep_metrics_csv(const httplib::Request&, httplib::Response&, const Params&);
+  void compare(const httplib::Request&, httplib::Response&, const Params&);
   void sweep_open_loop(const httplib::Request&, httplib::Response&, const Params&);
   void cancel_sweep(const httplib::Request&, httplib::Response&, const Params&);
   // --- /jobs (api_jobs.cc)

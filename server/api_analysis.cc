@@ -169,12 +169,9 @@ json baseline_rows(const json& baselines, int state_dim) {
 
 }  // namespace
 
-void Api::sweep_table(const httplib::Request& req, httplib::Response& res, const Params& p) {
-  if (Refusal r = check_query(req, {})) return write_error(res, *r);
-  SweepRecord sweep;
-  if (Refusal r = find_sweep(store_, p, &sweep)) return write_error(res, *r);
+Result<json> Api::table_json(const SweepRecord& sweep) {
   Result<std::vector<JobRecord>> jobs = store_.sweep_jobs(sweep.id);
-  if (!jobs.ok()) return write_error(res, ApiError::from(jobs.status()));
+  if (!jobs.ok()) return jobs.status();
   std::vector<JobResult> results;
   std::vector<std::string> names;
   for (const auto& [name, value] : named_metrics(SplitMetrics{})) names.push_back(name);
@@ -202,14 +199,21 @@ void Api::sweep_table(const httplib::Request& req, httplib::Response& res, const
   }
   const int state_dim = sweep.config.value("state_dim", 3);
   Result<json> baselines = datasets_.baselines(sweep.dataset_id, state_dim);
-  write_json(
-      res, 200,
-      {{"sweep_id", sweep.id},
-       {"reference", SweepTable::kReferenceCondition},
-       {"metrics", table.metrics},
-       {"rows", rows},
-       {"best", best},
-       {"baselines", baselines.ok() ? baseline_rows(*baselines, state_dim) : json(nullptr)}});
+  return json{{"sweep_id", sweep.id},
+              {"reference", SweepTable::kReferenceCondition},
+              {"metrics", table.metrics},
+              {"rows", rows},
+              {"best", best},
+              {"baselines", baselines.ok() ? baseline_rows(*baselines, state_dim) : json(nullptr)}};
+}
+
+void Api::sweep_table(const httplib::Request& req, httplib::Response& res, const Params& p) {
+  if (Refusal r = check_query(req, {})) return write_error(res, *r);
+  SweepRecord sweep;
+  if (Refusal r = find_sweep(store_, p, &sweep)) return write_error(res, *r);
+  Result<json> table = table_json(sweep);
+  if (!table.ok()) return write_error(res, ApiError::from(table.status()));
+  write_json(res, 200, *table);
 }
 
 void Api::sweep_curves(const httplib::Request& req, httplib::Response& res, const Params& p) {

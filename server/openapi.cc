@@ -462,6 +462,42 @@ std::map<std::string, Operation> operations() {
                                            200,
                                            "OK",
                                            json_body(ref("Curves"))};
+  const json csv = {{"text/csv", {{"schema", string()}}}};
+  ops["GET /api/v1/sweeps/{id}/table.csv"] = {
+      "The table as CSV: a row per condition, per metric mean, median, std, p and HL shift",
+      json::array({id}),
+      nullptr,
+      200,
+      "OK",
+      csv,
+      {404}};
+  ops["GET /api/v1/sweeps/{id}/jobs.csv"] = {
+      "A row per job: id, condition, seed, state, every test metric, seconds",
+      json::array({id}),
+      nullptr,
+      200,
+      "OK",
+      csv,
+      {404}};
+  ops["GET /api/v1/sweeps/{id}/metrics.csv"] = {
+      "Every metric in long form: job_id, condition, seed, epoch, split, metric, value",
+      json::array({id}),
+      nullptr,
+      200,
+      "OK",
+      csv,
+      {404}};
+  ops["GET /api/v1/compare"] = {
+      "The tables of 2 to 10 sweeps side by side",
+      json::array({query_param("sweeps", string(), "comma-separated sweep ids (2 to 10)")}),
+      nullptr,
+      200,
+      "OK",
+      json_body(object({{"sweeps", array_of(object({{"id", integer()},
+                                                    {"name", string()},
+                                                    {"preset", string()},
+                                                    {"table", {{"type", "object"}}}}))}})),
+      {400, 404}};
   ops["GET /api/v1/sweeps/{id}/open-loop"] = {
       "Test open-loop error against the horizon per condition, mean ± std over seeds",
       json::array({id}),

@@ -1,0 +1,189 @@
+// A sweep's results as CSV (table.csv, jobs.csv, metrics.csv: a header row, numbers in
+// shortest round-trip form, an empty cell for a missing value) and several sweeps' tables side
+// by side (GET /compare?sweeps=…).
+#include <charconv>
+#include <cmath>
+#include <set>
+#include <sstream>
+
+#include "api.h"
+#include "api_json.h"
+#include "http_reply.h"
+#include "request_fields.h"
+
+namespace phri::server {
+namespace {
+
+using nlohmann::json;
+
+std::string cell(double v) {
+  if (!std::isfinite(v)) return "";
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
+std::string cell(const json& v) {
+  if (v.is_number()) return cell(v.get<double>());
+  if (v.is_string()) {
+    const std::string s = v.get<std::string>();
+    if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
+    std::string out = "\"";
+    for (char c : s) {
+      if (c == '"') out += '"';
+      out += c;
+    }
+    return out + "\"";
+  }
+  return v.is_null() ? "" : v.dump();
+}
+
+std::string line(const std::vector<std::string>& cells) {
+  std::string out;
+  for (size_t i = 0; i < cells.size(); ++i) out += (i ? "," : "") + cells[i];
+  return out + "\n";
+}
+
+void write_csv(httplib::Response& res, const std::string& body, const std::string& filename) {
+  res.set_header("Content-Disposition", "attachment; filename=\"" + filename + "\"");
+  res.status = 200;
+  res.set_content(body, "text/csv");
+}
+
+Refusal find_sweep(Store& store, const std::string& text, SweepRecord* out,
+                   const char* field = "id") {
+  int64_t id = 0;
+  if (Refusal r = path_id(text, "sweep", &id)) {
+    r->field = field;
+    return r;
+  }
+  Result<SweepRecord> sweep = store.sweep(id);
+  if (!sweep.ok()) {
+    ApiError e = ApiError::from(sweep.status());
+    e.field = field;
+    return e;
+  }
+  *out = std::move(*sweep);
+  return std::nullopt;
+}
+
+}  // namespace
+
+void Api::sweep_table_csv(const httplib::Request& req, httplib::Response& res, const Params& p) {
+  if (Refusal r = check_query(req, {})) return write_error(res, *r);
+  SweepRecord sweep;
+  if (Refusal r = find_sweep(store_, p[0], &sweep)) return write_error(res, *r);
+  Result<json> table = table_json(sweep);
+  if (!table.ok()) return write_error(res, ApiError::from(table.status()));
+  std::vector<std::string> head = {"condition", "n"};
+  for (const json& m : (*table)["metrics"]) {
+    const std::string name = m.get<std::string>();
+    for (const char* part : {"mean", "median", "std", "p", "hl_shift", "hl_low", "hl_high"}) {
+      head.push_back(name + "_" + part);
+    }
+  }
+  std::string csv = line(head);
+  for (const json& row : (*table)["rows"]) {
+    std::vector<std::string> cells = {cell(row["condition"]), cell(row["n"])};
+    for (const json& m : (*table)["metrics"]) {
+      const json& c = row[m.get<std::string>()];
+      const json hl = c.contains("hl") && c["hl"].is_object() ? c["hl"] : json::object();
+      for (const json& v : {c.value("mean", json()), c.value("median", json()),
+                            c.value("std", json()), c.value("p", json()), hl.value("shift", json()),
+                            hl.value("low", json()), hl.value("high", json())}) {
+        cells.push_back(cell(v));
+      }
+    }
+    csv += line(cells);
+  }
+  write_csv(res, csv, "sweep-" + std::to_string(sweep.id) + "-table.csv");
+}
+
+void Api::sweep_jobs_csv(const httplib::Request& req, httplib::Response& res, const Params& p) {
+  if (Refusal r = check_query(req, {})) return write_error(res, *r);
+  SweepRecord sweep;
+  if (Refusal r = find_sweep(store_, p[0], &sweep)) return write_error(res, *r);
+  Result<std::vector<JobRecord>> jobs = store_.sweep_jobs(sweep.id);
+  if (!jobs.ok()) return write_error(res, ApiError::from(jobs.status()));
+  std::vector<std::string> head = {"job_id", "condition", "seed", "state"};
+  for (const auto& [name, value] : named_metrics(SplitMetrics{})) head.push_back("test_" + name);
+  head.push_back("seconds");
+  std::string csv = line(head);
+  for (const JobRecord& j : *jobs) {
+    std::vector<std::string> cells = {std::to_string(j.id), cell(json(j.condition)),
+                                      std::to_string(j.seed), to_string(j.state)};
+    for (const auto& [name, value] : named_metrics(j.test ? *j.test : SplitMetrics{})) {
+      cells.push_back(j.test ? cell(value) : "");
+    }
+    cells.push_back(j.started_at && j.finished_at ? cell(*j.finished_at - *j.started_at) : "");
+    csv += line(cells);
+  }
+  write_csv(res, csv, "sweep-" + std::to_string(sweep.id) + "-jobs.csv");
+}
+
+void Api::sweep_metrics_csv(const httplib::Request& req, httplib::Response& res, const Params& p) {
+  if (Refusal r = check_query(req, {})) return write_error(res, *r);
+  SweepRecord sweep;
+  if (Refusal r = find_sweep(store_, p[0], &sweep)) return write_error(res, *r);
+  Result<std::vector<JobRecord>> jobs = store_.sweep_jobs(sweep.id);
+  if (!jobs.ok()) return write_error(res, ApiError::from(jobs.status()));
+  Result<std::vector<JobEpochs>> epochs = store_.sweep_epochs(sweep.id);
+  if (!epochs.ok()) return write_error(res, ApiError::from(epochs.status()));
+  std::map<int64_t, const JobRecord*> by_id;
+  for (const JobRecord& j : *jobs) by_id[j.id] = &j;
+  std::string csv = line({"job_id", "condition", "seed", "epoch", "split", "metric", "value"});
+  const auto row = [&](const JobRecord& j, int epoch, const char* split, const std::string& metric,
+                       double value) {
+    csv += line({std::to_string(j.id), cell(json(j.condition)), std::to_string(j.seed),
+                 std::to_string(epoch), split, metric, cell(value)});
+  };
+  for (const JobEpochs& je : *epochs) {
+    auto it = by_id.find(je.job_id);
+    if (it == by_id.end()) continue;
+    for (const EpochRecord& e : je.epochs) {
+      row(*it->second, e.epoch, "train", "loss", e.loss);
+      for (const auto& [name, value] : named_metrics(e.val))
+        row(*it->second, e.epoch, "val", name, value);
+    }
+  }
+  for (const JobRecord& j : *jobs) {
+    if (!j.test) continue;
+    for (const auto& [name, value] : named_metrics(*j.test)) row(j, j.epoch, "test", name, value);
+  }
+  write_csv(res, csv, "sweep-" + std::to_string(sweep.id) + "-metrics.csv");
+}
+
+void Api::compare(const httplib::Request& req, httplib::Response& res, const Params&) {
+  if (Refusal r = check_query(req, {"sweeps"})) return write_error(res, *r);
+  if (!req.has_param("sweeps")) {
+    return write_error(
+        res, ApiError::bad_request("missing_field",
+                                   "sweeps (2 to 10 comma-separated ids) is required", "sweeps"));
+  }
+  std::vector<std::string> ids;
+  std::stringstream in(req.get_param_value("sweeps"));
+  for (std::string id; std::getline(in, id, ',');) ids.push_back(id);
+  if (ids.size() < 2 || ids.size() > 10 ||
+      std::set<std::string>(ids.begin(), ids.end()).size() != ids.size()) {
+    return write_error(
+        res, ApiError::bad_request("out_of_range", "sweeps takes 2 to 10 distinct ids", "sweeps"));
+  }
+  json out = json::array();
+  for (const std::string& id : ids) {
+    SweepRecord sweep;
+    if (Refusal r = find_sweep(store_, id, &sweep, "sweeps")) return write_error(res, *r);
+    Result<json> table = table_json(sweep);
+    if (!table.ok()) return write_error(res, ApiError::from(table.status()));
+    out.push_back({{"id", sweep.id},
+                   {"name", sweep.name},
+                   {"preset", sweep.preset},
+                   {"dataset_id", sweep.dataset_id},
+                   {"config", sweep.config},
+                   {"overrides", sweep.overrides},
+                   {"state", sweep.state},
+                   {"table", *table}});
+  }
+  write_json(res, 200, {{"sweeps", out}});
+}
+
+}  // namespace phri::server
