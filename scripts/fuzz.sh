@@ -37,8 +37,8 @@ instrumented() {
   case "$1" in
     safetensors) echo engine/src/checkpoint.cc ;;
     dataset) echo engine/src/dataset.cc ;;
-    request) echo server/api.cc server/api_*.cc server/request_fields.cc server/static_files.cc \
-      server/http_errors.cc server/http_reply.cc ;;
+    request) echo server/api/*.cc server/http/static_files.cc server/http/errors.cc \
+      server/http/reply.cc ;;
     *) echo "fuzz: no source list for target $1" >&2; exit 2 ;;
   esac
 }

@@ -1,7 +1,6 @@
 # The phri binary: command line, HTTP API, SQLite store and job executor over the engine.
-file(GLOB PHRI_SERVER_SOURCES CONFIGURE_DEPENDS
-  ${CMAKE_CURRENT_SOURCE_DIR}/*.cc ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc)
-list(FILTER PHRI_SERVER_SOURCES EXCLUDE REGEX ".*/main\\.cc$")
+file(GLOB_RECURSE PHRI_SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+list(REMOVE_ITEM PHRI_SERVER_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 add_library(phri_server STATIC ${PHRI_SERVER_SOURCES})
 target_include_directories(phri_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

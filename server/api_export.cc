@@ -6,10 +6,10 @@
 #include <set>
 #include <sstream>
 
-#include "api.h"
-#include "api_json.h"
-#include "http_reply.h"
-#include "request_fields.h"
+#include "api/api.h"
+#include "api/json_shapes.h"
+#include "api/request_fields.h"
+#include "http/reply.h"
 
 namespace phri::server {
 namespace {

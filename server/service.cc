@@ -12,11 +12,11 @@
 #include <sstream>
 #include <thread>
 
-#include "api_json.h"
-#include "clock.h"
+#include "api/json_shapes.h"
 #include "phri/file_io.h"
 #include "phri/rope_simulator.h"
 #include "phri/train_config.h"
+#include "store/clock.h"
 
 namespace phri::server {
 namespace {

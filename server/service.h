@@ -8,14 +8,14 @@
 #include <memory>
 #include <string>
 
-#include "api.h"
-#include "dataset_library.h"
-#include "executor.h"
-#include "http.h"
-#include "migrations.h"
-#include "slurm_executor.h"
-#include "store.h"
-#include "telemetry.h"
+#include "api/api.h"
+#include "data/dataset_library.h"
+#include "http/httplib.h"
+#include "jobs/executor.h"
+#include "jobs/slurm_executor.h"
+#include "store/migrations.h"
+#include "store/store.h"
+#include "telemetry/telemetry.h"
 
 namespace phri::server {
 

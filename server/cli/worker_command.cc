@@ -7,7 +7,7 @@
 #include "cli/commands.h"
 #include "cli/exit_code.h"
 #include "cli/stop_signals.h"
-#include "worker.h"
+#include "jobs/worker.h"
 
 namespace phri::cli {
 

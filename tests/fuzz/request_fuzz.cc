@@ -16,9 +16,9 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "api.h"
-#include "executor.h"
-#include "migrations.h"
+#include "api/api.h"
+#include "jobs/executor.h"
+#include "store/migrations.h"
 
 namespace {
 namespace fs = std::filesystem;

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "api_json.h"
+#include "api/json_shapes.h"
 #include "phri/checkpoint.h"
 #include "phri/train_config.h"
 #include "server_harness.h"

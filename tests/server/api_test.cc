@@ -9,7 +9,7 @@
 
 #include <set>
 
-#include "api.h"
+#include "api/api.h"
 #include "raw_http.h"
 #include "server_harness.h"
 

@@ -1,7 +1,7 @@
 // A job's separability from its latents: the per-point and per-trajectory k-NN votes, the
 // silhouette on every test point, and the JSON the store keeps (including the older records
 // of a plain accuracy per factor, which ask to be scored again).
-#include "latent_separability.h"
+#include "analysis/latent_separability.h"
 
 #include <gtest/gtest.h>
 

@@ -7,7 +7,7 @@
 #include <atomic>
 #include <chrono>
 
-#include "api.h"
+#include "api/api.h"
 #include "raw_http.h"
 #include "server_harness.h"
 

@@ -20,7 +20,7 @@
 #include <thread>
 #include <vector>
 
-#include "http.h"
+#include "http/httplib.h"
 #include "phri_binary.h"
 #include "scratch_dir.h"
 

@@ -1,6 +1,6 @@
 // The SQLite store: migrations (in order, recorded, upgrade in place), datasets, sweeps with
 // idempotency, the job lifecycle and results.
-#include "store.h"
+#include "store/store.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>

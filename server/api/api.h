@@ -1,0 +1,166 @@
+// The REST API (SPEC §8, README's API table) over the store, the dataset library and the
+// executor: routes, validation and JSON shapes. Handlers validate and translate; the science
+// is the engine's and the SQL the store's. Also GET /metrics and the dashboard's static files.
+//
+// Every answer to a bad request is a 4xx with {"error": {"code", "message", "field"}}. With a
+// token, POST, PUT, PATCH and DELETE need "Authorization: Bearer <token>"; bodies are limited
+// (JSON and uploads separately) before they are read. The worker routes take the job's lease
+// token instead of the server's (api/worker.cc). A mutating request whose Origin is not
+// the server's own is refused (403); no answer allows another origin (no CORS headers), and
+// every answer carries the security headers (CSP, nosniff, no referrer, no framing). Thread-safe:
+// handlers run on the HTTP server's thread pool.
+#pragma once
+
+#include <cstddef>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "data/dataset_library.h"
+#include "http/errors.h"
+#include "http/httplib.h"
+#include "http/static_files.h"
+#include "jobs/job_executor.h"
+#include "store/store.h"
+#include "telemetry/telemetry.h"
+
+namespace phri::server {
+
+// Compares two secrets in time independent of where the first difference is.
+bool same_secret(const std::string& a, const std::string& b);
+
+struct ApiOptions {
+  std::string token;                          // empty: no authentication
+  size_t max_json_bytes = size_t{1} << 20;    // JSON request bodies
+  size_t max_upload_bytes = size_t{1} << 30;  // POST /datasets/import, workers' PUTs
+  std::string web_dir;                        // the dashboard; empty or missing: none
+  std::string data_dir;                       // downloads never read outside it
+  int read_timeout_s = 30;                    // per read, while a request is being received
+  int64_t max_queued_jobs = 1000000;          // POST /sweeps gets 429 while this many wait
+};
+
+class Api {
+ public:
+  // Path parameters of a matched route, in template order.
+  using Params = std::vector<std::string>;
+  using Handler = void (Api::*)(const httplib::Request&, httplib::Response&, const Params&);
+  // A handler that reads the body itself, as it arrives (an upload that must not be held in
+  // memory).
+  using StreamHandler = void (Api::*)(const httplib::Request&, httplib::Response&, const Params&,
+                                      const httplib::ContentReader&);
+
+  // Who may make a mutating request: whoever holds the server's token (when it has one), or
+  // only the job's worker with its lease token (checked by the handler, api/worker.cc).
+  enum class Access { kServerToken, kLeaseToken };
+  // Which body limit applies: max_json_bytes or max_upload_bytes.
+  enum class Body { kJson, kUpload };
+
+  struct Route {
+    const char* method;
+    const char* path;  // OpenAPI template: "/api/v1/jobs/{id}", a parameter may carry a suffix
+    Handler handler;
+    Access access = Access::kServerToken;
+    Body body = Body::kJson;
+    StreamHandler stream = nullptr;  // instead of handler (POST and PUT routes only)
+  };
+
+  Api(Store& store, DatasetLibrary& datasets, JobExecutor& executor, Telemetry& telemetry,
+      ApiOptions options);
+
+  // Registers the routes, the body limits, authentication, the error answers and the static
+  // files on server.
+  void install(httplib::Server& server);
+
+  // Every route, in matching order; the OpenAPI document describes exactly these.
+  static const std::vector<Route>& routes();
+
+ private:
+  // The route matching method and path (nullptr when none) and its parameters; *path_known
+  // tells whether some route has that path under another method.
+  const Route* match(const std::string& method, const std::string& path, Params* params,
+                     bool* path_known) const;
+  // 429 for POST /sweeps while the queue holds options_.max_queued_jobs jobs.
+  Refusal queue_full(httplib::Response& res) const;
+  // The sweep table's JSON (GET /sweeps/{id}/table), for the table, its CSV and compare.
+  Result<nlohmann::json> table_json(const SweepRecord& sweep);
+  // Authentication and the body limits of the matched route (nullptr: none matched, the
+  // defaults apply). before_body: only what must be refused unread.
+  Refusal admit(const httplib::Request& req, const Route* route, bool before_body) const;
+  // Bodies up to this many times the JSON limit are read before they are refused.
+  static constexpr size_t kDrainFactor = 8;
+  // Answers one request; `body` is the unread body of a stream route's request.
+  void dispatch(const httplib::Request& req, httplib::Response& res,
+                const httplib::ContentReader* body = nullptr);
+
+  // --- /datasets (api/datasets.cc)
+  void list_datasets(const httplib::Request&, httplib::Response&, const Params&);
+  void create_dataset(const httplib::Request&, httplib::Response&, const Params&);
+  void import_dataset(const httplib::Request&, httplib::Response&, const Params&,
+                      const httplib::ContentReader& body);
+  void get_dataset(const httplib::Request&, httplib::Response&, const Params&);
+  void list_trajectories(const httplib::Request&, httplib::Response&, const Params&);
+  void get_trajectory(const httplib::Request&, httplib::Response&, const Params&);
+  void get_trajectory_csv(const httplib::Request&, httplib::Response&, const Params&);
+  // --- /datasets/{id}/baselines (api/baselines.cc)
+  void dataset_baselines(const httplib::Request&, httplib::Response&, const Params&);
+  // --- /sweeps (api/sweeps.cc)
+  void create_sweep(const httplib::Request&, httplib::Response&, const Params&);
+  void list_sweeps(const httplib::Request&, httplib::Response&, const Params&);
+  void get_sweep(const httplib::Request&, httplib::Response&, const Params&);
+  void sweep_table(const httplib::Request&, httplib::Response&, const Params&);
+  void sweep_curves(const httplib::Request&, httplib::Response&, const Params&);
+  void sweep_separability(const httplib::Request&, httplib::Response&, const Params&);
+  // --- CSV exports and compare (api_export.cc)
+  void sweep_table_csv(const httplib::Request&, httplib::Response&, const Params&);
+  void sweep_jobs_csv(const httplib::Request&, httplib::Response&, const Params&);
+  void sweep_metrics_csv(const httplib::Request&, httplib::Response&, const Params&);
+  void compare(const httplib::Request&, httplib::Response&, const Params&);
+  void sweep_open_loop(const httplib::Request&, httplib::Response&, const Params&);
+  void cancel_sweep(const httplib::Request&, httplib::Response&, const Params&);
+  // --- /jobs (api/jobs.cc)
+  void list_jobs(const httplib::Request&, httplib::Response&, const Params&);
+  void get_job(const httplib::Request&, httplib::Response&, const Params&);
+  void cancel_job(const httplib::Request&, httplib::Response&, const Params&);
+  void retry_job(const httplib::Request&, httplib::Response&, const Params&);
+  void job_metrics(const httplib::Request&, httplib::Response&, const Params&);
+  void job_metrics_csv(const httplib::Request&, httplib::Response&, const Params&);
+  void job_latent(const httplib::Request&, httplib::Response&, const Params&);
+  void job_latent_tsv(const httplib::Request&, httplib::Response&, const Params&);
+  void job_latent_meta_tsv(const httplib::Request&, httplib::Response&, const Params&);
+  void job_checkpoint(const httplib::Request&, httplib::Response&, const Params&);
+  void job_open_loop(const httplib::Request&, httplib::Response&, const Params&);
+  // --- /worker (api/worker.cc)
+  // The job of the path's {id} when the request carries its lease token, or a refusal (401).
+  Refusal worker_job(const httplib::Request& req, const Params& p, JobRecord* job) const;
+  void worker_start(const httplib::Request&, httplib::Response&, const Params&);
+  void worker_dataset(const httplib::Request&, httplib::Response&, const Params&);
+  void worker_get_state(const httplib::Request&, httplib::Response&, const Params&);
+  // The job of a worker request to a running job: the query empty, the lease token right, the
+  // job running (409 otherwise).
+  Refusal running_worker_job(const httplib::Request& req, const Params& p, JobRecord* job) const;
+  void worker_put_state(const httplib::Request&, httplib::Response&, const Params&,
+                        const httplib::ContentReader& body);
+  void worker_epoch(const httplib::Request&, httplib::Response&, const Params&);
+  void worker_progress(const httplib::Request&, httplib::Response&, const Params&);
+  void worker_put_checkpoint(const httplib::Request&, httplib::Response&, const Params&,
+                             const httplib::ContentReader& body);
+  void worker_finish(const httplib::Request&, httplib::Response&, const Params&);
+  void worker_fail(const httplib::Request&, httplib::Response&, const Params&);
+  // --- the rest (api/system.cc)
+  void health(const httplib::Request&, httplib::Response&, const Params&);
+  void openapi(const httplib::Request&, httplib::Response&, const Params&);
+  void prometheus(const httplib::Request&, httplib::Response&, const Params&);
+  void dataset_frequencies(const httplib::Request&, httplib::Response&, const Params&);
+  void reservoir_frequencies(const httplib::Request&, httplib::Response&, const Params&);
+  void free_response(const httplib::Request&, httplib::Response&, const Params&);
+
+  Store& store_;
+  DatasetLibrary& datasets_;
+  JobExecutor& executor_;
+  Telemetry& telemetry_;
+  const ApiOptions options_;
+  const double started_at_;
+  const StaticFiles static_files_;
+};
+
+}  // namespace phri::server

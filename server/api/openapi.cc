@@ -1,0 +1,792 @@
+#include "api/openapi.h"
+
+#include <cctype>
+#include <map>
+
+namespace phri::server {
+namespace {
+
+using nlohmann::json;
+
+json ref(const std::string& schema) {
+  return {{"$ref", "#/components/schemas/" + schema}};
+}
+
+json list_of(const std::string& schema) {
+  return {
+      {"type", "object"},
+      {"required", {"items", "total"}},
+      {"properties",
+       {{"items", {{"type", "array"}, {"items", ref(schema)}}}, {"total", {{"type", "integer"}}}}}};
+}
+
+json json_body(const json& schema) {
+  return {{"application/json", {{"schema", schema}}}};
+}
+
+json answer(const std::string& description, const json& content = nullptr) {
+  json a = {{"description", description}};
+  if (!content.is_null()) a["content"] = content;
+  return a;
+}
+
+json error_answer(const std::string& description) {
+  return answer(description, json_body(ref("Error")));
+}
+
+json path_param(const std::string& name, const std::string& description) {
+  return {{"name", name},
+          {"in", "path"},
+          {"required", true},
+          {"description", description},
+          {"schema", {{"type", "integer"}, {"minimum", name == "index" ? 0 : 1}}}};
+}
+
+json query_param(const std::string& name, const json& schema, const std::string& description) {
+  return {{"name", name}, {"in", "query"}, {"description", description}, {"schema", schema}};
+}
+
+// A reservoir knob as a query parameter: a number with its default.
+json knob(const std::string& name, double def, const std::string& description) {
+  return query_param(name, {{"type", "number"}, {"default", def}}, description);
+}
+
+json idempotency_key(const std::string& description) {
+  return {{"name", "Idempotency-Key"},
+          {"in", "header"},
+          {"description", description},
+          {"schema", {{"type", "string"}, {"maxLength", 200}}}};
+}
+
+json paging() {
+  return json::array(
+      {query_param("limit",
+                   {{"type", "integer"}, {"minimum", 1}, {"maximum", 500}, {"default", 50}},
+                   "page size"),
+       query_param("offset", {{"type", "integer"}, {"minimum", 0}, {"default", 0}},
+                   "items to skip")});
+}
+
+json state_enum() {
+  return {{"type", "string"}, {"enum", {"queued", "running", "succeeded", "failed", "cancelled"}}};
+}
+
+json number() {
+  return {{"type", "number"}};
+}
+json integer() {
+  return {{"type", "integer"}};
+}
+json string() {
+  return {{"type", "string"}};
+}
+json nullable(json schema) {
+  schema["nullable"] = true;
+  return schema;
+}
+json object(const json& properties, const json& required = json::array()) {
+  json o = {{"type", "object"}, {"properties", properties}};
+  if (!required.empty()) o["required"] = required;
+  return o;
+}
+json array_of(const json& items) {
+  return {{"type", "array"}, {"items", items}};
+}
+json stat() {
+  return object({{"mean", number()}, {"median", number()}, {"std", number()}});
+}
+
+json schemas() {
+  json config = object({{"epochs", integer()},
+                        {"batch", integer()},
+                        {"lr", number()},
+                        {"n_rc", integer()},
+                        {"hidden", integer()},
+                        {"history_dim", integer()},
+                        {"state_dim", {{"type", "integer"}, {"minimum", 1}, {"maximum", 32}}},
+                        {"beta1", number()},
+                        {"beta2", number()},
+                        {"beta3", number()},
+                        {"optimizer", {{"type", "string"}, {"enum", {"td-amsgrad", "adam"}}}},
+                        {"opt_beta1", number()},
+                        {"opt_beta2", number()},
+                        {"opt_eps", number()},
+                        {"opt_k_dof", number()},
+                        {"opt_decay", number()},
+                        {"rc_radius", number()},
+                        {"rc_leak", number()},
+                        {"rc_phase", number()}});
+  config["additionalProperties"] = false;
+  json condition = {{"type", "string"}, {"pattern", "^[+-]D[+-]A[+-]C$"}, {"example", "+D+A+C"}};
+  json metrics =
+      object({{"obs_mse", number()}, {"action_mse", number()}, {"policy_mse", number()}});
+  json s;
+  s["Error"] = object(
+      {{"error", object({{"code", string()}, {"message", string()}, {"field", nullable(string())}},
+                        {"code", "message", "field"})}},
+      {"error"});
+  s["Config"] = config;
+  s["SplitMetrics"] = metrics;
+  s["DatasetCreate"] = object(
+      {{"name", {{"type", "string"}, {"maxLength", 100}, {"default", "rope"}}},
+       {"simulator",
+        object({{"seed", {{"type", "integer"}, {"minimum", 0}, {"default", 1}}},
+                {"per_condition",
+                 {{"type", "array"},
+                  {"items", integer()},
+                  {"minItems", 3},
+                  {"maxItems", 3},
+                  {"default", {11, 3, 3}},
+                  {"description", "trajectories per condition: [train, val, test]"}}},
+                {"steps",
+                 {{"type", "integer"}, {"minimum", 2}, {"maximum", 100000}, {"default", 900}}},
+                {"stance",
+                 {{"type", "string"},
+                  {"enum", {"random", "arm", "centered"}},
+                  {"default", "random"},
+                  {"description",
+                   "where the human stands across the robot's plane: uniform in ±0.2 m "
+                   "whatever the arm (random), off to the side of the active hand (arm), or "
+                   "at 0 (centered)"}}}})}},
+      {"simulator"});
+  s["DatasetCreate"]["additionalProperties"] = false;
+  s["Dataset"] =
+      object({{"id", integer()},
+              {"name", string()},
+              {"source", {{"type", "string"}, {"enum", {"simulator", "import"}}}},
+              {"simulator", nullable({{"type", "object"}})},
+              {"dt", number()},
+              {"obs_dim", integer()},
+              {"act_dim", integer()},
+              {"trajectories", integer()},
+              {"splits", object({{"train", integer()}, {"val", integer()}, {"test", integer()}})},
+              {"created_at", {{"type", "string"}, {"format", "date-time"}}}});
+  s["TrajectorySummary"] = object({{"index", integer()},
+                                   {"file", string()},
+                                   {"split", string()},
+                                   {"labels", {{"type", "object"}}},
+                                   {"steps", integer()}});
+  s["Trajectory"] = s["TrajectorySummary"];
+  s["Trajectory"]["properties"]["obs"] = array_of(array_of(number()));
+  s["Trajectory"]["properties"]["act"] = array_of(array_of(number()));
+  s["SweepCreate"] = object(
+      {{"name", {{"type", "string"}, {"maxLength", 100}, {"default", "sweep"}}},
+       {"dataset_id", integer()},
+       {"preset",
+        {{"type", "string"}, {"enum", {"paper", "quick", "smoke"}}, {"default", "quick"}}},
+       {"conditions",
+        {{"type", "array"},
+         {"items", condition},
+         {"minItems", 1},
+         {"maxItems", 8},
+         {"description", "default: all 8"}}},
+       {"seeds", {{"type", "array"}, {"items", integer()}, {"minItems", 1}, {"maxItems", 1000}}},
+       {"num_seeds",
+        {{"type", "integer"},
+         {"minimum", 1},
+         {"maximum", 1000},
+         {"description",
+          "seeds 0 … n-1; default: the preset's count (paper 20, quick 2, smoke 1)"}}},
+       {"config", ref("Config")}},
+      {"dataset_id"});
+  s["SweepCreate"]["additionalProperties"] = false;
+  json counts = object({{"queued", integer()},
+                        {"running", integer()},
+                        {"succeeded", integer()},
+                        {"failed", integer()},
+                        {"cancelled", integer()},
+                        {"total", integer()}});
+  s["Sweep"] = object({{"id", integer()},
+                       {"name", string()},
+                       {"dataset_id", integer()},
+                       {"preset", string()},
+                       {"config", ref("Config")},
+                       {"overrides", {{"type", "object"}}},
+                       {"conditions", array_of(condition)},
+                       {"seeds", array_of(integer())},
+                       {"state", state_enum()},
+                       {"counts", counts},
+                       {"progress", {{"type", "number"}, {"minimum", 0}, {"maximum", 1}}},
+                       {"eta_seconds", nullable(number())},
+                       {"jobs", array_of(integer())},
+                       {"created_at", string()},
+                       {"started_at", nullable(string())},
+                       {"finished_at", nullable(string())}});
+  s["Job"] = object({{"id", integer()},
+                     {"sweep_id", integer()},
+                     {"dataset_id", integer()},
+                     {"condition", condition},
+                     {"seed", integer()},
+                     {"state", state_enum()},
+                     {"progress", number()},
+                     {"epoch", integer()},
+                     {"epochs", integer()},
+                     {"error", nullable(string())},
+                     {"attempts", integer()},
+                     {"config", ref("Config")},
+                     {"test", nullable(ref("SplitMetrics"))},
+                     {"checkpoint", {{"type", "boolean"}}},
+                     {"created_at", string()},
+                     {"started_at", nullable(string())},
+                     {"finished_at", nullable(string())}});
+  s["Epoch"] = object({{"epoch", integer()},
+                       {"loss", number()},
+                       {"val", ref("SplitMetrics")},
+                       {"seconds", number()}});
+  s["Metrics"] = object({{"job_id", integer()},
+                         {"epochs", array_of(ref("Epoch"))},
+                         {"test", nullable(ref("SplitMetrics"))}});
+  s["Latent"] =
+      object({{"job_id", integer()},
+              {"state_dim", integer()},
+              {"trajectories", array_of(object({{"trajectory", integer()},
+                                                {"split", string()},
+                                                {"labels", {{"type", "object"}}},
+                                                {"states", array_of(array_of(number()))}}))}});
+  json shift = nullable(
+      object({{"shift", number()}, {"low", nullable(number())}, {"high", nullable(number())}}));
+  shift["description"] =
+      "Hodges-Lehmann shift (median of the differences condition - reference) with its Moses "
+      "95% interval; an end is null when the seeds are too few for any 95% interval; null for "
+      "the reference row";
+  json column = stat();
+  column["properties"]["p"] = nullable(number());
+  column["properties"]["hl"] = shift;
+  column["description"] =
+      "one metric over seeds; p: two-sided Mann-Whitney U against the reference (exact over "
+      "all splits with ties up to 10^6 splits, else normal), null for the reference row";
+  json table_row = object({{"condition", condition},
+                           {"n", integer()},
+                           {"action_mse", column},
+                           {"obs_mse", column},
+                           {"policy_mse", column},
+                           {"p_action", nullable(number())},
+                           {"p_obs", nullable(number())},
+                           {"p_policy", nullable(number())}});
+  table_row["additionalProperties"] = column;  // every other name in "metrics"
+  s["Table"] = object({{"sweep_id", integer()},
+                       {"reference", string()},
+                       {"metrics", array_of(string())},
+                       {"rows", array_of(table_row)},
+                       {"best",
+                        {{"type", "object"},
+                         {"additionalProperties", nullable(string())},
+                         {"description", "per metric, the condition with the lowest mean"}}}});
+  json series = object({{"mean", array_of(number())}, {"std", array_of(number())}});
+  s["Curves"] = object({{"conditions", array_of(object({{"condition", condition},
+                                                        {"epochs", array_of(integer())},
+                                                        {"n", array_of(integer())},
+                                                        {"action_mse", series},
+                                                        {"obs_mse", series},
+                                                        {"policy_mse", series},
+                                                        {"rollout_obs_mse_k10", series},
+                                                        {"rollout_obs_mse_k30", series},
+                                                        {"dyn_rollout_obs_mse_k10", series},
+                                                        {"dyn_rollout_obs_mse_k30", series}}))}});
+  json curve =
+      object({{"mean", array_of(nullable(number()))}, {"std", array_of(nullable(number()))}});
+  s["OpenLoopCurves"] =
+      object({{"horizon", integer()},
+              {"conditions", array_of(object({{"condition", condition},
+                                              {"n", integer()},
+                                              {"rollout_obs_mse", curve},
+                                              {"dyn_rollout_obs_mse", curve}}))}});
+  json mean_std_n =
+      object({{"mean", nullable(number())}, {"std", nullable(number())}, {"n", integer()}});
+  json by_trajectory = object({{"accuracy", nullable(number())},
+                               {"low", nullable(number())},
+                               {"high", nullable(number())},
+                               {"correct", integer()},
+                               {"trajectories", integer()}});
+  by_trajectory["description"] =
+      "test trajectories whose majority k-NN vote is their label, with the Wilson 95% interval";
+  json pooled = mean_std_n;
+  pooled["properties"].update(by_trajectory["properties"]);
+  pooled["description"] =
+      "mean/std/n over jobs of each job's trajectory accuracy; accuracy/low/high/correct/"
+      "trajectories: the jobs' trajectories pooled, with the Wilson 95% interval";
+  json job_factor = by_trajectory;
+  job_factor["properties"]["point_accuracy"] = number();
+  const auto per_factor = [](const json& value, const char* what) {
+    return json{{"type", "object"}, {"additionalProperties", value}, {"description", what}};
+  };
+  s["Separability"] = object(
+      {{"sweep_id", integer()},
+       {"k", integer()},
+       {"conditions",
+        array_of(object(
+            {{"condition", condition},
+             {"n", integer()},
+             {"silhouette", mean_std_n},
+             {"knn_accuracy", per_factor(mean_std_n,
+                                         "per label (motion, arm, speed): accuracy "
+                                         "over test points, mean over jobs")},
+             {"knn_trajectory_accuracy",
+              per_factor(pooled, "per label: accuracy over test trajectories")},
+             {"jobs", array_of(object({{"job_id", integer()},
+                                       {"seed", integer()},
+                                       {"silhouette", nullable(number())},
+                                       {"knn", per_factor(job_factor, "per label")}}))}}))}});
+  s["FreeResponse"] = object({{"kind", string()},
+                              {"n", integer()},
+                              {"neurons", array_of(integer())},
+                              {"traces", array_of(array_of(number()))},
+                              {"frequencies", array_of(number())},
+                              {"spectrum_input", array_of(array_of(number()))},
+                              {"spectrum_free", array_of(array_of(number()))},
+                              {"rms_input", number()},
+                              {"rms_free", number()},
+                              {"ratio", number()},
+                              {"dominant_frequencies", array_of(number())}});
+  s["Health"] = object({{"status", string()}, {"version", string()}});
+  return s;
+}
+
+// Per route: summary, parameters, request body, success status and content.
+struct Operation {
+  std::string summary;
+  json parameters = json::array();
+  json request = nullptr;  // the requestBody content map
+  int status = 200;
+  std::string description = "OK";
+  json content = nullptr;
+  std::vector<int> errors = {400, 404};
+};
+
+std::map<std::string, Operation> operations() {
+  const json id = path_param("id", "the resource's id");
+  const json none = json::array();
+  std::map<std::string, Operation> ops;
+  ops["GET /api/v1/health"] = {"Liveness and version",   none, nullptr, 200, "OK",
+                               json_body(ref("Health")), {}};
+  ops["GET /api/v1/openapi.json"] = {
+      "This document", none, nullptr, 200, "OK", json_body({{"type", "object"}}), {}};
+  ops["GET /api/v1/datasets"] = {
+      "List datasets", paging(), nullptr, 200, "OK", json_body(list_of("Dataset")), {400}};
+  ops["POST /api/v1/datasets"] = {
+      "Simulate a dataset (SPEC §7)",
+      json::array({idempotency_key("a retried POST with the same key returns the same dataset")}),
+      json_body(ref("DatasetCreate")),
+      201,
+      "Created (or replayed, with Idempotent-Replayed: true)",
+      json_body(ref("Dataset")),
+      {400, 401, 409, 413, 507}};
+  ops["POST /api/v1/datasets/import"] = {
+      "Import a SPEC §7 folder sent as a .tar.gz body",
+      json::array({query_param("name", string(), "the dataset's name (default: the manifest's)"),
+                   idempotency_key("a retried upload of the same bytes and name with the same "
+                                   "key returns the same dataset")}),
+      {{"application/gzip", {{"schema", {{"type", "string"}, {"format", "binary"}}}}}},
+      201,
+      "Created (or replayed, with Idempotent-Replayed: true)",
+      json_body(ref("Dataset")),
+      {400, 401, 409, 413, 415, 507}};
+  ops["GET /api/v1/datasets/{id}"] = {"One dataset", json::array({id}),        nullptr, 200,
+                                      "OK",          json_body(ref("Dataset"))};
+  json with_paging = paging();
+  with_paging.insert(with_paging.begin(), id);
+  ops["GET /api/v1/datasets/{id}/trajectories"] = {
+      "The dataset's trajectories",           with_paging, nullptr, 200, "OK",
+      json_body(list_of("TrajectorySummary"))};
+  const json traj = json::array({id, path_param("index", "the trajectory's index, from 0")});
+  ops["GET /api/v1/datasets/{id}/trajectories/{index}"] = {
+      "One trajectory in raw units", traj, nullptr, 200, "OK", json_body(ref("Trajectory"))};
+  ops["GET /api/v1/datasets/{id}/trajectories/{index}.csv"] = {
+      "The trajectory's CSV file as imported or simulated",
+      traj,
+      nullptr,
+      200,
+      "OK",
+      {{"text/csv", {{"schema", string()}}}}};
+  const json mse = nullable(number());
+  const json baseline_split = object(
+      {{"obs_mse", object({{"persistence", mse}, {"linear", mse}, {"rank_k", mse}})},
+       {"action_mse", object({{"zero", mse}, {"ones", mse}, {"linear", mse}})},
+       {"open_loop_obs_mse", object({{"persistence", array_of(mse)}, {"linear", array_of(mse)}})}});
+  ops["GET /api/v1/datasets/{id}/frequencies"] = {
+      "The active wrist's dominant frequency per motion and speed (mean, std, min, max in Hz)",
+      json::array({id}),
+      nullptr,
+      200,
+      "OK",
+      json_body(object({{"dataset_id", integer()},
+                        {"dt", number()},
+                        {"groups", array_of(object({{"motion", string()},
+                                                    {"speed", string()},
+                                                    {"trajectories", integer()},
+                                                    {"frequency_hz", object({})}}))}})),
+      {404, 409}};
+  ops["GET /api/v1/datasets/{id}/baselines"] = {
+      "What trivial predictors score on the val and test splits, in normalized units (null: "
+      "nothing to score); computed once per state_dim",
+      json::array(
+          {id, query_param("state_dim",
+                           {{"type", "integer"}, {"minimum", 1}, {"maximum", 32}, {"default", 3}},
+                           "k of the rank-k baseline (the model's state_dim)")}),
+      nullptr,
+      200,
+      "OK",
+      json_body(object({{"state_dim", integer()},
+                        {"horizon", integer()},
+                        {"stride", integer()},
+                        {"val", baseline_split},
+                        {"test", baseline_split}})),
+      {400, 404, 409}};
+  ops["GET /api/v1/sweeps"] = {
+      "List sweeps", paging(), nullptr, 200, "OK", json_body(list_of("Sweep")), {400}};
+  ops["GET /api/v1/sweeps"].parameters.push_back(
+      query_param("state", state_enum(), "only sweeps in this state"));
+  ops["POST /api/v1/sweeps"] = {
+      "Create a sweep: one job per condition × seed",
+      json::array({idempotency_key("a retried POST with the same key returns the same sweep")}),
+      json_body(ref("SweepCreate")),
+      201,
+      "Created (or replayed, with Idempotent-Replayed: true)",
+      json_body(ref("Sweep")),
+      {400, 401, 404, 409, 413}};
+  ops["GET /api/v1/sweeps/{id}"] = {"One sweep with counts, progress and ETA",
+                                    json::array({id}),
+                                    nullptr,
+                                    200,
+                                    "OK",
+                                    json_body(ref("Sweep"))};
+  ops["GET /api/v1/sweeps/{id}/table"] = {"The SPEC §5 table over the succeeded jobs",
+                                          json::array({id}),
+                                          nullptr,
+                                          200,
+                                          "OK",
+                                          json_body(ref("Table"))};
+  ops["GET /api/v1/sweeps/{id}/curves"] = {"Validation curves per condition, mean ± std",
+                                           json::array({id}),
+                                           nullptr,
+                                           200,
+                                           "OK",
+                                           json_body(ref("Curves"))};
+  const json csv = {{"text/csv", {{"schema", string()}}}};
+  ops["GET /api/v1/sweeps/{id}/table.csv"] = {
+      "The table as CSV: a row per condition, per metric mean, median, std, p and HL shift",
+      json::array({id}),
+      nullptr,
+      200,
+      "OK",
+      csv,
+      {404}};
+  ops["GET /api/v1/sweeps/{id}/jobs.csv"] = {
+      "A row per job: id, condition, seed, state, every test metric, seconds",
+      json::array({id}),
+      nullptr,
+      200,
+      "OK",
+      csv,
+      {404}};
+  ops["GET /api/v1/sweeps/{id}/metrics.csv"] = {
+      "Every metric in long form: job_id, condition, seed, epoch, split, metric, value",
+      json::array({id}),
+      nullptr,
+      200,
+      "OK",
+      csv,
+      {404}};
+  ops["GET /api/v1/compare"] = {
+      "The tables of 2 to 10 sweeps side by side",
+      json::array({query_param("sweeps", string(), "comma-separated sweep ids (2 to 10)")}),
+      nullptr,
+      200,
+      "OK",
+      json_body(object({{"sweeps", array_of(object({{"id", integer()},
+                                                    {"name", string()},
+                                                    {"preset", string()},
+                                                    {"table", {{"type", "object"}}}}))}})),
+      {400, 404}};
+  ops["GET /api/v1/sweeps/{id}/open-loop"] = {
+      "Test open-loop error against the horizon per condition, mean ± std over seeds",
+      json::array({id}),
+      nullptr,
+      200,
+      "OK",
+      json_body(ref("OpenLoopCurves"))};
+  ops["GET /api/v1/sweeps/{id}/separability"] = {
+      "Silhouette by condition and k-NN accuracy of motion, arm and speed, per point and per "
+      "trajectory",
+      json::array({id}),
+      nullptr,
+      200,
+      "OK",
+      json_body(ref("Separability"))};
+  ops["POST /api/v1/sweeps/{id}/cancel"] = {
+      "Cancel every job not finished", json::array({id}), nullptr, 200, "OK",
+      json_body(ref("Sweep")),         {401, 404}};
+  json jobs_params = paging();
+  jobs_params.push_back(query_param("sweep_id", integer(), "only this sweep's jobs"));
+  jobs_params.push_back(query_param("state", state_enum(), "only jobs in this state"));
+  ops["GET /api/v1/jobs"] = {"List jobs", jobs_params, nullptr,
+                             200,         "OK",        json_body(list_of("Job"))};
+  ops["GET /api/v1/jobs/{id}"] = {"One job", json::array({id}),    nullptr, 200,
+                                  "OK",      json_body(ref("Job"))};
+  ops["POST /api/v1/jobs/{id}/cancel"] = {"Cancel a job; a running one stops within a second",
+                                          json::array({id}),
+                                          nullptr,
+                                          200,
+                                          "OK",
+                                          json_body(ref("Job")),
+                                          {401, 404, 409}};
+  ops["POST /api/v1/jobs/{id}/retry"] = {"Queue a failed or cancelled job again from scratch",
+                                         json::array({id}),
+                                         nullptr,
+                                         200,
+                                         "OK",
+                                         json_body(ref("Job")),
+                                         {401, 404, 409}};
+  ops["GET /api/v1/jobs/{id}/metrics"] = {"Per-epoch metrics and test metrics",
+                                          json::array({id}),
+                                          nullptr,
+                                          200,
+                                          "OK",
+                                          json_body(ref("Metrics"))};
+  ops["GET /api/v1/jobs/{id}/metrics.csv"] = {"Per-epoch metrics as CSV",
+                                              json::array({id}),
+                                              nullptr,
+                                              200,
+                                              "OK",
+                                              {{"text/csv", {{"schema", string()}}}}};
+  const json split = query_param(
+      "split", {{"type", "string"}, {"enum", {"train", "val", "test", "all"}}, {"default", "test"}},
+      "which trajectories");
+  ops["GET /api/v1/jobs/{id}/latent"] = {"Latent trajectories μ_q of a succeeded job",
+                                         json::array({id, split}),
+                                         nullptr,
+                                         200,
+                                         "OK",
+                                         json_body(ref("Latent")),
+                                         {400, 404, 409}};
+  ops["GET /api/v1/jobs/{id}/latent.tsv"] = {
+      "TensorBoard projector vectors",
+      json::array({id, split}),
+      nullptr,
+      200,
+      "OK",
+      {{"text/tab-separated-values", {{"schema", string()}}}},
+      {400, 404, 409}};
+  ops["GET /api/v1/jobs/{id}/latent-meta.tsv"] = {
+      "TensorBoard projector metadata (with a header row)",
+      json::array({id, split}),
+      nullptr,
+      200,
+      "OK",
+      {{"text/tab-separated-values", {{"schema", string()}}}},
+      {400, 404, 409}};
+  ops["GET /api/v1/jobs/{id}/checkpoint"] = {
+      "The safetensors checkpoint (SPEC §6), with ETag",
+      json::array({id}),
+      nullptr,
+      200,
+      "OK",
+      {{"application/octet-stream", {{"schema", {{"type", "string"}, {"format", "binary"}}}}}},
+      {404, 409, 500}};
+  ops["GET /api/v1/jobs/{id}/open-loop"] = {
+      "One trajectory predicted open-loop from a start by the job's final model (raw units)",
+      json::array(
+          {id,
+           query_param("trajectory", {{"type", "integer"}, {"minimum", 0}},
+                       "dataset index of the trajectory (required)"),
+           query_param("start", {{"type", "integer"}, {"minimum", 0}, {"default", 30}},
+                       "the step t0 whose observation is the last one read"),
+           query_param("horizon",
+                       {{"type", "integer"}, {"minimum", 1}, {"maximum", 300}, {"default", 30}},
+                       "steps predicted"),
+           query_param(
+               "kind",
+               {{"type", "string"}, {"enum", {"memory", "dynamics"}}, {"default", "memory"}},
+               "memory: s_t from the reservoirs' prior; dynamics: fed back")}),
+      nullptr,
+      200,
+      "OK",
+      json_body(object({{"trajectory", integer()},
+                        {"start", integer()},
+                        {"horizon", integer()},
+                        {"kind", string()},
+                        {"observed", array_of(array_of(number()))},
+                        {"predicted", array_of(array_of(number()))},
+                        {"mse", array_of(number())}})),
+      {400, 404, 409}};
+  ops["GET /api/v1/reservoir/free-response"] = {
+      "Reservoir free response (SPEC §1)",
+      json::array(
+          {query_param("kind", {{"type", "string"}, {"enum", {"crc", "rc"}}, {"default", "crc"}},
+                       "complex or real reservoir"),
+           query_param("n",
+                       {{"type", "integer"}, {"minimum", 1}, {"maximum", 2000}, {"default", 1000}},
+                       "neurons"),
+           query_param("inputs",
+                       {{"type", "integer"}, {"minimum", 1}, {"maximum", 64}, {"default", 3}},
+                       "input dimension"),
+           query_param("seed", {{"type", "integer"}, {"minimum", 0}, {"default", 0}}, "seed"),
+           query_param("sample",
+                       {{"type", "integer"}, {"minimum", 1}, {"maximum", 256}, {"default", 32}},
+                       "neurons whose traces are returned (evenly spaced)"),
+           knob("rc_radius", 0.9, "spectral radius of w_rc, in (0, 2)"),
+           knob("rc_leak", 1.0, "largest leak magnitude, in (0, 1]"),
+           knob("rc_phase", 1.0, "fraction of CRC's leak phase bound, in [0, 1]")}),
+      nullptr,
+      200,
+      "OK",
+      json_body(ref("FreeResponse")),
+      {400}};
+  json histogram = object({{"edges", array_of(number())}, {"counts", array_of(integer())}});
+  ops["GET /api/v1/reservoir/frequencies"] = {
+      "Natural frequencies (Hz) and decays per step of a reservoir's neurons, as histograms",
+      json::array(
+          {query_param("kind", {{"type", "string"}, {"enum", {"crc", "rc"}}, {"default", "crc"}},
+                       "complex or real reservoir"),
+           query_param("n",
+                       {{"type", "integer"}, {"minimum", 1}, {"maximum", 2000}, {"default", 1000}},
+                       "neurons"),
+           query_param("inputs",
+                       {{"type", "integer"}, {"minimum", 1}, {"maximum", 64}, {"default", 3}},
+                       "input dimension"),
+           query_param("seed", {{"type", "integer"}, {"minimum", 0}, {"default", 0}}, "seed"),
+           knob("rc_radius", 0.9, "spectral radius of w_rc, in (0, 2)"),
+           knob("rc_leak", 1.0, "largest leak magnitude, in (0, 1]"),
+           knob("rc_phase", 1.0, "fraction of CRC's leak phase bound, in [0, 1]"),
+           query_param("dt", {{"type", "number"}, {"default", 1.0 / 30.0}},
+                       "seconds per step, for Hz"),
+           query_param("bins",
+                       {{"type", "integer"}, {"minimum", 1}, {"maximum", 1000}, {"default", 60}},
+                       "histogram bins")}),
+      nullptr,
+      200,
+      "OK",
+      json_body(object({{"kind", string()},
+                        {"n", integer()},
+                        {"dt", number()},
+                        {"frequency_hz", histogram},
+                        {"decay", histogram},
+                        {"neurons", object({{"frequency_hz", array_of(number())},
+                                            {"decay", array_of(number())}})}})),
+      {400}};
+  // The worker routes (api/worker.cc): the job's lease token, not the server's.
+  const json binary = {
+      {"application/octet-stream", {{"schema", {{"type", "string"}, {"format", "binary"}}}}}};
+  const json report = json_body({{"type", "object"}});
+  const std::vector<int> worker_errors = {400, 401, 404, 409, 413};
+  ops["POST /api/v1/worker/jobs/{id}/start"] = {
+      "Worker: begin the leased job (queued → running); its config, condition and seed",
+      json::array({id}),
+      nullptr,
+      200,
+      "OK",
+      json_body(ref("Job")),
+      worker_errors};
+  ops["GET /api/v1/worker/jobs/{id}/dataset"] = {
+      "Worker: the job's dataset folder as a tar archive",
+      json::array({id}),
+      nullptr,
+      200,
+      "OK",
+      {{"application/x-tar", {{"schema", {{"type", "string"}, {"format", "binary"}}}}}},
+      {401, 404}};
+  ops["GET /api/v1/worker/jobs/{id}/state"] = {"Worker: the last resume state sent, if any",
+                                               json::array({id}),
+                                               nullptr,
+                                               200,
+                                               "OK",
+                                               binary,
+                                               {401, 404}};
+  ops["PUT /api/v1/worker/jobs/{id}/state"] = {
+      "Worker: replace the resume state (checked before it is kept)",
+      json::array({id}),
+      binary,
+      204,
+      "Stored",
+      nullptr,
+      worker_errors};
+  ops["POST /api/v1/worker/jobs/{id}/epochs"] = {
+      "Worker: one epoch's record and progress (a repeated epoch replaces itself)",
+      json::array({id}),
+      report,
+      200,
+      "Whether to stop",
+      report,
+      worker_errors};
+  ops["POST /api/v1/worker/jobs/{id}/progress"] = {
+      "Worker: progress and sample-steps trained since the last report",
+      json::array({id}),
+      report,
+      200,
+      "Whether to stop",
+      report,
+      worker_errors};
+  ops["PUT /api/v1/worker/jobs/{id}/checkpoint"] = {
+      "Worker: the final checkpoint (safetensors, checked before it is kept)",
+      json::array({id}),
+      binary,
+      204,
+      "Stored",
+      nullptr,
+      worker_errors};
+  ops["POST /api/v1/worker/jobs/{id}/finish"] = {
+      "Worker: test metrics and latents; the job succeeds (a repeat answers the same)",
+      json::array({id}),
+      report,
+      200,
+      "OK",
+      json_body(ref("Job")),
+      worker_errors};
+  ops["POST /api/v1/worker/jobs/{id}/fail"] = {"Worker: the job failed, with the reason",
+                                               json::array({id}),
+                                               json_body({{"type", "object"}}),
+                                               200,
+                                               "OK",
+                                               json_body(ref("Job")),
+                                               worker_errors};
+  ops["GET /metrics"] = {"Prometheus metrics (text format 0.0.4)", none, nullptr, 200, "OK",
+                         {{"text/plain", {{"schema", string()}}}}, {}};
+  return ops;
+}
+
+}  // namespace
+
+json openapi_document(const std::vector<std::pair<std::string, std::string>>& routes,
+                      const std::string& version) {
+  const std::map<std::string, Operation> ops = operations();
+  json paths = json::object();
+  for (const auto& [method, path] : routes) {
+    auto it = ops.find(method + " " + path);
+    Operation op = it != ops.end() ? it->second : Operation{method + " " + path};
+    json o = {{"summary", op.summary}, {"operationId", method + " " + path}};
+    if (!op.parameters.empty()) o["parameters"] = op.parameters;
+    if (!op.request.is_null()) o["requestBody"] = {{"required", true}, {"content", op.request}};
+    o["responses"][std::to_string(op.status)] = answer(op.description, op.content);
+    for (int e : op.errors) {
+      static const std::map<int, std::string> why = {
+          {400, "bad input (malformed JSON, unknown field, wrong type, out of range)"},
+          {401, "missing or wrong bearer token"},
+          {404, "unknown id or route"},
+          {409, "not allowed in the resource's state"},
+          {413, "body over the size limit"},
+          {415, "unsupported Content-Type"},
+          {500,
+           "a stored file no longer matches the digest recorded when it was written "
+           "(corrupt_file), or another fault of the server"},
+          {507, "the server's disk is full (insufficient_storage); nothing was stored"}};
+      o["responses"][std::to_string(e)] = error_answer(why.at(e));
+    }
+    std::string lower = method;
+    for (char& c : lower) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    paths[path][lower] = o;
+  }
+  return {{"openapi", "3.0.3"},
+          {"info",
+           {{"title", "phri experiment server"},
+            {"version", version},
+            {"description",
+             "Datasets, sweeps and jobs of the ±D ±A ±C ablation. Errors are "
+             "{\"error\": {\"code\", \"message\", \"field\"}} with a 4xx status. With a token, "
+             "mutating requests need Authorization: Bearer <token>."}}},
+          {"paths", paths},
+          {"components",
+           {{"schemas", schemas()},
+            {"securitySchemes", {{"bearer", {{"type", "http"}, {"scheme", "bearer"}}}}}}}};
+}
+
+}  // namespace phri::server
