@@ -35,8 +35,8 @@ fi
 # The sources each target instruments (the rest comes from build/'s libraries).
 instrumented() {
   case "$1" in
-    safetensors) echo engine/src/checkpoint.cc ;;
-    dataset) echo engine/src/dataset.cc ;;
+    safetensors) echo engine/src/data/checkpoint.cc ;;
+    dataset) echo engine/src/data/dataset.cc ;;
     request) echo server/api/*.cc server/http/static_files.cc server/http/errors.cc \
       server/http/reply.cc ;;
     *) echo "fuzz: no source list for target $1" >&2; exit 2 ;;
