@@ -7,7 +7,8 @@
 #   installs what the PyTorch comparison needs (scripts/setup.sh --bench), builds the release
 #   tree in $PHRI_BENCH_BUILD (default build-bench, the flags of scripts/build.sh release), then
 #   runs in order: the microbenchmarks, phri bench at the quick and paper presets,
-#   benchmarks/torch_reference.py right after at the same sizes, R rounds (default 3) of one
+#   benchmarks/torch_reference.py right after at the same sizes (after its --check and its
+#   variants timed alternately, --compare), R rounds (default 3) of one
 #   single-thread process alone and then two at once for each (the whole 2-core machine), peak
 #   RSS against trajectory length (phri bench --steps T and 2T), and R rounds of the 2-slot
 #   scaling of the real server executor (phri serve --jobs 1, then --jobs 2, on one small
@@ -84,6 +85,17 @@ for b in fcn_bench optimizer_bench reservoir_bench; do
   "$root/$dir/benchmarks/$b" --benchmark_min_time=0.5 --benchmark_format=json \
     >"$work/micro_$b.json" 2>/dev/null
 done
+
+# --- the PyTorch peer: its checks, then its variants alternately in one process -----------
+# Reservoir product forms (COO, index_add_, CSR, dense) under the default FCN mode, and the
+# default form with plain autograd FCNs, each timed for a window in turn (A, B, C, A, B, C …),
+# one round per --rounds; the report gives each one's median.
+log "torch_reference.py --check"
+"$python" benchmarks/torch_reference.py --check >"$work/torch_check.json"
+variant_seconds=$(awk -v s="$seconds" 'BEGIN { h = s / 2; print (h < 2 ? 2 : h) }')
+log "torch_reference.py --compare: the peer's variants, alternately"
+"$python" benchmarks/torch_reference.py --preset paper --threads 1 --seconds "$variant_seconds" \
+  --rounds "$rounds" --compare coo,index_add,csr,dense,coo/autograd >"$work/torch_variants.json"
 
 # --- one thread: phri, then PyTorch at the same sizes ---------------------------------------
 for preset in quick paper; do

@@ -43,9 +43,22 @@ w("")
 w(f"- Machine: {cpu}, {cores} cores.")
 w(f"- Load (`uptime`) at the start: `{read('uptime_start')}`")
 w(f"- Load at the end: `{read('uptime_end')}`")
+tp = load("torch_paper.json")
+if isinstance(tp.get("blas"), str) and "blas_config" in tp:
+    # The library that serves torch's sgemm_, found in the process's own mappings.
+    served = f"its sgemm_ comes from `{tp['blas']}`"
+    if tp["blas_config"]:
+        served += f" ({tp['blas_config']})"
+    inherited = tp.get("openblas_coretype_inherited")
+    if inherited and inherited != tp.get("openblas_coretype"):
+        served += (f"; the peer dropped the inherited OPENBLAS_CORETYPE={inherited} so that "
+                   "OpenBLAS picks its kernels for the CPU")
+    if os.path.realpath(blas) != tp["blas"]:
+        served += f" (the libblas.so.3 alternatives link points to `{blas}`)"
+else:
+    served = f"its libblas.so.3 resolves to `{blas}`"
 w("- BLAS: phri multiplies with Eigen's own GEMM kernels (no BLAS library); PyTorch "
-  f"{load('torch_paper.json')['torch']} was built with BLAS_INFO={torch_blas} and its "
-  f"libblas.so.3 resolves to `{blas}`.")
+  f"{tp['torch']} was built with BLAS_INFO={torch_blas}, and {served}.")
 w("- Single-thread runs have OPENBLAS_NUM_THREADS = OMP_NUM_THREADS = 1; PyTorch runs right "
   "after phri at the same sizes (obs 60, act 3, state 3, batch 44), one td-AmsGrad step per "
   "time step.")
@@ -65,6 +78,23 @@ for preset in ("quick", "paper"):
         targets.append(("phri ≥ 6× PyTorch at one thread (paper)", f"{ratio:.2f}×", ratio >= 6))
 w("")
 rounds = int(read("rounds"))
+variants = load("torch_variants.json")
+if variants:
+    timed = (f"{tp['reservoir']}/{tp['fcn']}" if "reservoir" in tp and "fcn" in tp
+             else "its default")
+    w("### The PyTorch peer's variants (paper, one thread)")
+    w("")
+    w(f"`benchmarks/torch_reference.py --compare`: each variant (reservoir product form / FCN "
+      f"mode) timed for {variants['seconds']:g} s in turn, {variants['rounds']} rounds, in one "
+      f"process; the runs above and below use `{timed}`.")
+    w("")
+    w("| variant | median sample-steps/s | / fastest | CPU ms/step (median) | each round |")
+    w("|---|---:|---:|---:|---|")
+    for name, v in variants["variants"].items():
+        w(f"| {name} | {fmt(v['median'])} | {v['ratio_to_fastest']:.3f} | "
+          f"{v['cpu_ms_per_step_median']:.3f} | "
+          f"{', '.join(fmt(x) for x in v['sample_steps_per_s'])} |")
+    w("")
 
 
 def median(xs):
