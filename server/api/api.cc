@@ -177,6 +177,8 @@ const std::vector<Api::Route>& Api::routes() {
       {"GET", "/api/v1/sweeps", &Api::list_sweeps},
       {"POST", "/api/v1/sweeps", &Api::create_sweep},
       {"GET", "/api/v1/sweeps/{id}", &Api::get_sweep},
+      {"PATCH", "/api/v1/sweeps/{id}", &Api::patch_sweep},
+      {"DELETE", "/api/v1/sweeps/{id}", &Api::delete_sweep},
       {"GET", "/api/v1/sweeps/{id}/table", &Api::sweep_table},
       {"GET", "/api/v1/sweeps/{id}/curves", &Api::sweep_curves},
       {"GET", "/api/v1/sweeps/{id}/separability", &Api::sweep_separability},

@@ -115,6 +115,8 @@ class Api {
   void sweep_jobs_csv(const httplib::Request&, httplib::Response&, const Params&);
   void sweep_metrics_csv(const httplib::Request&, httplib::Response&, const Params&);
   void compare(const httplib::Request&, httplib::Response&, const Params&);
+  void patch_sweep(const httplib::Request&, httplib::Response&, const Params&);
+  void delete_sweep(const httplib::Request&, httplib::Response&, const Params&);
   void sweep_open_loop(const httplib::Request&, httplib::Response&, const Params&);
   void cancel_sweep(const httplib::Request&, httplib::Response&, const Params&);
   // --- /jobs (api/jobs.cc)

@@ -76,6 +76,8 @@ json to_json(const SweepRecord& w, double now, const std::vector<int64_t>* jobs)
               {"overrides", w.overrides},
               {"conditions", w.conditions},
               {"seeds", w.seeds},
+              {"notes", w.notes},
+              {"tags", w.tags},
               {"state", w.state},
               {"counts", to_json(w.counts)},
               {"progress", total > 0 ? std::min(1.0, w.work_done / total) : 0.0},

@@ -436,6 +436,11 @@ std::map<std::string, Operation> operations() {
       "List sweeps", paging(), nullptr, 200, "OK", json_body(list_of("Sweep")), {400}};
   ops["GET /api/v1/sweeps"].parameters.push_back(
       query_param("state", state_enum(), "only sweeps in this state"));
+  ops["GET /api/v1/sweeps"].parameters.push_back(
+      query_param("tag", string(), "only sweeps with this tag"));
+  ops["GET /api/v1/sweeps"].parameters.push_back(
+      query_param("order", {{"type", "string"}, {"enum", {"asc", "desc"}}, {"default", "asc"}},
+                  "by id: asc oldest first, desc newest first"));
   ops["POST /api/v1/sweeps"] = {
       "Create a sweep: one job per condition × seed",
       json::array({idempotency_key("a retried POST with the same key returns the same sweep")}),
@@ -450,6 +455,22 @@ std::map<std::string, Operation> operations() {
                                     200,
                                     "OK",
                                     json_body(ref("Sweep"))};
+  ops["PATCH /api/v1/sweeps/{id}"] = {
+      "Set a sweep's name, notes and tags (up to 32 tags of 1 to 32 letters, digits, . _ : -)",
+      json::array({id}),
+      json_body(object({{"name", string()}, {"notes", string()}, {"tags", array_of(string())}})),
+      200,
+      "The sweep",
+      json_body(ref("Sweep")),
+      {400, 401, 404}};
+  ops["DELETE /api/v1/sweeps/{id}"] = {
+      "Delete a sweep whose jobs have all finished, with everything recorded about them",
+      json::array({id}),
+      nullptr,
+      200,
+      "Deleted",
+      json_body(object({{"deleted", object({{"sweep", integer()}, {"jobs", integer()}})}})),
+      {401, 404, 409}};
   ops["GET /api/v1/sweeps/{id}/table"] = {"The SPEC §5 table over the succeeded jobs",
                                           json::array({id}),
                                           nullptr,

@@ -1,4 +1,7 @@
 // /api/v1/sweeps: create (idempotent with Idempotency-Key), list, read, cancel, open-loop curves.
+#include <algorithm>
+#include <cctype>
+#include <filesystem>
 #include <set>
 
 #include "analysis/sweep_curves.h"
@@ -6,6 +9,7 @@
 #include "api/json_shapes.h"
 #include "api/request_fields.h"
 #include "http/reply.h"
+#include "jobs/job_files.h"
 #include "phri/train_config.h"
 #include "store/clock.h"
 
@@ -112,7 +116,105 @@ Refusal read_sweep(const json& body, NewSweep* out) {
   return std::nullopt;
 }
 
+constexpr size_t kMaxNotes = 10000;
+constexpr size_t kMaxTags = 32;
+
+// A tag: 1 to 32 characters, a letter or digit first, then letters, digits and . _ : -.
+bool valid_tag(const std::string& t) {
+  if (t.empty() || t.size() > 32 || !std::isalnum(static_cast<unsigned char>(t[0]))) return false;
+  for (unsigned char c : t) {
+    if (!std::isalnum(c) && c != '.' && c != '_' && c != ':' && c != '-') return false;
+  }
+  return true;
+}
+
+Refusal tag_error(const std::string& field, const std::string& tag) {
+  return ApiError::bad_request("invalid_argument",
+                               "a tag is 1 to 32 letters, digits, '.', '_', ':' or '-', starting "
+                               "with a letter or digit; \"" +
+                                   tag.substr(0, 40) + "\" is not one",
+                               field);
+}
+
+// The body of PATCH /sweeps/{id} or /jobs/{id}: name, notes, tags (duplicates dropped, order
+// kept), each optional.
+struct Annotation {
+  std::optional<std::string> name, notes;
+  std::optional<std::vector<std::string>> tags;
+};
+
+Refusal read_annotation(const json& body, Annotation* out) {
+  JsonFields f(body);
+  std::string name;
+  if (body.contains("name") && !body["name"].is_null()) {
+    if (Refusal r = f.string("name", 0, kMaxName, &name)) return r;
+    out->name = name;
+  }
+  if (const json* notes = f.take("notes")) {
+    if (!notes->is_string()) {
+      return ApiError::bad_request("wrong_type", "notes must be a string", "notes");
+    }
+    if (notes->get<std::string>().size() > kMaxNotes) {
+      return ApiError::bad_request("out_of_range", "notes may hold at most 10000 bytes", "notes");
+    }
+    out->notes = notes->get<std::string>();
+  }
+  if (const json* tags = f.take("tags")) {
+    if (!tags->is_array()) {
+      return ApiError::bad_request("wrong_type", "tags must be a list of strings", "tags");
+    }
+    if (tags->size() > kMaxTags) {
+      return ApiError::bad_request("out_of_range", "at most 32 tags", "tags");
+    }
+    std::vector<std::string> list;
+    for (size_t i = 0; i < tags->size(); ++i) {
+      const std::string field = "tags[" + std::to_string(i) + "]";
+      if (!(*tags)[i].is_string()) {
+        return ApiError::bad_request("wrong_type", field + " must be a string", field);
+      }
+      const std::string t = (*tags)[i].get<std::string>();
+      if (!valid_tag(t)) return tag_error(field, t);
+      if (std::find(list.begin(), list.end(), t) == list.end()) list.push_back(t);
+    }
+    out->tags = list;
+  }
+  return f.finish();
+}
+
 }  // namespace
+
+void Api::patch_sweep(const httplib::Request& req, httplib::Response& res, const Params& p) {
+  int64_t id = 0;
+  if (Refusal r = check_query(req, {})) return write_error(res, *r);
+  if (Refusal r = path_id(p[0], "sweep", &id)) return write_error(res, *r);
+  json body;
+  if (Refusal r = parse_json_object(req.body, &body)) return write_error(res, *r);
+  Annotation a;
+  if (Refusal r = read_annotation(body, &a)) return write_error(res, *r);
+  Status s = store_.update_sweep(id, a.name, a.notes, a.tags);
+  if (!s.ok()) return write_error(res, ApiError::from(s));
+  get_sweep(req, res, p);
+}
+
+void Api::delete_sweep(const httplib::Request& req, httplib::Response& res, const Params& p) {
+  int64_t id = 0;
+  if (Refusal r = check_query(req, {})) return write_error(res, *r);
+  if (Refusal r = path_id(p[0], "sweep", &id)) return write_error(res, *r);
+  Result<std::vector<int64_t>> jobs = store_.delete_sweep(id);
+  if (!jobs.ok()) {
+    ApiError e = ApiError::from(jobs.status());
+    if (jobs.status().code() == Status::Code::kFailedPrecondition)
+      e = ApiError::conflict(jobs.status().message(), "id");
+    return write_error(res, e);
+  }
+  // The rows are gone; their folders go after the commit (a crash in between leaves orphans
+  // that the next start removes).
+  for (int64_t job : *jobs) {
+    std::error_code ec;
+    std::filesystem::remove_all(job_folder(options_.data_dir, job), ec);
+  }
+  write_json(res, 200, {{"deleted", {{"sweep", id}, {"jobs", jobs->size()}}}});
+}
 
 void Api::create_sweep(const httplib::Request& req, httplib::Response& res, const Params&) {
   if (Refusal r = check_query(req, {})) return write_error(res, *r);
@@ -134,9 +236,21 @@ void Api::create_sweep(const httplib::Request& req, httplib::Response& res, cons
 }
 
 void Api::list_sweeps(const httplib::Request& req, httplib::Response& res, const Params&) {
-  if (Refusal r = check_query(req, {"state", "limit", "offset"})) return write_error(res, *r);
+  if (Refusal r = check_query(req, {"state", "limit", "offset", "tag", "order"})) {
+    return write_error(res, *r);
+  }
   Page page;
   if (Refusal r = query_page(req, &page)) return write_error(res, *r);
+  std::optional<std::string> tag;
+  if (req.has_param("tag")) {
+    tag = req.get_param_value("tag");
+    if (!valid_tag(*tag)) return write_error(res, *tag_error("tag", *tag));
+  }
+  const std::string order = req.has_param("order") ? req.get_param_value("order") : "asc";
+  if (order != "asc" && order != "desc") {
+    return write_error(
+        res, ApiError::bad_request("invalid_argument", "order must be asc or desc", "order"));
+  }
   std::optional<std::string> state;
   if (req.has_param("state")) {
     state = req.get_param_value("state");
@@ -147,7 +261,7 @@ void Api::list_sweeps(const httplib::Request& req, httplib::Response& res, const
                    "state must be queued, running, succeeded, failed or cancelled", "state"));
     }
   }
-  Result<Listing<SweepRecord>> list = store_.sweeps(state, page);
+  Result<Listing<SweepRecord>> list = store_.sweeps(state, page, tag, order == "desc");
   if (!list.ok()) return write_error(res, ApiError::from(list.status()));
   const double now = unix_now();
   json items = json::array();

@@ -239,7 +239,7 @@ WITH c AS (
   FROM jobs WHERE (?1 IS NULL OR sweep_id = ?1) GROUP BY sweep_id),
 v AS (
   SELECT w.id, w.name, w.dataset_id, w.preset, w.config, w.overrides, w.conditions, w.seeds,
-    w.created_at, IFNULL(c.q, 0) AS q, IFNULL(c.r, 0) AS r, IFNULL(c.s, 0) AS s,
+    w.created_at, w.notes, w.tags, IFNULL(c.q, 0) AS q, IFNULL(c.r, 0) AS r, IFNULL(c.s, 0) AS s,
     IFNULL(c.f, 0) AS f, IFNULL(c.x, 0) AS x, IFNULL(c.done, 0) AS done,
     IFNULL(c.trained, 0) AS trained, c.first_start,
     CASE WHEN IFNULL(c.q, 0) + IFNULL(c.r, 0) > 0 THEN NULL ELSE c.last_end END AS last_end,
@@ -281,12 +281,17 @@ Result<SweepRecord> sweep_row(const Stmt& st) {
   w.started_at = st.opt_f64(16);
   w.finished_at = st.opt_f64(17);
   w.state = st.text(18);
+  w.notes = st.text(19);
+  Result<json> tags = parse_json(st.text(20));
+  if (tags.ok() && tags->is_array()) {
+    for (const json& t : *tags) w.tags.push_back(t.get<std::string>());
+  }
   return w;
 }
 
 constexpr const char* kSweepColumns =
     "id, name, dataset_id, preset, config, overrides, conditions, seeds, created_at, q, r, s, f, "
-    "x, done, trained, first_start, last_end, state";
+    "x, done, trained, first_start, last_end, state, notes, tags";
 
 constexpr const char* kJobSelect = R"SQL(
 SELECT j.id, j.sweep_id, w.dataset_id, j.condition, j.seed, j.state, j.progress, j.epoch,
@@ -736,25 +741,32 @@ Result<SweepRecord> Store::sweep(int64_t id) {
 }
 
 Result<Listing<SweepRecord>> Store::sweeps(const std::optional<std::string>& state,
-                                           const Page& page) {
+                                           const Page& page, const std::optional<std::string>& tag,
+                                           bool descending) {
   auto r = reader();
   if (!r.ok()) return r.status();
   Listing<SweepRecord> out;
+  constexpr const char* kWhere =
+      " FROM v WHERE (?2 IS NULL OR state = ?2) AND (?5 IS NULL OR EXISTS (SELECT 1 FROM "
+      "json_each(v.tags) WHERE value = ?5))";
   {
-    const std::string sql =
-        std::string(kSweepView) + "SELECT COUNT(*) FROM v WHERE (?2 IS NULL OR state = ?2)";
+    const std::string sql = std::string(kSweepView) + "SELECT COUNT(*)" + kWhere;
     Stmt st((*r)->db(), sql.c_str());
     if (!st.prepared()) return st.error();
-    st.bind_null(1).bind_optional(2, state);
+    st.bind_null(1).bind_optional(2, state).bind_optional(5, tag);
     if (st.step() != SQLITE_ROW) return st.error();
     out.total = st.i64(0);
   }
-  const std::string sql = std::string(kSweepView) + "SELECT " + kSweepColumns +
-                          " FROM v WHERE (?2 IS NULL OR state = ?2) ORDER BY id LIMIT ?3 "
-                          "OFFSET ?4";
+  const std::string sql = std::string(kSweepView) + "SELECT " + kSweepColumns + kWhere +
+                          (descending ? " ORDER BY id DESC" : " ORDER BY id") +
+                          " LIMIT ?3 OFFSET ?4";
   Stmt st((*r)->db(), sql.c_str());
   if (!st.prepared()) return st.error();
-  st.bind_null(1).bind_optional(2, state).bind(3, page.limit).bind(4, page.offset);
+  st.bind_null(1)
+      .bind_optional(2, state)
+      .bind(3, page.limit)
+      .bind(4, page.offset)
+      .bind_optional(5, tag);
   int rc;
   while ((rc = st.step()) == SQLITE_ROW) {
     Result<SweepRecord> w = sweep_row(st);
@@ -763,6 +775,77 @@ Result<Listing<SweepRecord>> Store::sweeps(const std::optional<std::string>& sta
   }
   if (rc != SQLITE_DONE) return st.error();
   return out;
+}
+
+Status Store::update_sweep(int64_t id, const std::optional<std::string>& name,
+                           const std::optional<std::string>& notes,
+                           const std::optional<std::vector<std::string>>& tags) {
+  std::lock_guard<std::mutex> lock(write_mu_);
+  Stmt st(writer_,
+          "UPDATE sweeps SET name = IFNULL(?2, name), notes = IFNULL(?3, notes), "
+          "tags = IFNULL(?4, tags) WHERE id = ?1");
+  if (!st.prepared()) return st.error();
+  std::optional<std::string> tag_text;
+  if (tags) tag_text = json(*tags).dump();
+  Status s = st.bind(1, id)
+                 .bind_optional(2, name)
+                 .bind_optional(3, notes)
+                 .bind_optional(4, tag_text)
+                 .run();
+  if (!s.ok()) return s;
+  if (sqlite3_changes(writer_) == 0) {
+    return Status::NotFound("no sweep " + std::to_string(id)).with_field("id");
+  }
+  return Status::Ok();
+}
+
+Result<std::vector<int64_t>> Store::delete_sweep(int64_t id) {
+  std::lock_guard<std::mutex> lock(write_mu_);
+  Transaction tx(writer_);
+  if (!tx.status().ok()) return tx.status();
+  {
+    Stmt st(writer_, "SELECT COUNT(*) FROM sweeps WHERE id = ?");
+    st.bind(1, id);
+    if (st.step() != SQLITE_ROW) return st.error();
+    if (st.i64(0) == 0) return Status::NotFound("no sweep " + std::to_string(id)).with_field("id");
+  }
+  std::vector<int64_t> jobs, busy;
+  {
+    Stmt st(writer_, "SELECT id, state FROM jobs WHERE sweep_id = ? ORDER BY id");
+    st.bind(1, id);
+    int rc;
+    while ((rc = st.step()) == SQLITE_ROW) {
+      jobs.push_back(st.i64(0));
+      const std::string state = st.text(1);
+      if (state == "queued" || state == "running") busy.push_back(st.i64(0));
+    }
+    if (rc != SQLITE_DONE) return st.error();
+  }
+  if (!busy.empty()) {
+    std::string list;
+    for (size_t i = 0; i < busy.size() && i < 5; ++i)
+      list += (i ? ", " : "") + std::to_string(busy[i]);
+    if (busy.size() > 5) list += ", …";
+    return Status::FailedPrecondition("sweep " + std::to_string(id) + " has " +
+                                      std::to_string(busy.size()) + " queued or running jobs (" +
+                                      list + "): cancel them first")
+        .with_field("id");
+  }
+  for (const char* sql :
+       {"DELETE FROM epochs WHERE job_id IN (SELECT id FROM jobs WHERE sweep_id = ?1)",
+        "DELETE FROM test_results WHERE job_id IN (SELECT id FROM jobs WHERE sweep_id = ?1)",
+        "DELETE FROM latents WHERE job_id IN (SELECT id FROM jobs WHERE sweep_id = ?1)",
+        "DELETE FROM separability WHERE job_id IN (SELECT id FROM jobs WHERE sweep_id = ?1)",
+        "DELETE FROM worker_leases WHERE job_id IN (SELECT id FROM jobs WHERE sweep_id = ?1)",
+        "DELETE FROM jobs WHERE sweep_id = ?1", "DELETE FROM idempotency_keys WHERE sweep_id = ?1",
+        "DELETE FROM sweeps WHERE id = ?1"}) {
+    Stmt st(writer_, sql);
+    Status s = st.bind(1, id).run();
+    if (!s.ok()) return s;
+  }
+  Status s = tx.commit();
+  if (!s.ok()) return s;
+  return jobs;
 }
 
 Result<std::vector<int64_t>> Store::sweep_job_ids(int64_t sweep_id) {

@@ -60,6 +60,8 @@ struct SweepRecord {
   std::vector<std::string> conditions;
   std::vector<uint64_t> seeds;
   double created_at = 0;
+  std::string notes;
+  std::vector<std::string> tags;
   // Derived from the sweep's jobs.
   std::string state;  // queued | running | succeeded | failed | cancelled
   JobCounts counts;
@@ -175,8 +177,19 @@ class Store {
   // "dataset_id") for an unknown dataset.
   Result<CreatedSweep> create_sweep(const NewSweep& sweep);
   Result<SweepRecord> sweep(int64_t id);
-  // Sweeps by id ascending, optionally only those in one state.
-  Result<Listing<SweepRecord>> sweeps(const std::optional<std::string>& state, const Page& page);
+  // Sweeps by id (descending: newest first), optionally only those in one state or with one
+  // tag.
+  Result<Listing<SweepRecord>> sweeps(const std::optional<std::string>& state, const Page& page,
+                                      const std::optional<std::string>& tag = std::nullopt,
+                                      bool descending = false);
+  // Sets the fields given. NotFound for an unknown sweep.
+  Status update_sweep(int64_t id, const std::optional<std::string>& name,
+                      const std::optional<std::string>& notes,
+                      const std::optional<std::vector<std::string>>& tags);
+  // Removes the sweep, its jobs and everything recorded about them in one transaction and
+  // returns the removed job ids (their folders are the caller's to remove, after this commit).
+  // FailedPrecondition naming the jobs while any is queued or running; NotFound when unknown.
+  Result<std::vector<int64_t>> delete_sweep(int64_t id);
   // The sweep's job ids in creation order.
   Result<std::vector<int64_t>> sweep_job_ids(int64_t sweep_id);
   // The sweep's jobs with their test results.

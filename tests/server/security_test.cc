@@ -100,7 +100,7 @@ TEST_F(SecurityTest, EveryMutatingRouteNeedsTheToken) {
   EXPECT_GE(checked, 6);
   // Methods no route takes are refused for the token before they are found unknown.
   for (const char* method : {"PUT", "DELETE"}) {
-    for (const char* path : {"/api/v1/datasets/1", "/api/v1/sweeps/1", "/api/v1/jobs/1"}) {
+    for (const char* path : {"/api/v1/datasets/1", "/api/v1/jobs/1"}) {
       EXPECT_EQ(server_->request(method, path, "{}").status, 401) << method << " " << path;
       EXPECT_EQ(server_->request(method, path, "{}", "application/json", auth()).status, 405)
           << method << " " << path;

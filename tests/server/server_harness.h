@@ -162,6 +162,7 @@ class ServerProcess {
     auto send = [&]() {
       if (method == "POST") return client.Post(path.c_str(), headers, body, content_type.c_str());
       if (method == "PUT") return client.Put(path.c_str(), headers, body, content_type.c_str());
+      if (method == "PATCH") return client.Patch(path.c_str(), headers, body, content_type.c_str());
       if (method == "DELETE") return client.Delete(path.c_str(), headers);
       return client.Get(path.c_str(), headers);
     };
