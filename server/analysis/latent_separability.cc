@@ -124,32 +124,4 @@ LatentSeparability score_latents(const std::vector<LatentTrajectory>& latents) {
   return out;
 }
 
-json knn_to_json(const std::map<std::string, KnnScore>& knn) {
-  json out = json::object();
-  for (const auto& [key, s] : knn) {
-    out[key] = {{"point_accuracy", s.point_accuracy},
-                {"trajectories", s.trajectories},
-                {"correct", s.correct}};
-  }
-  return out;
-}
-
-std::map<std::string, KnnScore> knn_from_json(const json& knn, bool* current) {
-  std::map<std::string, KnnScore> out;
-  if (!knn.is_object()) return out;
-  for (auto it = knn.begin(); it != knn.end(); ++it) {
-    const json& v = it.value();
-    if (v.is_number()) {
-      out[it.key()].point_accuracy = v.get<double>();
-      *current = false;
-    } else if (v.is_object() && v.value("point_accuracy", json()).is_number() &&
-               v.value("trajectories", json()).is_number_integer() &&
-               v.value("correct", json()).is_number_integer()) {
-      out[it.key()] = {v["point_accuracy"].get<double>(), v["trajectories"].get<int>(),
-                       v["correct"].get<int>()};
-    }
-  }
-  return out;
-}
-
 }  // namespace phri::server

@@ -4,6 +4,9 @@
 // Thread-safe: writes go through one connection under a mutex, reads use a pool of their own
 // connections, so reads never wait for training to write. Every method returns a value or the
 // Status saying why not; NotFound names the field "id".
+//
+// One file per table: store/datasets.cc, sweeps.cc, jobs.cc (with the job lifecycle),
+// leases.cc and results.cc; store/store.cc opens the database and keeps the connections.
 #pragma once
 
 #include <sqlite3.h>
@@ -13,132 +16,16 @@
 #include <map>
 #include <memory>
 #include <mutex>
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
 
-#include "analysis/latent_separability.h"
 #include "phri/status.h"
 #include "phri/trainer.h"
 #include "store/migrations.h"
+#include "store/records.h"
 
 namespace phri::server {
-
-enum class JobState { kQueued, kRunning, kSucceeded, kFailed, kCancelled };
-const char* to_string(JobState state);
-// "queued", "running", ... ; nullopt for anything else.
-std::optional<JobState> parse_job_state(const std::string& text);
-// Succeeded, failed or cancelled.
-bool is_final(JobState state);
-
-struct DatasetRecord {
-  int64_t id = 0;
-  std::string name;
-  std::string source;  // "simulator" | "import"
-  nlohmann::json params = nlohmann::json::object();
-  double dt = 0;
-  int obs_dim = 0;
-  int act_dim = 0;
-  int trajectories = 0;
-  nlohmann::json splits = nlohmann::json::object();  // {"train": n, "val": n, "test": n}
-  double created_at = 0;
-};
-
-struct JobCounts {
-  int64_t queued = 0, running = 0, succeeded = 0, failed = 0, cancelled = 0;
-  int64_t total() const { return queued + running + succeeded + failed + cancelled; }
-};
-
-struct SweepRecord {
-  int64_t id = 0;
-  std::string name;
-  int64_t dataset_id = 0;
-  std::string preset;
-  nlohmann::json config;     // every config key (SPEC §4)
-  nlohmann::json overrides;  // the request's "config" object
-  std::vector<std::string> conditions;
-  std::vector<uint64_t> seeds;
-  double created_at = 0;
-  std::string notes;
-  std::vector<std::string> tags;
-  // Derived from the sweep's jobs.
-  std::string state;  // queued | running | succeeded | failed | cancelled
-  JobCounts counts;
-  double work_done = 0;     // Σ progress over jobs that are not final, plus 1 per final job
-  double trained_work = 0;  // Σ progress over queued, running and succeeded jobs
-  std::optional<double> started_at;   // first job start
-  std::optional<double> finished_at;  // last job end, once every job is final
-};
-
-struct JobRecord {
-  int64_t id = 0;
-  int64_t sweep_id = 0;
-  int64_t dataset_id = 0;
-  std::string condition;
-  uint64_t seed = 0;
-  JobState state = JobState::kQueued;
-  double progress = 0;
-  int epoch = 0;  // last finished epoch
-  std::string error;
-  int attempts = 0;
-  nlohmann::json config;  // the sweep's config
-  double created_at = 0;
-  std::optional<double> started_at, finished_at;
-  std::string checkpoint_etag;
-  std::optional<SplitMetrics> test;
-};
-
-// A creating request's Idempotency-Key and a hash of what it asked for (both empty: none).
-struct IdempotencyKey {
-  std::string key;
-  std::string request_hash;
-};
-
-struct NewSweep {
-  std::string name;
-  int64_t dataset_id = 0;
-  std::string preset;
-  nlohmann::json config;
-  nlohmann::json overrides;
-  std::vector<std::string> conditions;
-  std::vector<uint64_t> seeds;
-  std::string idempotency_key;  // empty: none
-  std::string request_hash;     // what the key was used with
-  double created_at = 0;
-};
-
-struct CreatedSweep {
-  SweepRecord sweep;
-  std::vector<int64_t> jobs;
-  bool replayed = false;  // the idempotency key was seen before with the same request
-};
-
-// A job handed to a cluster scheduler (see migrations/0004_worker_leases.sql).
-struct WorkerLease {
-  int64_t job_id = 0;
-  std::string token;         // the worker's bearer token
-  std::string scheduler_id;  // the scheduler's id for the job; empty until submitted
-  double submitted_at = 0;
-};
-
-struct Page {
-  int64_t limit = 50;
-  int64_t offset = 0;
-};
-
-template <typename T>
-struct Listing {
-  std::vector<T> items;
-  int64_t total = 0;
-};
-
-// Epoch records of one job, for the sweep's learning curves.
-struct JobEpochs {
-  int64_t job_id = 0;
-  std::string condition;
-  std::vector<EpochRecord> epochs;
-};
 
 class Store {
  public:
@@ -275,9 +162,22 @@ class Store {
   Result<std::map<int64_t, LatentSeparability>> sweep_separability(int64_t sweep_id);
 
  private:
-  class Reader;
+  // A read connection from the pool, given back to it when the Reader goes.
+  class Reader {
+   public:
+    Reader(Store* store, sqlite3* db) : store_(store), db_(db) {}
+    ~Reader() { store_->give_back(db_); }
+    Reader(const Reader&) = delete;
+    Reader& operator=(const Reader&) = delete;
+    sqlite3* db() const { return db_; }
+
+   private:
+    Store* store_;
+    sqlite3* db_;
+  };
+
   explicit Store(sqlite3* writer, std::string path);
-  // A read connection from the pool (opened on demand), returned when the Reader dies.
+  // A read connection from the pool (opened on demand).
   Result<std::unique_ptr<Reader>> reader();
   void give_back(sqlite3* db);
 

@@ -1,0 +1,339 @@
+#include "api/openapi_schemas.h"
+
+namespace phri::server::openapi {
+
+json ref(const std::string& schema) {
+  return {{"$ref", "#/components/schemas/" + schema}};
+}
+
+json list_of(const std::string& schema) {
+  return {
+      {"type", "object"},
+      {"required", {"items", "total"}},
+      {"properties",
+       {{"items", {{"type", "array"}, {"items", ref(schema)}}}, {"total", {{"type", "integer"}}}}}};
+}
+
+json json_body(const json& schema) {
+  return {{"application/json", {{"schema", schema}}}};
+}
+
+json answer(const std::string& description, const json& content) {
+  json a = {{"description", description}};
+  if (!content.is_null()) a["content"] = content;
+  return a;
+}
+
+json error_answer(const std::string& description) {
+  return answer(description, json_body(ref("Error")));
+}
+
+json path_param(const std::string& name, const std::string& description) {
+  return {{"name", name},
+          {"in", "path"},
+          {"required", true},
+          {"description", description},
+          {"schema", {{"type", "integer"}, {"minimum", name == "index" ? 0 : 1}}}};
+}
+
+json query_param(const std::string& name, const json& schema, const std::string& description) {
+  return {{"name", name}, {"in", "query"}, {"description", description}, {"schema", schema}};
+}
+
+// A reservoir knob as a query parameter: a number with its default.
+json knob(const std::string& name, double def, const std::string& description) {
+  return query_param(name, {{"type", "number"}, {"default", def}}, description);
+}
+
+json idempotency_key(const std::string& description) {
+  return {{"name", "Idempotency-Key"},
+          {"in", "header"},
+          {"description", description},
+          {"schema", {{"type", "string"}, {"maxLength", 200}}}};
+}
+
+json paging() {
+  return json::array(
+      {query_param("limit",
+                   {{"type", "integer"}, {"minimum", 1}, {"maximum", 500}, {"default", 50}},
+                   "page size"),
+       query_param("offset", {{"type", "integer"}, {"minimum", 0}, {"default", 0}},
+                   "items to skip")});
+}
+
+json state_enum() {
+  return {{"type", "string"}, {"enum", {"queued", "running", "succeeded", "failed", "cancelled"}}};
+}
+
+json number() {
+  return {{"type", "number"}};
+}
+json integer() {
+  return {{"type", "integer"}};
+}
+json string() {
+  return {{"type", "string"}};
+}
+json nullable(json schema) {
+  schema["nullable"] = true;
+  return schema;
+}
+json object(const json& properties, const json& required) {
+  json o = {{"type", "object"}, {"properties", properties}};
+  if (!required.empty()) o["required"] = required;
+  return o;
+}
+json array_of(const json& items) {
+  return {{"type", "array"}, {"items", items}};
+}
+json stat() {
+  return object({{"mean", number()}, {"median", number()}, {"std", number()}});
+}
+
+json schemas() {
+  json config = object({{"epochs", integer()},
+                        {"batch", integer()},
+                        {"lr", number()},
+                        {"n_rc", integer()},
+                        {"hidden", integer()},
+                        {"history_dim", integer()},
+                        {"state_dim", {{"type", "integer"}, {"minimum", 1}, {"maximum", 32}}},
+                        {"beta1", number()},
+                        {"beta2", number()},
+                        {"beta3", number()},
+                        {"optimizer", {{"type", "string"}, {"enum", {"td-amsgrad", "adam"}}}},
+                        {"opt_beta1", number()},
+                        {"opt_beta2", number()},
+                        {"opt_eps", number()},
+                        {"opt_k_dof", number()},
+                        {"opt_decay", number()},
+                        {"rc_radius", number()},
+                        {"rc_leak", number()},
+                        {"rc_phase", number()}});
+  config["additionalProperties"] = false;
+  json condition = {{"type", "string"}, {"pattern", "^[+-]D[+-]A[+-]C$"}, {"example", "+D+A+C"}};
+  json metrics =
+      object({{"obs_mse", number()}, {"action_mse", number()}, {"policy_mse", number()}});
+  json s;
+  s["Error"] = object(
+      {{"error", object({{"code", string()}, {"message", string()}, {"field", nullable(string())}},
+                        {"code", "message", "field"})}},
+      {"error"});
+  s["Config"] = config;
+  s["SplitMetrics"] = metrics;
+  s["DatasetCreate"] = object(
+      {{"name", {{"type", "string"}, {"maxLength", 100}, {"default", "rope"}}},
+       {"simulator",
+        object({{"seed", {{"type", "integer"}, {"minimum", 0}, {"default", 1}}},
+                {"per_condition",
+                 {{"type", "array"},
+                  {"items", integer()},
+                  {"minItems", 3},
+                  {"maxItems", 3},
+                  {"default", {11, 3, 3}},
+                  {"description", "trajectories per condition: [train, val, test]"}}},
+                {"steps",
+                 {{"type", "integer"}, {"minimum", 2}, {"maximum", 100000}, {"default", 900}}},
+                {"stance",
+                 {{"type", "string"},
+                  {"enum", {"random", "arm", "centered"}},
+                  {"default", "random"},
+                  {"description",
+                   "where the human stands across the robot's plane: uniform in ±0.2 m "
+                   "whatever the arm (random), off to the side of the active hand (arm), or "
+                   "at 0 (centered)"}}}})}},
+      {"simulator"});
+  s["DatasetCreate"]["additionalProperties"] = false;
+  s["Dataset"] =
+      object({{"id", integer()},
+              {"name", string()},
+              {"source", {{"type", "string"}, {"enum", {"simulator", "import"}}}},
+              {"simulator", nullable({{"type", "object"}})},
+              {"dt", number()},
+              {"obs_dim", integer()},
+              {"act_dim", integer()},
+              {"trajectories", integer()},
+              {"splits", object({{"train", integer()}, {"val", integer()}, {"test", integer()}})},
+              {"created_at", {{"type", "string"}, {"format", "date-time"}}}});
+  s["TrajectorySummary"] = object({{"index", integer()},
+                                   {"file", string()},
+                                   {"split", string()},
+                                   {"labels", {{"type", "object"}}},
+                                   {"steps", integer()}});
+  s["Trajectory"] = s["TrajectorySummary"];
+  s["Trajectory"]["properties"]["obs"] = array_of(array_of(number()));
+  s["Trajectory"]["properties"]["act"] = array_of(array_of(number()));
+  s["SweepCreate"] = object(
+      {{"name", {{"type", "string"}, {"maxLength", 100}, {"default", "sweep"}}},
+       {"dataset_id", integer()},
+       {"preset",
+        {{"type", "string"}, {"enum", {"paper", "quick", "smoke"}}, {"default", "quick"}}},
+       {"conditions",
+        {{"type", "array"},
+         {"items", condition},
+         {"minItems", 1},
+         {"maxItems", 8},
+         {"description", "default: all 8"}}},
+       {"seeds", {{"type", "array"}, {"items", integer()}, {"minItems", 1}, {"maxItems", 1000}}},
+       {"num_seeds",
+        {{"type", "integer"},
+         {"minimum", 1},
+         {"maximum", 1000},
+         {"description",
+          "seeds 0 … n-1; default: the preset's count (paper 20, quick 2, smoke 1)"}}},
+       {"config", ref("Config")}},
+      {"dataset_id"});
+  s["SweepCreate"]["additionalProperties"] = false;
+  json counts = object({{"queued", integer()},
+                        {"running", integer()},
+                        {"succeeded", integer()},
+                        {"failed", integer()},
+                        {"cancelled", integer()},
+                        {"total", integer()}});
+  s["Sweep"] = object({{"id", integer()},
+                       {"name", string()},
+                       {"dataset_id", integer()},
+                       {"preset", string()},
+                       {"config", ref("Config")},
+                       {"overrides", {{"type", "object"}}},
+                       {"conditions", array_of(condition)},
+                       {"seeds", array_of(integer())},
+                       {"state", state_enum()},
+                       {"counts", counts},
+                       {"progress", {{"type", "number"}, {"minimum", 0}, {"maximum", 1}}},
+                       {"eta_seconds", nullable(number())},
+                       {"jobs", array_of(integer())},
+                       {"created_at", string()},
+                       {"started_at", nullable(string())},
+                       {"finished_at", nullable(string())}});
+  s["Job"] = object({{"id", integer()},
+                     {"sweep_id", integer()},
+                     {"dataset_id", integer()},
+                     {"condition", condition},
+                     {"seed", integer()},
+                     {"state", state_enum()},
+                     {"progress", number()},
+                     {"epoch", integer()},
+                     {"epochs", integer()},
+                     {"error", nullable(string())},
+                     {"attempts", integer()},
+                     {"config", ref("Config")},
+                     {"test", nullable(ref("SplitMetrics"))},
+                     {"checkpoint", {{"type", "boolean"}}},
+                     {"created_at", string()},
+                     {"started_at", nullable(string())},
+                     {"finished_at", nullable(string())}});
+  s["Epoch"] = object({{"epoch", integer()},
+                       {"loss", number()},
+                       {"val", ref("SplitMetrics")},
+                       {"seconds", number()}});
+  s["Metrics"] = object({{"job_id", integer()},
+                         {"epochs", array_of(ref("Epoch"))},
+                         {"test", nullable(ref("SplitMetrics"))}});
+  s["Latent"] =
+      object({{"job_id", integer()},
+              {"state_dim", integer()},
+              {"trajectories", array_of(object({{"trajectory", integer()},
+                                                {"split", string()},
+                                                {"labels", {{"type", "object"}}},
+                                                {"states", array_of(array_of(number()))}}))}});
+  json shift = nullable(
+      object({{"shift", number()}, {"low", nullable(number())}, {"high", nullable(number())}}));
+  shift["description"] =
+      "Hodges-Lehmann shift (median of the differences condition - reference) with its Moses "
+      "95% interval; an end is null when the seeds are too few for any 95% interval; null for "
+      "the reference row";
+  json column = stat();
+  column["properties"]["p"] = nullable(number());
+  column["properties"]["hl"] = shift;
+  column["description"] =
+      "one metric over seeds; p: two-sided Mann-Whitney U against the reference (exact over "
+      "all splits with ties up to 10^6 splits, else normal), null for the reference row";
+  json table_row = object({{"condition", condition},
+                           {"n", integer()},
+                           {"action_mse", column},
+                           {"obs_mse", column},
+                           {"policy_mse", column},
+                           {"p_action", nullable(number())},
+                           {"p_obs", nullable(number())},
+                           {"p_policy", nullable(number())}});
+  table_row["additionalProperties"] = column;  // every other name in "metrics"
+  s["Table"] = object({{"sweep_id", integer()},
+                       {"reference", string()},
+                       {"metrics", array_of(string())},
+                       {"rows", array_of(table_row)},
+                       {"best",
+                        {{"type", "object"},
+                         {"additionalProperties", nullable(string())},
+                         {"description", "per metric, the condition with the lowest mean"}}}});
+  json series = object({{"mean", array_of(number())}, {"std", array_of(number())}});
+  s["Curves"] = object({{"conditions", array_of(object({{"condition", condition},
+                                                        {"epochs", array_of(integer())},
+                                                        {"n", array_of(integer())},
+                                                        {"action_mse", series},
+                                                        {"obs_mse", series},
+                                                        {"policy_mse", series},
+                                                        {"rollout_obs_mse_k10", series},
+                                                        {"rollout_obs_mse_k30", series},
+                                                        {"dyn_rollout_obs_mse_k10", series},
+                                                        {"dyn_rollout_obs_mse_k30", series}}))}});
+  json curve =
+      object({{"mean", array_of(nullable(number()))}, {"std", array_of(nullable(number()))}});
+  s["OpenLoopCurves"] =
+      object({{"horizon", integer()},
+              {"conditions", array_of(object({{"condition", condition},
+                                              {"n", integer()},
+                                              {"rollout_obs_mse", curve},
+                                              {"dyn_rollout_obs_mse", curve}}))}});
+  json mean_std_n =
+      object({{"mean", nullable(number())}, {"std", nullable(number())}, {"n", integer()}});
+  json by_trajectory = object({{"accuracy", nullable(number())},
+                               {"low", nullable(number())},
+                               {"high", nullable(number())},
+                               {"correct", integer()},
+                               {"trajectories", integer()}});
+  by_trajectory["description"] =
+      "test trajectories whose majority k-NN vote is their label, with the Wilson 95% interval";
+  json pooled = mean_std_n;
+  pooled["properties"].update(by_trajectory["properties"]);
+  pooled["description"] =
+      "mean/std/n over jobs of each job's trajectory accuracy; accuracy/low/high/correct/"
+      "trajectories: the jobs' trajectories pooled, with the Wilson 95% interval";
+  json job_factor = by_trajectory;
+  job_factor["properties"]["point_accuracy"] = number();
+  const auto per_factor = [](const json& value, const char* what) {
+    return json{{"type", "object"}, {"additionalProperties", value}, {"description", what}};
+  };
+  s["Separability"] = object(
+      {{"sweep_id", integer()},
+       {"k", integer()},
+       {"conditions",
+        array_of(object(
+            {{"condition", condition},
+             {"n", integer()},
+             {"silhouette", mean_std_n},
+             {"knn_accuracy", per_factor(mean_std_n,
+                                         "per label (motion, arm, speed): accuracy "
+                                         "over test points, mean over jobs")},
+             {"knn_trajectory_accuracy",
+              per_factor(pooled, "per label: accuracy over test trajectories")},
+             {"jobs", array_of(object({{"job_id", integer()},
+                                       {"seed", integer()},
+                                       {"silhouette", nullable(number())},
+                                       {"knn", per_factor(job_factor, "per label")}}))}}))}});
+  s["FreeResponse"] = object({{"kind", string()},
+                              {"n", integer()},
+                              {"neurons", array_of(integer())},
+                              {"traces", array_of(array_of(number()))},
+                              {"frequencies", array_of(number())},
+                              {"spectrum_input", array_of(array_of(number()))},
+                              {"spectrum_free", array_of(array_of(number()))},
+                              {"rms_input", number()},
+                              {"rms_free", number()},
+                              {"ratio", number()},
+                              {"dominant_frequencies", array_of(number())}});
+  s["Health"] = object({{"status", string()}, {"version", string()}});
+  return s;
+}
+
+}  // namespace phri::server::openapi

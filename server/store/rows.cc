@@ -1,0 +1,115 @@
+#include "store/rows.h"
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+namespace phri::server::sql {
+
+using nlohmann::json;
+
+const char* const kJobSelect = R"SQL(
+SELECT j.id, j.sweep_id, w.dataset_id, j.condition, j.seed, j.state, j.progress, j.epoch,
+  j.error, j.attempts, w.config, j.created_at, j.started_at, j.finished_at, j.checkpoint_etag,
+  t.obs_mse, t.action_mse, t.policy_mse, t.job_id, t.open_loop
+FROM jobs j JOIN sweeps w ON w.id = j.sweep_id LEFT JOIN test_results t ON t.job_id = j.id
+)SQL";
+
+SplitMetrics split_metrics(double obs, double action, double policy) {
+  SplitMetrics m;
+  m.obs_mse = obs;
+  m.action_mse = action;
+  m.policy_mse = policy;
+  return m;
+}
+
+std::string open_loop_text(const SplitMetrics& m) {
+  const json j = to_json(m);
+  return json{{"rollout_obs_mse", j["rollout_obs_mse"]},
+              {"dyn_rollout_obs_mse", j["dyn_rollout_obs_mse"]}}
+      .dump();
+}
+
+void read_open_loop(const Stmt& st, int column, SplitMetrics& m) {
+  if (st.is_null(column)) return;
+  json j = json::parse(st.text(column), nullptr, false);
+  if (!j.is_object()) return;
+  j["obs_mse"] = m.obs_mse;
+  j["action_mse"] = m.action_mse;
+  j["policy_mse"] = m.policy_mse;
+  Result<SplitMetrics> parsed = split_metrics_from_json(j);
+  if (parsed.ok()) m = std::move(*parsed);
+}
+
+Result<JobRecord> job_row(const Stmt& st) {
+  JobRecord j;
+  j.id = st.i64(0);
+  j.sweep_id = st.i64(1);
+  j.dataset_id = st.i64(2);
+  j.condition = st.text(3);
+  j.seed = static_cast<uint64_t>(st.i64(4));
+  const std::optional<JobState> state = parse_job_state(st.text(5));
+  if (!state) return Status::Internal("database: job " + std::to_string(j.id) + " bad state");
+  j.state = *state;
+  j.progress = st.f64(6);
+  j.epoch = st.i32(7);
+  j.error = st.text(8);
+  j.attempts = st.i32(9);
+  Result<json> config = parse_json(st.text(10));
+  if (!config.ok()) return config.status();
+  j.config = *config;
+  j.created_at = st.f64(11);
+  j.started_at = st.opt_f64(12);
+  j.finished_at = st.opt_f64(13);
+  j.checkpoint_etag = st.text(14);
+  if (!st.is_null(18)) {
+    j.test = split_metrics(st.metric(15), st.metric(16), st.metric(17));
+    read_open_loop(st, 19, *j.test);
+  }
+  return j;
+}
+
+// Every row a job query gives.
+Result<std::vector<JobRecord>> job_rows(Stmt& st) {
+  std::vector<JobRecord> out;
+  int rc;
+  while ((rc = st.step()) == SQLITE_ROW) {
+    Result<JobRecord> j = job_row(st);
+    if (!j.ok()) return j.status();
+    out.push_back(std::move(*j));
+  }
+  if (rc != SQLITE_DONE) return st.error();
+  return out;
+}
+
+Status insert_epoch(sqlite3* db, int64_t job_id, const EpochRecord& e) {
+  Stmt st(db,
+          "INSERT OR REPLACE INTO epochs(job_id, epoch, loss, val_obs_mse, val_action_mse, "
+          "val_policy_mse, seconds, val_open_loop) VALUES (?, ?, ?, ?, ?, ?, ?, ?)");
+  st.bind(1, job_id)
+      .bind(2, e.epoch)
+      .bind(3, e.loss)
+      .bind(4, e.val.obs_mse)
+      .bind(5, e.val.action_mse)
+      .bind(6, e.val.policy_mse)
+      .bind(7, e.seconds)
+      .bind(8, open_loop_text(e.val));
+  return st.run();
+}
+
+Status delete_results(sqlite3* db, int64_t job_id) {
+  for (const char* sql :
+       {"DELETE FROM epochs WHERE job_id = ?", "DELETE FROM latents WHERE job_id = ?",
+        "DELETE FROM test_results WHERE job_id = ?", "DELETE FROM separability WHERE job_id = ?"}) {
+    Stmt st(db, sql);
+    Status s = st.bind(1, job_id).run();
+    if (!s.ok()) return s;
+  }
+  return Status::Ok();
+}
+
+Status insert_separability(sqlite3* db, int64_t job_id, const LatentSeparability& s) {
+  Stmt st(db, "INSERT OR REPLACE INTO separability(job_id, silhouette, knn) VALUES (?, ?, ?)");
+  return st.bind(1, job_id).bind_optional(2, s.silhouette).bind(3, knn_to_json(s.knn).dump()).run();
+}
+
+}  // namespace phri::server::sql
