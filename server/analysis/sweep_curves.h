@@ -1,4 +1,4 @@
-// Learning curves of a sweep (SPEC §5): per condition and epoch, the mean and standard
+// Learning curves of a sweep (docs/metrics.md): per condition and epoch, the mean and standard
 // deviation over the jobs (seeds) that have reached that epoch of the validation MSEs and the
 // training loss; and the test open-loop error against the horizon. Pure functions.
 #pragma once

@@ -1,5 +1,5 @@
-// Analyses on demand: a sweep's table (SPEC §5), learning curves and separability, and the
-// reservoir free response (SPEC §1).
+// Analyses on demand: a sweep's table (docs/metrics.md), learning curves and separability, and the
+// reservoir free response (docs/model.md#reservoirs).
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>

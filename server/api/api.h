@@ -1,6 +1,6 @@
-// The REST API (SPEC §8, README's API table) over the store, the dataset library and the
-// executor: routes, validation and JSON shapes. Handlers validate and translate; the science
-// is the engine's and the SQL the store's. Also GET /metrics and the dashboard's static files.
+// The REST API (README.md#api-apiv1, README's API table) over the store, the dataset library and
+// the executor: routes, validation and JSON shapes. Handlers validate and translate; the science is
+// the engine's and the SQL the store's. Also GET /metrics and the dashboard's static files.
 //
 // Every answer to a bad request is a 4xx with {"error": {"code", "message", "field"}}. With a
 // token, POST, PUT, PATCH and DELETE need "Authorization: Bearer <token>"; bodies are limited

@@ -1,4 +1,5 @@
-// phri export: reads a dataset folder and writes it back in the canonical form (SPEC §7).
+// phri export: reads a dataset folder and writes it back in the canonical form
+// (docs/formats.md#dataset-folder).
 #include <cstdio>
 #include <filesystem>
 #include <string>

@@ -1,4 +1,5 @@
-// phri import: validates a dataset folder (SPEC §7) and prints what it holds.
+// phri import: validates a dataset folder (docs/formats.md#dataset-folder) and prints what it
+// holds.
 #include <cstdio>
 #include <iostream>
 #include <map>
@@ -58,10 +59,11 @@ int run_import(const std::string& dir) {
 
 void register_import(CLI::App& app, int* exit_code) {
   auto dir = std::make_shared<std::string>();
-  CLI::App* cmd = app.add_subcommand(
-      "import",
-      "Validate a dataset folder (manifest.json + one CSV per trajectory, SPEC §7) and print a "
-      "summary; errors name the file, row and column and exit with code 2");
+  CLI::App* cmd =
+      app.add_subcommand("import",
+                         "Validate a dataset folder (manifest.json + one CSV per trajectory, "
+                         "docs/formats.md#dataset-folder) and print a "
+                         "summary; errors name the file, row and column and exit with code 2");
   cmd->add_option("dir", *dir, "Dataset folder")->required();
   cmd->callback([dir, exit_code] { *exit_code = run_import(*dir); });
 }

@@ -1,5 +1,6 @@
-// phri reservoir: the free-response analysis of one reservoir (SPEC §1, paper Fig. sim_crc).
-// Writes DIR/traces.csv and DIR/spectrum.csv when --out is given, and prints one JSON line.
+// phri reservoir: the free-response analysis of one reservoir (docs/model.md#reservoirs, paper Fig.
+// sim_crc). Writes DIR/traces.csv and DIR/spectrum.csv when --out is given, and prints one JSON
+// line.
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -103,7 +104,8 @@ void register_reservoir(CLI::App& app, int* exit_code) {
   auto args = std::make_shared<ReservoirArgs>();
   CLI::App* cmd = app.add_subcommand(
       "reservoir",
-      "Free response of one reservoir (SPEC §1): random inputs for 100 steps, then none for "
+      "Free response of one reservoir (docs/model.md#reservoirs): random inputs for 100 steps, "
+      "then none for "
       "400; prints one JSON line, writes traces.csv and spectrum.csv with --out");
   cmd->add_flag("--complex", args->complex, "Complex reservoir (CRC)");
   cmd->add_flag("--real", args->real, "Real reservoir (RC)");

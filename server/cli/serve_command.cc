@@ -1,6 +1,6 @@
-// phri serve: the experiment server (SPEC §8) in the foreground. SIGINT or SIGTERM stops it
-// cleanly: no new requests, running jobs back to the queue (they resume at the next start),
-// the database flushed.
+// phri serve: the experiment server (README.md#api-apiv1) in the foreground. SIGINT or SIGTERM
+// stops it cleanly: no new requests, running jobs back to the queue (they resume at the next
+// start), the database flushed.
 #include <signal.h>
 
 #include <cstdlib>

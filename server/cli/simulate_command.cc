@@ -1,5 +1,5 @@
-// phri simulate: writes a rope rotation/swinging dataset (SPEC §7 folder) and prints a
-// per-condition summary table.
+// phri simulate: writes a rope rotation/swinging dataset (docs/formats.md#dataset-folder folder)
+// and prints a per-condition summary table.
 #include <unistd.h>
 
 #include <chrono>
@@ -120,7 +120,7 @@ void register_simulate(CLI::App& app, int* exit_code) {
   CLI::App* cmd = app.add_subcommand(
       "simulate",
       "Simulate the rope rotation/swinging experiment (8 conditions) and write a dataset "
-      "folder (manifest.json + one CSV per trajectory, SPEC §7)");
+      "folder (manifest.json + one CSV per trajectory, docs/formats.md#dataset-folder)");
   cmd->add_option("--out", args->out, "Output folder (created; must be empty unless --force)")
       ->required();
   cmd->add_option("--seed", args->seed, "Dataset seed: every number follows from it")

@@ -162,10 +162,11 @@ int run_train(const TrainArgs& a) {
 
 void register_train(CLI::App& app, int* exit_code) {
   auto args = std::make_shared<TrainArgs>();
-  CLI::App* cmd = app.add_subcommand(
-      "train",
-      "Train one job (SPEC §4) and write metrics.json, latent.csv and checkpoint.safetensors");
-  cmd->add_option("--data", args->data, "Dataset folder (manifest.json + CSVs, SPEC §7)")
+  CLI::App* cmd = app.add_subcommand("train",
+                                     "Train one job (docs/model.md#training) and write "
+                                     "metrics.json, latent.csv and checkpoint.safetensors");
+  cmd->add_option("--data", args->data,
+                  "Dataset folder (manifest.json + CSVs, docs/formats.md#dataset-folder)")
       ->required();
   cmd->add_option("--flags", args->flags, "Ablation condition, e.g. +D+A+C or -D-A-C")
       ->capture_default_str();

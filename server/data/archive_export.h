@@ -1,4 +1,4 @@
-// Packing a folder (a SPEC §7 dataset) into a tar archive on disk, the form
+// Packing a folder (a docs/formats.md#dataset-folder dataset) into a tar archive on disk, the form
 // unpack_dataset_archive_file reads back: regular files and folders only, paths relative to the
 // folder, in sorted order so that the same folder always gives the same bytes. Files are copied
 // a chunk at a time: packing needs no memory in proportion to the folder. Stateless.

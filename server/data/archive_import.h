@@ -1,8 +1,8 @@
 // Unpacking a dataset archive (an upload to POST /datasets/import, a worker's download): a .tar.gz
-// (or plain .tar) of a SPEC §7 folder, read with libarchive into a fresh folder. Only regular files
-// and folders are taken; absolute paths, "..", links and devices are refused, as are archives
-// beyond the limits, so that nothing is written outside the target folder. Stateless; safe from
-// several threads.
+// (or plain .tar) of a docs/formats.md#dataset-folder folder, read with libarchive into a fresh
+// folder. Only regular files and folders are taken; absolute paths, "..", links and devices are
+// refused, as are archives beyond the limits, so that nothing is written outside the target folder.
+// Stateless; safe from several threads.
 #pragma once
 
 #include <cstdint>

@@ -1,7 +1,7 @@
-// The data folder's datasets: SPEC §7 folders at <data>/datasets/<id>/, each with its row in the
-// store; for the few last used, their index (manifest and step counts, for downloads) and their
-// data staged for jobs and their folders packed for workers (datasets never change once added);
-// their baselines, kept in their folders. Thread-safe.
+// The data folder's datasets: docs/formats.md#dataset-folder folders at <data>/datasets/<id>/, each
+// with its row in the store; for the few last used, their index (manifest and step counts, for
+// downloads) and their data staged for jobs and their folders packed for workers (datasets never
+// change once added); their baselines, kept in their folders. Thread-safe.
 #pragma once
 
 #include <cstdint>

@@ -1,6 +1,6 @@
-// The API's error answers (SPEC §8): {"error": {"code", "message", "field"}} with a 4xx status
-// for anything the client got wrong, 5xx only for faults of the server itself.
-// Plain values; safe to copy between threads.
+// The API's error answers (README.md#api-apiv1): {"error": {"code", "message", "field"}} with a 4xx
+// status for anything the client got wrong, 5xx only for faults of the server itself. Plain values;
+// safe to copy between threads.
 #pragma once
 
 #include <nlohmann/json.hpp>

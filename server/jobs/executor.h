@@ -1,10 +1,10 @@
-// The local job executor (SPEC §8): N slots of a TBB arena train queued jobs concurrently, first
-// in, first out by sweep then job. Progress and every epoch's metrics reach the store as they
-// come. Each job keeps a folder <data>/jobs/<id>/ with its resume state and its checkpoint, so
-// that a job stopped by a crash or a shutdown resumes from its last finished epoch and ends with
-// the same numbers as an uninterrupted run. Training threads run at a lower CPU priority than
-// the HTTP threads, so reads stay fast while every slot trains.
-// Thread-safe: every public method may be called from any thread.
+// The local job executor (README.md#api-apiv1): N slots of a TBB arena train queued jobs
+// concurrently, first in, first out by sweep then job. Progress and every epoch's metrics reach the
+// store as they come. Each job keeps a folder <data>/jobs/<id>/ with its resume state and its
+// checkpoint, so that a job stopped by a crash or a shutdown resumes from its last finished epoch
+// and ends with the same numbers as an uninterrupted run. Training threads run at a lower CPU
+// priority than the HTTP threads, so reads stay fast while every slot trains. Thread-safe: every
+// public method may be called from any thread.
 #pragma once
 
 #include <tbb/global_control.h>

@@ -1,7 +1,8 @@
-// The Slurm executor (SPEC §8, scale-out): every queued job becomes one Slurm job (sbatch) that
-// runs `phri worker` on a compute node; the worker fetches the job and its dataset over the API,
-// trains, and reports every epoch, its resume state and the result back (api/worker.cc). Each
-// submission carries a fresh secret (a worker lease) that the worker's requests must present.
+// The Slurm executor (README.md#api-apiv1, scale-out): every queued job becomes one Slurm job
+// (sbatch) that runs `phri worker` on a compute node; the worker fetches the job and its dataset
+// over the API, trains, and reports every epoch, its resume state and the result back
+// (api/worker.cc). Each submission carries a fresh secret (a worker lease) that the worker's
+// requests must present.
 //
 // Every poll the executor reconciles with the scheduler: a Slurm job that left squeue while its
 // phri job was not final died (node failure, time limit, scancel by hand) — its phri job goes

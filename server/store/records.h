@@ -44,7 +44,7 @@ struct SweepRecord {
   std::string name;
   int64_t dataset_id = 0;
   std::string preset;
-  nlohmann::json config;     // every config key (SPEC §4)
+  nlohmann::json config;     // every config key (docs/model.md#training)
   nlohmann::json overrides;  // the request's "config" object
   std::vector<std::string> conditions;
   std::vector<uint64_t> seeds;

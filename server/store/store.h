@@ -1,5 +1,5 @@
-// The experiment store (SPEC §8): datasets, sweeps, jobs, per-epoch metrics, test results and
-// latent trajectories in one SQLite file in WAL mode. The only place in phri with SQL.
+// The experiment store (README.md#api-apiv1): datasets, sweeps, jobs, per-epoch metrics, test
+// results and latent trajectories in one SQLite file in WAL mode. The only place in phri with SQL.
 //
 // Thread-safe: writes go through one connection under a mutex, reads use a pool of their own
 // connections, so reads never wait for training to write. Every method returns a value or the

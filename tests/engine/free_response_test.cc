@@ -140,9 +140,9 @@ TEST(FreeResponse, SingleNeuronRingsAtItsLinearFrequency) {
 }
 
 TEST(FreeResponse, RealDecaysComplexKeepsOscillating) {
-  // SPEC §1's expectation, at a size that runs quickly. Whether a small CRC sustains its
-  // oscillation depends on the draw (at n = 250, seed 10 decays), so this pins seeds 0–4 at
-  // n = 200, whose ratios are all above 1; every RC decays.
+  // docs/model.md#reservoirs's expectation, at a size that runs quickly. Whether a small CRC
+  // sustains its oscillation depends on the draw (at n = 250, seed 10 decays), so this pins seeds
+  // 0–4 at n = 200, whose ratios are all above 1; every RC decays.
   for (uint64_t seed = 0; seed < 5; ++seed) {
     auto rc = free_response(options(200, false, seed));
     auto crc = free_response(options(200, true, seed));

@@ -169,7 +169,8 @@ TEST(MannWhitney, ExactEqualsBruteForceOnSmallSamplesWithTies) {
 
 TEST(MannWhitney, TiesBeyondTheExactLimitUseNormalApproximation) {
   // 12 against 13 with ties: C(25, 12) = 5200300 splits > 10⁶. U_x = 43; tie-corrected σ,
-  // continuity correction: p = 0.05914602011076054 (the SPEC's formula, evaluated separately).
+  // continuity correction: p = 0.05914602011076054 (docs/statistics.md's formula, evaluated
+  // separately).
   const std::vector<double> x{1, 2, 2, 3, 4, 4, 4, 5, 6, 6, 7, 8};
   const std::vector<double> y{2, 3, 3, 5, 5, 6, 7, 7, 8, 8, 9, 9, 10};
   auto r = mann_whitney_u(x, y);

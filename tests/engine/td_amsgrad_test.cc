@@ -36,8 +36,9 @@ const std::vector<std::vector<double>> kGrads = {
     {0.1, -0.2, 0.3, 0.05}, {0.12, -0.1, 0.25, -0.02}, {-0.05, -0.15, 0.4, 0.01}};
 const std::vector<double> kStart = {0.5, -1.0, 2.0, 0.0};
 
-// θ, m and W after each of three steps from kStart with kGrads, lr 0.1 and SPEC §3's defaults,
-// computed independently in Python from the formulas of SPEC §3.
+// θ, m and W after each of three steps from kStart with kGrads, lr 0.1 and
+// docs/model.md#optimizer-td-amsgrad's defaults, computed independently in Python from the formulas
+// of docs/model.md#optimizer-td-amsgrad.
 struct Expected {
   std::vector<double> theta, m;
   double big_w;

@@ -1,7 +1,7 @@
-// The batches the trainer walks through time (SPEC §4, §7), read from the job's staged data a
-// window of steps at a time. Trajectories may differ in length: a batch runs for the longest
-// one and marks, per step, which rows still have a target o_{t+1}. Not thread-safe; const
-// methods are.
+// The batches the trainer walks through time (docs/model.md#epochs-and-batches), read from the
+// job's staged data a window of steps at a time. Trajectories may differ in length: a batch runs
+// for the longest one and marks, per step, which rows still have a target o_{t+1}. Not thread-safe;
+// const methods are.
 #pragma once
 
 #include <vector>
@@ -45,7 +45,7 @@ class Batch {
   // the batch size has been seen. IoError when the file cannot be read.
   Status read_step(int t, MatrixF& obs, MatrixF& obs_next, MatrixF& act);
   // Per-row loss weights at step t: 1/active_count(t) for active rows, 0 for the others (the
-  // batch mean of SPEC §2 over the rows that have the step). w must have size B.
+  // batch mean of docs/model.md#modules over the rows that have the step). w must have size B.
   void weights(int t, VectorF& w) const;
 
  private:

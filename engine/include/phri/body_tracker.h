@@ -1,6 +1,6 @@
-// A ZED2-like body tracker: turns the true skeleton into the 60-dim observation of SPEC §7
-// (18 keypoints × (x, y, z), body centre position, body centre velocity), in metres and m/s.
-// Its errors, each drawn from the trial's Rng:
+// A ZED2-like body tracker: turns the true skeleton into the 60-dim observation of
+// docs/formats.md#dataset-folder (18 keypoints × (x, y, z), body centre position, body centre
+// velocity), in metres and m/s. Its errors, each drawn from the trial's Rng:
 // - noise: per keypoint and axis an AR(1) process (correlation 0.6 per frame, the tracker's
 //   smoothing), larger along x (the camera's depth axis) and at the wrists and elbows;
 // - outliers: a keypoint jumps for a single frame by N(0, 0.25 m) per axis;

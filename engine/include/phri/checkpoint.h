@@ -1,8 +1,8 @@
-// Safetensors files (SPEC §6): an 8-byte little-endian header length, a JSON header naming
-// each tensor's dtype, shape and [begin, end) byte offsets, an optional "__metadata__" object of
-// strings, then the raw little-endian tensor bytes, contiguous and in header order. Used for
-// model checkpoints (loadable by safetensors.torch.load_file) and for the resume state.
-// Plain values; no shared state.
+// Safetensors files (docs/formats.md#model-checkpoint): an 8-byte little-endian header length, a
+// JSON header naming each tensor's dtype, shape and [begin, end) byte offsets, an optional
+// "__metadata__" object of strings, then the raw little-endian tensor bytes, contiguous and in
+// header order. Used for model checkpoints (loadable by safetensors.torch.load_file) and for the
+// resume state. Plain values; no shared state.
 #pragma once
 
 #include <cstdint>
@@ -60,8 +60,9 @@ Status write_safetensors(const std::string& path, const SafetensorsFile& file);
 // NotFound when the file is missing, IoError when unreadable, InvalidArgument when malformed.
 Result<SafetensorsFile> read_safetensors(const std::string& path);
 
-// The model checkpoint of SPEC §6: for rc_s then rc_a, "<rc>.w_in.index" (I64 [nnz, 2], sorted
-// row-major), "<rc>.w_in.real|imag" (F32 [nnz]), the same for w_rc, "<rc>.b.real|imag" and
+// The model checkpoint of docs/formats.md#model-checkpoint: for rc_s then rc_a, "<rc>.w_in.index"
+// (I64 [nnz, 2], sorted row-major), "<rc>.w_in.real|imag" (F32 [nnz]), the same for w_rc,
+// "<rc>.b.real|imag" and
 // "<rc>.gamma.real|imag" (F32 [N]); then every FCN tensor under its PyTorch name (F32).
 // Metadata: format "phri-checkpoint/1" and config, the given JSON as a string.
 SafetensorsFile model_checkpoint(PhriModel<float>& model, const nlohmann::json& config);

@@ -1,6 +1,6 @@
-// Datasets of pHRI trajectories and their folder format (SPEC §7): manifest.json plus one CSV
-// per trajectory with header o0..o{n-1},a0..a{m-1}. Values are kept raw (unnormalized) in
-// double; normalization holds the training-split z-score statistics.
+// Datasets of pHRI trajectories and their folder format (docs/formats.md#dataset-folder):
+// manifest.json plus one CSV per trajectory with header o0..o{n-1},a0..a{m-1}. Values are kept raw
+// (unnormalized) in double; normalization holds the training-split z-score statistics.
 #pragma once
 
 #include <functional>

@@ -1,5 +1,5 @@
-// What one evaluation of a split and one epoch of training measure (SPEC §5): the pooled MSEs,
-// the open-loop curves, the epoch's loss and time, and their JSON shapes. Plain values.
+// What one evaluation of a split and one epoch of training measure (docs/metrics.md): the pooled
+// MSEs, the open-loop curves, the epoch's loss and time, and their JSON shapes. Plain values.
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -11,7 +11,7 @@
 
 namespace phri {
 
-// Pooled MSEs in normalized units over steps t = 0 … T-2 (SPEC §5).
+// Pooled MSEs in normalized units over steps t = 0 … T-2 (docs/metrics.md).
 struct SplitMetrics {
   double obs_mse = 0;
   double action_mse = 0;  // ã_t (π mean for +D, ones for -D) against a_t

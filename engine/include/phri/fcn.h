@@ -1,4 +1,4 @@
-// The model's fully connected network (SPEC §2): Linear(in,H) → LayerNorm(H) → ReLU →
+// The model's fully connected network (docs/model.md#modules): Linear(in,H) → LayerNorm(H) → ReLU →
 // Linear(H,H) → LayerNorm(H) → ReLU → Linear(H,out), with PyTorch nn.Sequential indices
 // 0, 1, 3, 4, 6 for its parameters. Use: forward(x), later backward(dy); gradients accumulate
 // (+=) until zero_grad(). Allocates only when the batch size changes. Not thread-safe.
@@ -46,7 +46,7 @@ class Fcn {
 
   void zero_grad();
   // Appends "<prefix>.0.weight", ".0.bias", ".1.weight", ".1.bias", ".3.*", ".4.*", ".6.*"
-  // in that order (SPEC §6).
+  // in that order (docs/formats.md#model-checkpoint).
   void collect_parameters(const std::string& prefix, std::vector<ParameterRef<T>>& out);
 
   Linear<T>& linear0() { return l0_; }

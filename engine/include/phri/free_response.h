@@ -1,7 +1,8 @@
-// The free-response analysis of a reservoir (SPEC §1, paper Fig. sim_crc): with b = 0, drive one
-// reservoir with inputs U[-1,1] for 100 steps, then with zero input for 400 more, and look at how
-// Re(h) behaves. A real RC decays to ~0; a CRC keeps oscillating at its natural frequencies.
-// free_response is a pure function of its options, safe to call from several threads at once.
+// The free-response analysis of a reservoir (docs/model.md#reservoirs, paper Fig. sim_crc): with b
+// = 0, drive one reservoir with inputs U[-1,1] for 100 steps, then with zero input for 400 more,
+// and look at how Re(h) behaves. A real RC decays to ~0; a CRC keeps oscillating at its natural
+// frequencies. free_response is a pure function of its options, safe to call from several threads
+// at once.
 #pragma once
 
 #include <cstdint>

@@ -1,7 +1,7 @@
-// A job's data as the trainer reads it (SPEC §4, §7): every trajectory z-scored with the
-// dataset's normalization, in float32, in a scratch file that is unlinked as soon as it is
-// open and read a window of steps at a time. In memory stays only what a job needs to know of
-// each trajectory, so a job's memory does not grow with the trajectories' length. Reads are
+// A job's data as the trainer reads it (docs/model.md#epochs-and-batches): every trajectory
+// z-scored with the dataset's normalization, in float32, in a scratch file that is unlinked as soon
+// as it is open and read a window of steps at a time. In memory stays only what a job needs to know
+// of each trajectory, so a job's memory does not grow with the trajectories' length. Reads are
 // const and thread-safe; the file goes when the last copy of the JobData does.
 #pragma once
 
@@ -75,8 +75,8 @@ class JobDataWriter {
 // A dataset held in memory, staged.
 Result<JobData> stage_dataset(const Dataset& dataset, const std::string& scratch_dir);
 
-// A dataset folder (SPEC §7), read and validated as read_dataset does, staged with one
-// trajectory in memory at a time.
+// A dataset folder (docs/formats.md#dataset-folder), read and validated as read_dataset does,
+// staged with one trajectory in memory at a time.
 Result<JobData> stage_dataset_folder(const std::string& dir, const std::string& scratch_dir);
 
 // Indices of the trajectories of one split, in dataset order.

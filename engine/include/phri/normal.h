@@ -1,4 +1,4 @@
-// Diagonal Normal distribution heads (SPEC §2). A head output is a batch-major matrix
+// Diagonal Normal distribution heads (docs/model.md#modules). A head output is a batch-major matrix
 // [B, 2d] = [mean | raw scale] with scale σ = softplus(raw) + 1e-3. Each value comes with its
 // gradient beside it; gradient functions ADD into matrices of the head's own layout, scaled by
 // `weight` (e.g. the loss coefficient divided by B), so several terms can share one buffer.
@@ -11,7 +11,7 @@
 
 namespace phri {
 
-// The floor added to every softplus scale (SPEC §2).
+// The floor added to every softplus scale (docs/model.md#modules).
 inline constexpr double kMinScale = 1e-3;
 
 // log(1 + eˣ) without overflow or loss of precision for large |x|.

@@ -1,7 +1,7 @@
-// The VRNN modified for pHRI (SPEC §2, paper Fig. network): two reservoirs (rc_s, rc_a) hold
-// the histories of the human state s and the robot action a; eight FCNs map them to the state
-// estimate q(s_t | o_t, h^s), its prior, the policy π(a_t | s_t, h^a), its prior, the dynamics
-// s_{t+1} = dyn(s_t, ã_t) and the Student-t decoder of o_{t+1}. Generic in dim o, a, s.
+// The VRNN modified for pHRI (docs/model.md#modules, paper Fig. network): two reservoirs (rc_s,
+// rc_a) hold the histories of the human state s and the robot action a; eight FCNs map them to the
+// state estimate q(s_t | o_t, h^s), its prior, the policy π(a_t | s_t, h^a), its prior, the
+// dynamics s_{t+1} = dyn(s_t, ã_t) and the Student-t decoder of o_{t+1}. Generic in dim o, a, s.
 //
 // One step t, for a batch of B trajectories:
 //   forward(o_t, a_t, noise)  the network at the current reservoir states h_{t-1}

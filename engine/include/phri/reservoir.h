@@ -1,8 +1,8 @@
-// Reservoir computing modules (SPEC §1): real RC and complex CRC with fixed random sparse
-// weights, updated in batches of B trajectories. Only Re(h) leaves a reservoir; its parameters
-// are never trained and gradients never flow through its state.
-// A Reservoir is immutable after creation; const methods are safe from several threads
-// (each thread with its own ReservoirState).
+// Reservoir computing modules (docs/model.md#reservoirs): real RC and complex CRC with fixed random
+// sparse weights, updated in batches of B trajectories. Only Re(h) leaves a reservoir; its
+// parameters are never trained and gradients never flow through its state. A Reservoir is immutable
+// after creation; const methods are safe from several threads (each thread with its own
+// ReservoirState).
 #pragma once
 
 #include <complex>
@@ -59,10 +59,10 @@ struct ReservoirKnobs {
 class Reservoir {
  public:
   Reservoir() = default;
-  // Draws a reservoir by every rule of SPEC §1 (sparsity N^-0.9, dead-input guard, spectral
-  // radius 0.9, w_in and b divided by 1+n_in, leak γ with its phase bound).
-  // zero_bias sets b = 0 (the free-response protocol); b is still drawn, so every other
-  // parameter is the same as without zero_bias. Requires n >= 1 and n_in >= 0.
+  // Draws a reservoir by every rule of docs/model.md#reservoirs (sparsity N^-0.9, dead-input guard,
+  // spectral radius 0.9, w_in and b divided by 1+n_in, leak γ with its phase bound). zero_bias sets
+  // b = 0 (the free-response protocol); b is still drawn, so every other parameter is the same as
+  // without zero_bias. Requires n >= 1 and n_in >= 0.
   //
   // Draw order from rng (fixed, so a seed always gives the same weights):
   //   1. w_in row-major over (i < n_in, j < N): uniform() < p decides a non-zero, whose value is
@@ -79,9 +79,9 @@ class Reservoir {
   static Reservoir create(int n, int n_in, bool complex, Rng& rng, bool zero_bias = false,
                           const ReservoirKnobs& knobs = {});
 
-  // A reservoir from stored parameters (a checkpoint, SPEC §6): entries in any order, each
-  // (row, col) at most once; b and gamma of size n. No rescaling is applied. InvalidArgument
-  // when an index is out of range, repeated, or a size does not match.
+  // A reservoir from stored parameters (a checkpoint, docs/formats.md#model-checkpoint): entries in
+  // any order, each (row, col) at most once; b and gamma of size n. No rescaling is applied.
+  // InvalidArgument when an index is out of range, repeated, or a size does not match.
   static Result<Reservoir> from_parameters(int n, int n_in, bool complex,
                                            std::vector<SparseEntry> w_in,
                                            std::vector<SparseEntry> w_rc, std::vector<cfloat> b,

@@ -1,6 +1,6 @@
-// The state a job needs to continue after an interruption (SPEC §4, §6): every trainable tensor,
-// the optimizer state, the RNG streams, the epochs done and their records. Stored as a
-// safetensors file that is never served: tensors "param.<name>", "opt.<name>.m|v|v_max",
+// The state a job needs to continue after an interruption (docs/formats.md#resume-state): every
+// trainable tensor, the optimizer state, the RNG streams, the epochs done and their records. Stored
+// as a safetensors file that is never served: tensors "param.<name>", "opt.<name>.m|v|v_max",
 // "opt.<name>.big_w" (F64 [1]), "opt.<name>.k" (I64 [1]); metadata "format"
 // ("phri-resume/1"), "identity", "epoch", "epochs" and "rng" as JSON strings.
 // Plain values; no shared state.

@@ -1,6 +1,6 @@
-// The rope rotation/swinging experiment of the paper (§IV.A, Appendices A-B; SPEC §7) as a
-// simulator that writes datasets. One trial couples, at a fixed physics step (40 steps per
-// 30 Hz control period, 1.2 kHz):
+// The rope rotation/swinging experiment of the paper (§IV.A, Appendices A-B;
+// docs/formats.md#dataset-folder) as a simulator that writes datasets. One trial couples, at a
+// fixed physics step (40 steps per 30 Hz control period, 1.2 kHz):
 //   reference profile → impedance controller → servo motor + 0.5 m arm ⇄ rope chain ⇄ human hand
 // and observes the human through a ZED2-like body tracker. Commands are held for the control
 // period; the rope's torque enters the motor, so the controller's torque estimate, and hence
@@ -153,10 +153,10 @@ struct WristStats {
   double period = 0;     // s; 0 when no peak between 0.2 and 5 Hz
 };
 
-// Active-wrist statistics from raw observations (columns of SPEC §7), over at most the first
-// 1800 steps: the wrist's y and z, mean removed; their RMS radius; and the period of the peak of
-// the summed y and z power spectra between 0.2 and 5 Hz (Hann window, 4× zero-padded scan),
-// doubled when the path's autocorrelation shows that peak is the second harmonic of a wide
+// Active-wrist statistics from raw observations (columns of docs/formats.md#dataset-folder), over
+// at most the first 1800 steps: the wrist's y and z, mean removed; their RMS radius; and the period
+// of the peak of the summed y and z power spectra between 0.2 and 5 Hz (Hann window, 4× zero-padded
+// scan), doubled when the path's autocorrelation shows that peak is the second harmonic of a wide
 // swing.
 WristStats active_wrist_stats(const MatrixD& obs, Arm arm, double dt);
 

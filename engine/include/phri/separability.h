@@ -1,6 +1,6 @@
-// How well labels separate latent points (SPEC §5, beyond the paper's pictures): the silhouette
-// score of points by their labels, and the accuracy of a k-nearest-neighbour vote fitted on one
-// point set and scored on another, per point or per group of points by majority. Euclidean
+// How well labels separate latent points (docs/metrics.md, beyond the paper's pictures): the
+// silhouette score of points by their labels, and the accuracy of a k-nearest-neighbour vote fitted
+// on one point set and scored on another, per point or per group of points by majority. Euclidean
 // distances throughout; points are the rows of a [count, dim] matrix and labels are small integers
 // chosen by the caller. Pure functions, deterministic, safe to call from several threads.
 #pragma once

@@ -1,9 +1,9 @@
-// The human's body as a ZED2 BODY_18 skeleton (SPEC §7 order: nose, neck, r-shoulder, r-elbow,
-// r-wrist, l-shoulder, l-elbow, l-wrist, r-hip, r-knee, r-ankle, l-hip, l-knee, l-ankle, r-eye,
-// l-eye, r-ear, l-ear) in the world frame (z up, x from the human towards the robot, so +y is
-// the human's left). Segment lengths scale with body height (anthropometric fractions after
-// Drillis & Contini). Arms are placed by two-link inverse kinematics; the torso, hips and head
-// are displaced by a lean, a yaw and a gaze. Pure functions over value types.
+// The human's body as a ZED2 BODY_18 skeleton (docs/formats.md#dataset-folder order: nose, neck,
+// r-shoulder, r-elbow, r-wrist, l-shoulder, l-elbow, l-wrist, r-hip, r-knee, r-ankle, l-hip,
+// l-knee, l-ankle, r-eye, l-eye, r-ear, l-ear) in the world frame (z up, x from the human towards
+// the robot, so +y is the human's left). Segment lengths scale with body height (anthropometric
+// fractions after Drillis & Contini). Arms are placed by two-link inverse kinematics; the torso,
+// hips and head are displaced by a lean, a yaw and a gaze. Pure functions over value types.
 #pragma once
 
 #include <Eigen/Dense>

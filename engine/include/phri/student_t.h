@@ -1,6 +1,6 @@
-// Diagonal Student-t distribution head of the decoder (SPEC §2). A head output is a batch-major
-// matrix [B, 3d] = [loc | raw scale | raw dof] with scale σ = softplus(raw) + 1e-3 and degrees
-// of freedom ν = softplus(raw dof) + 1. Gradient functions ADD into a matrix of the head's
+// Diagonal Student-t distribution head of the decoder (docs/model.md#modules). A head output is a
+// batch-major matrix [B, 3d] = [loc | raw scale | raw dof] with scale σ = softplus(raw) + 1e-3 and
+// degrees of freedom ν = softplus(raw dof) + 1. Gradient functions ADD into a matrix of the head's
 // layout, scaled by `weight`. All arithmetic runs in double whatever T is.
 // Stateless and thread-safe.
 #pragma once

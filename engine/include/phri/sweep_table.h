@@ -1,5 +1,5 @@
-// A sweep's result table (SPEC §5, paper Table exp_test): per ablation condition and per named
-// metric, the mean, median and standard deviation over seeds, the best condition per metric,
+// A sweep's result table (docs/metrics.md, paper Table exp_test): per ablation condition and per
+// named metric, the mean, median and standard deviation over seeds, the best condition per metric,
 // and against the proposed model "+D+A+C" a two-sided Mann-Whitney U p-value and a
 // Hodges–Lehmann shift with its 95% interval. Also the Wilson interval of a proportion.
 // Pure functions of their arguments; safe to call from several threads.

@@ -1,7 +1,7 @@
-// td-AmsGrad (SPEC §3): t-momentum (a Student-t-weighted first moment that discounts outlier
-// gradients) with a decaying AmsGrad maximum of the second moment; plain Adam as an option.
-// State per parameter tensor: m, v, v_max (in T), W (double) and the step count k. One
-// vectorized pass per tensor for the distance and one for the update; step() allocates
+// td-AmsGrad (docs/model.md#optimizer-td-amsgrad): t-momentum (a Student-t-weighted first moment
+// that discounts outlier gradients) with a decaying AmsGrad maximum of the second moment; plain
+// Adam as an option. State per parameter tensor: m, v, v_max (in T), W (double) and the step count
+// k. One vectorized pass per tensor for the distance and one for the update; step() allocates
 // nothing. Not thread-safe.
 #pragma once
 
@@ -30,7 +30,7 @@ template <typename T>
 struct TensorOptimizerState {
   std::string name;
   std::vector<T> m, v, v_max;
-  double big_w = 0;  // W of SPEC §3
+  double big_w = 0;  // W of docs/model.md#optimizer-td-amsgrad
   int64_t k = 0;     // steps taken
 };
 
@@ -41,7 +41,8 @@ class TdAmsGrad {
   // state starts at m = v = v_max = 0, W = β1/(1−β1), k = 0.
   TdAmsGrad(std::vector<ParameterRef<T>> params, const OptimizerOptions& options);
 
-  // One update of every tensor from its current gradient, exactly as SPEC §3:
+  // One update of every tensor from its current gradient, exactly as
+  // docs/model.md#optimizer-td-amsgrad:
   //   w = (d+ν)/(ν + Σ(g−m)²/(v+ε)) with m, v from before the step; βw = W/(W+w),
   //   1−βw = w/(W+w), W ← β1(W+w); m ← βw·m + (1−βw)·g; v ← β2·v + (1−β2)·g²;
   //   v_max ← max(λ·v_max, v); θ ← θ − lr/(1−β1^k)·m/(√v_max/√(1−β2^k) + ε).

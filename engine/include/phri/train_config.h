@@ -1,5 +1,5 @@
-// Training configuration (SPEC §4): presets, overrides from "key=value" strings or JSON, and
-// the ablation flags (SPEC §2) written like "+D+A+C".
+// Training configuration (docs/model.md#training): presets, overrides from "key=value" strings or
+// JSON, and the ablation flags (docs/model.md#modules) written like "+D+A+C".
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -48,7 +48,7 @@ Status apply_json(TrainConfig& config, const nlohmann::json& overrides);
 // Checks every key's range as apply_override does (for configs built in code).
 // InvalidArgument naming the first bad key.
 Status validate_config(const TrainConfig& config);
-// All config keys of SPEC §4 with their values.
+// All config keys of docs/model.md#training with their values.
 nlohmann::json to_json(const TrainConfig& config);
 
 struct Flags {

@@ -1,7 +1,7 @@
-// Trains one job (dataset, config, flags, seed) as SPEC §4: epochs of seeded shuffling, batches
-// walked through time with one optimizer step per time step, validation after every epoch, test
-// metrics and latent trajectories after the last. Fully determined by its inputs, whatever the
-// thread count, and resumable from the state saved at every epoch.
+// Trains one job (dataset, config, flags, seed) as docs/model.md#training: epochs of seeded
+// shuffling, batches walked through time with one optimizer step per time step, validation after
+// every epoch, test metrics and latent trajectories after the last. Fully determined by its inputs,
+// whatever the thread count, and resumable from the state saved at every epoch.
 #pragma once
 
 #include <atomic>
@@ -48,7 +48,8 @@ struct TrainHooks {
   std::string state_dir;
   // Continue from the resume state in state_dir when there is one.
   bool resume = false;
-  // Where to write the safetensors checkpoint (SPEC §6) after the last epoch; empty: none.
+  // Where to write the safetensors checkpoint (docs/formats.md#model-checkpoint) after the last
+  // epoch; empty: none.
   std::string checkpoint_path;
   // Worker threads this job may use (TBB arena); results do not depend on it.
   int threads = 1;

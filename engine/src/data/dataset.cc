@@ -1,4 +1,5 @@
-// Dataset folder format (SPEC §7): reading with validation, writing, normalization.
+// Dataset folder format (docs/formats.md#dataset-folder): reading with validation, writing,
+// normalization.
 #include "phri/dataset.h"
 
 #include <charconv>

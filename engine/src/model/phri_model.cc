@@ -38,7 +38,8 @@ void run_both(bool parallel, const F& f, const G& g) {
   }
 }
 
-// Scales row b of m by w_b: the batch mean of SPEC §2 applied to one term's gradients.
+// Scales row b of m by w_b: the batch mean of docs/model.md#modules applied to one term's
+// gradients.
 template <typename T>
 void scale_rows(Matrix<T>& m, const Vector<T>& w) {
   m.array().colwise() *= w.array();
@@ -54,7 +55,7 @@ PhriModel<T>::PhriModel(const ModelShape& shape, const Flags& flags, Rng& init, 
   const int n = shape.n_rc, h = shape.hidden, f = shape.history_dim;
   rc_s_ = Reservoir::create(n, s, flags.complex_rc, rc_s_rng, false, shape.knobs);
   rc_a_ = Reservoir::create(n, a, flags.complex_rc, rc_a_rng, false, shape.knobs);
-  // Module order of SPEC §2 (and of the checkpoint).
+  // Module order of docs/model.md#modules (and of the checkpoint).
   feat_s_ = Fcn<T>(n, h, f, init);
   feat_a_ = Fcn<T>(n, h, f, init);
   prior_s_ = Fcn<T>(f, h, 2 * s, init);

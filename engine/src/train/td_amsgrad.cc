@@ -64,7 +64,7 @@ void TdAmsGrad<T>::step_tensor(const ParameterRef<T>& p, Slot& s) {
   const bool adam = o.kind == OptimizerOptions::Kind::kAdam;
   s.k += 1;
 
-  // t-momentum weight of this gradient, in double (SPEC §3).
+  // t-momentum weight of this gradient, in double (docs/model.md#optimizer-td-amsgrad).
   double beta_w = o.beta1, one_minus_beta_w = 1.0 - o.beta1;
   if (!adam) {
     const double nu = o.k_dof * static_cast<double>(d);

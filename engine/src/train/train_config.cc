@@ -148,7 +148,7 @@ bool parse_number(const std::string& text, bool integer, double& out) {
 }  // namespace
 
 Result<TrainConfig> preset_config(const std::string& name) {
-  TrainConfig config;  // the paper's values (SPEC §4)
+  TrainConfig config;  // the paper's values (docs/model.md#training)
   if (name == "paper") return config;
   if (name == "quick") {
     config.n_rc = 200;

@@ -54,7 +54,7 @@ nlohmann::json normalization_json(const Normalization& n) {
           {"act_std", vec(n.act_std)}};
 }
 
-// Pooled squared errors of one split, in double (SPEC §5).
+// Pooled squared errors of one split, in double (docs/metrics.md).
 struct ErrorSums {
   double obs = 0, action = 0, policy = 0;
   long obs_count = 0, act_count = 0;
@@ -242,7 +242,7 @@ void TrainingJob::draw_noise() {
   }
 }
 
-// The batch walked through time, one optimizer step per time step (SPEC §4).
+// The batch walked through time, one optimizer step per time step (docs/model.md#training).
 Status TrainingJob::train_batch(int epoch, long steps_per_epoch, long& step, double& loss_sum) {
   const int steps = batch_.steps();
   for (int t = 0; t < steps; ++t) {
