@@ -43,6 +43,15 @@ foreach(src ${PHRI_SERVER_TESTS})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${labels}")
 endforeach()
 
+# The include direction of README's layout: no server folder includes one above it, the engine
+# nothing of the server (scripts/check-layers.py).
+find_program(PHRI_PYTHON3 python3)
+if(PHRI_PYTHON3)
+  add_test(NAME include_layers
+           COMMAND ${PHRI_PYTHON3} ${PROJECT_SOURCE_DIR}/scripts/check-layers.py ${PROJECT_SOURCE_DIR})
+  set_tests_properties(include_layers PROPERTIES LABELS server)
+endif()
+
 # scripts/reproduce.sh end to end on the smoke preset (about 35 s on two cores).
 add_test(NAME reproduce_smoke
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/reproduce_test.sh $<TARGET_FILE:phri>)
