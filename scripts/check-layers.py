@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Checks the include direction of README's layout: a server folder includes the engine and the
 folders listed before it (http, store, data, analysis, telemetry, jobs, api, then the service at
-server/ and cli/ with main.cc), never one after it; the engine includes only its own headers.
+server/ and cli/ with main.cc), never one after it; the engine includes only its own headers; and
+server/ itself holds only main.cc and the service, every other source being in a layer folder.
 
 Usage: scripts/check-layers.py [ROOT]   (default: the repository); exits 1 naming each include
 that runs the wrong way.
@@ -12,6 +13,7 @@ import sys
 
 ORDER = ["http", "store", "data", "analysis", "telemetry", "jobs", "api", "", "cli"]  # "": server/
 RANK = {name: i for i, name in enumerate(ORDER)}
+ROOT_FILES = {"main.cc", "service.h", "service.cc"}  # all that server/ itself holds
 INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"', re.M)
 
 
@@ -33,6 +35,8 @@ def main():
                     continue
                 path = os.path.join(folder, name)
                 rel = os.path.relpath(path, root).replace(os.sep, "/")
+                if top == "server" and layer(rel) == "" and name not in ROOT_FILES:
+                    wrong.append(f"{rel}: belongs in one of the layer folders")
                 with open(path, encoding="utf-8") as f:
                     targets = INCLUDE.findall(f.read())
                 for target in targets:

@@ -110,7 +110,7 @@ class Api {
   void sweep_table(const httplib::Request&, httplib::Response&, const Params&);
   void sweep_curves(const httplib::Request&, httplib::Response&, const Params&);
   void sweep_separability(const httplib::Request&, httplib::Response&, const Params&);
-  // --- CSV exports and compare (api_export.cc)
+  // --- CSV exports and compare (api/export.cc)
   void sweep_table_csv(const httplib::Request&, httplib::Response&, const Params&);
   void sweep_jobs_csv(const httplib::Request&, httplib::Response&, const Params&);
   void sweep_metrics_csv(const httplib::Request&, httplib::Response&, const Params&);
