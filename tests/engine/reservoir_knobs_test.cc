@@ -33,8 +33,12 @@ uint64_t tensor_digest(const SafetensorsFile& file) {
 
 // A job trained before the knobs existed (phri simulate --per-condition 1,1,1 --steps 40
 // --seed 2; phri train --preset smoke --set epochs=2 --set n_rc=40 --seed 5) gave these
-// checkpoints; the default knobs must give them bit for bit.
+// checkpoints; the default knobs must give them bit for bit. The digests are the release
+// build's rounding (-O3); the sanitizer build's -O1 rounds some sums in another order.
 TEST(ReservoirKnobs, DefaultsKeepEveryTrainedNumber) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "digests pinned for the release build's rounding";
+#endif
   testing::ScratchDir dir("knobs");
   SimulationOptions sim;
   sim.seed = 2;
