@@ -169,6 +169,7 @@ const std::vector<Api::Route>& Api::routes() {
       {"POST", "/api/v1/datasets/import", nullptr, Access::kServerToken, Body::kUpload,
        &Api::import_dataset},
       {"GET", "/api/v1/datasets/{id}", &Api::get_dataset},
+      {"DELETE", "/api/v1/datasets/{id}", &Api::delete_dataset},
       {"GET", "/api/v1/datasets/{id}/trajectories", &Api::list_trajectories},
       {"GET", "/api/v1/datasets/{id}/trajectories/{index}.csv", &Api::get_trajectory_csv},
       {"GET", "/api/v1/datasets/{id}/trajectories/{index}", &Api::get_trajectory},
@@ -190,6 +191,7 @@ const std::vector<Api::Route>& Api::routes() {
       {"POST", "/api/v1/sweeps/{id}/cancel", &Api::cancel_sweep},
       {"GET", "/api/v1/jobs", &Api::list_jobs},
       {"GET", "/api/v1/jobs/{id}", &Api::get_job},
+      {"PATCH", "/api/v1/jobs/{id}", &Api::patch_job},
       {"POST", "/api/v1/jobs/{id}/cancel", &Api::cancel_job},
       {"POST", "/api/v1/jobs/{id}/retry", &Api::retry_job},
       {"GET", "/api/v1/jobs/{id}/metrics", &Api::job_metrics},
@@ -318,6 +320,9 @@ void Api::dispatch(const httplib::Request& req, httplib::Response& res,
     write_error(res, ApiError::not_found("no route " + req.method + " " + req.path, "path"));
   } else if (Refusal full = route->handler == &Api::create_sweep ? queue_full(res) : std::nullopt) {
     write_error(res, *full);
+  } else if (Refusal damaged =
+                 route->handler == &Api::create_sweep ? damaged_dataset(req) : std::nullopt) {
+    write_error(res, *damaged);
   } else {
     try {
       if (route->stream != nullptr) {

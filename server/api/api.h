@@ -81,6 +81,10 @@ class Api {
                      bool* path_known) const;
   // 429 for POST /sweeps while the queue holds options_.max_queued_jobs jobs.
   Refusal queue_full(httplib::Response& res) const;
+  // 409 (field dataset_id) for POST /sweeps on a dataset whose files no longer read back whole
+  // (DatasetLibrary::damage; the dataset is read to tell, unless its index is at hand); nothing
+  // for any other body, which create_sweep then checks.
+  Refusal damaged_dataset(const httplib::Request& req);
   // The sweep table's JSON (GET /sweeps/{id}/table), for the table, its CSV and compare.
   Result<nlohmann::json> table_json(const SweepRecord& sweep);
   // Authentication and the body limits of the matched route (nullptr: none matched, the
@@ -98,6 +102,7 @@ class Api {
   void import_dataset(const httplib::Request&, httplib::Response&, const Params&,
                       const httplib::ContentReader& body);
   void get_dataset(const httplib::Request&, httplib::Response&, const Params&);
+  void delete_dataset(const httplib::Request&, httplib::Response&, const Params&);
   void list_trajectories(const httplib::Request&, httplib::Response&, const Params&);
   void get_trajectory(const httplib::Request&, httplib::Response&, const Params&);
   void get_trajectory_csv(const httplib::Request&, httplib::Response&, const Params&);
@@ -122,6 +127,7 @@ class Api {
   // --- /jobs (api/jobs.cc)
   void list_jobs(const httplib::Request&, httplib::Response&, const Params&);
   void get_job(const httplib::Request&, httplib::Response&, const Params&);
+  void patch_job(const httplib::Request&, httplib::Response&, const Params&);
   void cancel_job(const httplib::Request&, httplib::Response&, const Params&);
   void retry_job(const httplib::Request&, httplib::Response&, const Params&);
   void job_metrics(const httplib::Request&, httplib::Response&, const Params&);

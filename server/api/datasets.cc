@@ -1,4 +1,4 @@
-// /api/v1/datasets: simulate, import, list, read, download.
+// /api/v1/datasets: simulate, import, list, read, delete, download.
 #include <filesystem>
 
 #include "api/api.h"
@@ -268,7 +268,39 @@ void Api::get_dataset(const httplib::Request& req, httplib::Response& res, const
   if (Refusal r = path_id(p[0], "dataset", &id)) return write_error(res, *r);
   Result<DatasetRecord> d = store_.dataset(id);
   if (!d.ok()) return write_error(res, ApiError::from(d.status()));
-  write_json(res, 200, to_json(*d));
+  json out = to_json(*d);
+  std::optional<std::string> damage = datasets_.damage(id);
+  if (damage) out["damaged"] = *damage;  // only on a damaged dataset
+  write_json(res, 200, out);
+}
+
+Refusal Api::damaged_dataset(const httplib::Request& req) {
+  const json body = json::parse(req.body, nullptr, false);
+  if (!body.is_object() || !body.contains("dataset_id") ||
+      !body["dataset_id"].is_number_integer()) {
+    return std::nullopt;
+  }
+  const int64_t id = body["dataset_id"].get<int64_t>();
+  if (id < 1) return std::nullopt;
+  Result<std::shared_ptr<const DatasetIndex>> index = datasets_.index(id);
+  if (index.ok() || index.status().code() != Status::Code::kFailedPrecondition) return std::nullopt;
+  return ApiError::conflict(index.status().message(), "dataset_id");
+}
+
+void Api::delete_dataset(const httplib::Request& req, httplib::Response& res, const Params& p) {
+  int64_t id = 0;
+  if (Refusal r = check_query(req, {})) return write_error(res, *r);
+  if (Refusal r = path_id(p[0], "dataset", &id)) return write_error(res, *r);
+  Status s = store_.delete_dataset(id);
+  if (!s.ok()) {
+    ApiError e = ApiError::from(s);
+    if (s.code() == Status::Code::kFailedPrecondition) e = ApiError::conflict(s.message(), "id");
+    return write_error(res, e);
+  }
+  // The row is gone; the folder goes after the commit (a crash in between leaves an orphan that
+  // the next start removes).
+  remove_all(datasets_.folder(id));
+  write_json(res, 200, {{"deleted", {{"dataset", id}}}});
 }
 
 void Api::list_trajectories(const httplib::Request& req, httplib::Response& res, const Params& p) {
@@ -330,6 +362,9 @@ void Api::get_trajectory_csv(const httplib::Request& req, httplib::Response& res
   std::shared_ptr<const DatasetIndex> d;
   int index = 0;
   if (Refusal r = find_trajectory(datasets_, p, &d, &index)) return write_error(res, *r);
+  // Read through the library first: a file that no longer parses is refused, not sent.
+  Result<Trajectory> t = datasets_.trajectory(std::stoll(p[0]), *d, static_cast<size_t>(index));
+  if (!t.ok()) return write_error(res, ApiError::from(t.status()));
   const std::string& file = d->header.trajectories[static_cast<size_t>(index)].file;
   const std::string folder = datasets_.folder(std::stoll(p[0]));
   const std::string path = (fs::path(folder) / file).string();

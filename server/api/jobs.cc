@@ -1,13 +1,16 @@
-// /api/v1/jobs: list, read, cancel, retry, metrics, latents, checkpoint, open-loop paths.
+// /api/v1/jobs: list, read, name/notes/tags, cancel, retry, metrics, latents, checkpoint, open-loop
+// paths.
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <set>
 
+#include "api/annotation.h"
 #include "api/api.h"
 #include "api/json_shapes.h"
 #include "api/request_fields.h"
 #include "http/reply.h"
+#include "jobs/checkpoint_check.h"
 #include "jobs/job_files.h"
 #include "phri/checkpoint.h"
 #include "phri/file_io.h"
@@ -67,14 +70,26 @@ Refusal job_latents(Store& store, const httplib::Request& req, const Api::Params
   return std::nullopt;
 }
 
+// 410 when the succeeded job's checkpoint is missing or damaged (logged): bytes other than those
+// the job wrote are never served or loaded.
+Refusal checkpoint_refusal(const std::string& data_dir, const JobRecord& job) {
+  std::optional<CheckpointProblem> problem = checkpoint_problem(data_dir, job);
+  if (!problem) return std::nullopt;
+  std::cerr << "phri: " << problem->message << "\n";
+  return ApiError::gone(problem->code, problem->message);
+}
+
 }  // namespace
 
 void Api::list_jobs(const httplib::Request& req, httplib::Response& res, const Params&) {
-  if (Refusal r = check_query(req, {"sweep_id", "state", "limit", "offset"})) {
+  if (Refusal r = check_query(req, {"sweep_id", "state", "limit", "offset", "tag", "order"})) {
     return write_error(res, *r);
   }
   Page page;
   if (Refusal r = query_page(req, &page)) return write_error(res, *r);
+  std::optional<std::string> tag;
+  bool descending = false;
+  if (Refusal r = read_list_order(req, &tag, &descending)) return write_error(res, *r);
   std::optional<int64_t> sweep_id;
   if (req.has_param("sweep_id")) {
     int64_t id = 0;
@@ -95,7 +110,7 @@ void Api::list_jobs(const httplib::Request& req, httplib::Response& res, const P
                    "state must be queued, running, succeeded, failed or cancelled", "state"));
     }
   }
-  Result<Listing<JobRecord>> list = store_.jobs(sweep_id, state, page);
+  Result<Listing<JobRecord>> list = store_.jobs(sweep_id, state, page, tag, descending);
   if (!list.ok()) return write_error(res, ApiError::from(list.status()));
   json items = json::array();
   for (const JobRecord& j : list->items) items.push_back(to_json(j));
@@ -107,6 +122,19 @@ void Api::get_job(const httplib::Request& req, httplib::Response& res, const Par
   JobRecord job;
   if (Refusal r = find_job(store_, p, &job)) return write_error(res, *r);
   write_json(res, 200, to_json(job));
+}
+
+void Api::patch_job(const httplib::Request& req, httplib::Response& res, const Params& p) {
+  int64_t id = 0;
+  if (Refusal r = check_query(req, {})) return write_error(res, *r);
+  if (Refusal r = path_id(p[0], "job", &id)) return write_error(res, *r);
+  json body;
+  if (Refusal r = parse_json_object(req.body, &body)) return write_error(res, *r);
+  Annotation a;
+  if (Refusal r = read_annotation(body, &a)) return write_error(res, *r);
+  Status s = store_.update_job(id, a.name, a.notes, a.tags);
+  if (!s.ok()) return write_error(res, ApiError::from(s));
+  get_job(req, res, p);
 }
 
 void Api::cancel_job(const httplib::Request& req, httplib::Response& res, const Params& p) {
@@ -258,30 +286,14 @@ void Api::job_checkpoint(const httplib::Request& req, httplib::Response& res, co
   JobRecord job;
   if (Refusal r = find_job(store_, p, &job)) return write_error(res, *r);
   if (job.state != JobState::kSucceeded) return write_error(res, not_ready(job, "checkpoint"));
+  if (Refusal r = checkpoint_refusal(options_.data_dir, job)) return write_error(res, *r);
   const std::string path = checkpoint_path(options_.data_dir, job.id);
   std::error_code ec;
   const auto size = fs::file_size(path, ec);
-  if (ec || !is_inside(options_.data_dir, path)) {
-    return write_error(res, ApiError::not_found("job " + std::to_string(job.id) +
-                                                    " has no checkpoint file in the data folder",
-                                                "id"));
-  }
-  // Never serve bytes other than those the job wrote: a truncated or overwritten file is
-  // refused (500 corrupt_file) rather than handed out under the stored ETag.
-  if (!job.checkpoint_etag.empty()) {
-    Result<std::string> digest = file_digest(path);
-    if (!digest.ok() || *digest != job.checkpoint_etag) {
-      const std::string id = std::to_string(job.id);
-      const std::string message =
-          "job " + id + "'s checkpoint jobs/" + id +
-          "/model.safetensors no longer matches the digest recorded when the job finished (" +
-          job.checkpoint_etag + ", the file now " +
-          (digest.ok() ? *digest : digest.status().message()) +
-          "): it was damaged or truncated on disk and is not served; restore it from a backup "
-          "or train the job again in a new sweep";
-      std::cerr << "phri: " << message << "\n";
-      return write_error(res, ApiError::corrupt_file(message));
-    }
+  if (ec) {
+    return write_error(
+        res, ApiError::gone("missing_file", "job " + std::to_string(job.id) +
+                                                "'s checkpoint is gone: " + ec.message()));
   }
   const std::string etag = "\"" + job.checkpoint_etag + "\"";
   res.set_header("ETag", etag);
@@ -358,6 +370,7 @@ void Api::job_open_loop(const httplib::Request& req, httplib::Response& res, con
                                                     " has no trajectory " + std::to_string(index),
                                                 "trajectory"));
   }
+  if (Refusal r = checkpoint_refusal(options_.data_dir, job)) return write_error(res, *r);
   Result<SafetensorsFile> file = read_safetensors(checkpoint_path(options_.data_dir, job.id));
   if (!file.ok()) return write_error(res, ApiError::from(file.status()));
   Result<CheckpointModel> loaded = model_from_checkpoint(*file);

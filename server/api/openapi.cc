@@ -50,7 +50,7 @@ std::map<std::string, Operation> operations() {
   ops["GET /api/v1/datasets"] = {
       "List datasets", paging(), nullptr, 200, "OK", json_body(list_of("Dataset")), {400}};
   ops["POST /api/v1/datasets"] = {
-      "Simulate a dataset (SPEC §7)",
+      "Simulate a dataset (docs/simulator.md)",
       json::array({idempotency_key("a retried POST with the same key returns the same dataset")}),
       json_body(ref("DatasetCreate")),
       201,
@@ -58,7 +58,7 @@ std::map<std::string, Operation> operations() {
       json_body(ref("Dataset")),
       {400, 401, 409, 413, 507}};
   ops["POST /api/v1/datasets/import"] = {
-      "Import a SPEC §7 folder sent as a .tar.gz body",
+      "Import a dataset folder (docs/formats.md#dataset-folder) sent as a .tar.gz body",
       json::array({query_param("name", string(), "the dataset's name (default: the manifest's)"),
                    idempotency_key("a retried upload of the same bytes and name with the same "
                                    "key returns the same dataset")}),
@@ -157,12 +157,13 @@ std::map<std::string, Operation> operations() {
       "Deleted",
       json_body(object({{"deleted", object({{"sweep", integer()}, {"jobs", integer()}})}})),
       {401, 404, 409}};
-  ops["GET /api/v1/sweeps/{id}/table"] = {"The SPEC §5 table over the succeeded jobs",
-                                          json::array({id}),
-                                          nullptr,
-                                          200,
-                                          "OK",
-                                          json_body(ref("Table"))};
+  ops["GET /api/v1/sweeps/{id}/table"] = {
+      "Table exp_test over the succeeded jobs (docs/statistics.md)",
+      json::array({id}),
+      nullptr,
+      200,
+      "OK",
+      json_body(ref("Table"))};
   ops["GET /api/v1/sweeps/{id}/curves"] = {"Validation curves per condition, mean ± std",
                                            json::array({id}),
                                            nullptr,
@@ -283,13 +284,13 @@ std::map<std::string, Operation> operations() {
       {{"text/tab-separated-values", {{"schema", string()}}}},
       {400, 404, 409}};
   ops["GET /api/v1/jobs/{id}/checkpoint"] = {
-      "The safetensors checkpoint (SPEC §6), with ETag",
+      "The safetensors checkpoint (docs/formats.md#model-checkpoint), with ETag",
       json::array({id}),
       nullptr,
       200,
       "OK",
       {{"application/octet-stream", {{"schema", {{"type", "string"}, {"format", "binary"}}}}}},
-      {404, 409, 500}};
+      {404, 409, 410}};
   ops["GET /api/v1/jobs/{id}/open-loop"] = {
       "One trajectory predicted open-loop from a start by the job's final model (raw units)",
       json::array(
@@ -315,9 +316,9 @@ std::map<std::string, Operation> operations() {
                         {"observed", array_of(array_of(number()))},
                         {"predicted", array_of(array_of(number()))},
                         {"mse", array_of(number())}})),
-      {400, 404, 409}};
+      {400, 404, 409, 410}};
   ops["GET /api/v1/reservoir/free-response"] = {
-      "Reservoir free response (SPEC §1)",
+      "Reservoir free response (docs/model.md#free-response)",
       json::array(
           {query_param("kind", {{"type", "string"}, {"enum", {"crc", "rc"}}, {"default", "crc"}},
                        "complex or real reservoir"),
@@ -472,9 +473,10 @@ json openapi_document(const std::vector<std::pair<std::string, std::string>>& ro
           {409, "not allowed in the resource's state"},
           {413, "body over the size limit"},
           {415, "unsupported Content-Type"},
-          {500,
-           "a stored file no longer matches the digest recorded when it was written "
-           "(corrupt_file), or another fault of the server"},
+          {410,
+           "a stored file the answer needs is gone (missing_file) or no longer matches the "
+           "digest recorded when it was written (corrupt_file)"},
+          {500, "a fault of the server"},
           {507, "the server's disk is full (insufficient_storage); nothing was stored"}};
       o["responses"][std::to_string(e)] = error_answer(why.at(e));
     }

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <cstdio>
 #include <filesystem>
 
 #include "data/archive_export.h"
@@ -112,6 +113,7 @@ Result<DatasetRecord> DatasetLibrary::add_folder(const std::string& folder, cons
 }
 
 Result<std::shared_ptr<const DatasetIndex>> DatasetLibrary::index(int64_t id) {
+  if (Status s = refuse_damaged(id); !s.ok()) return s;
   if (auto hit = find_cached(indexes_, id)) return hit;
   Result<DatasetRecord> row = store_.dataset(id);
   if (!row.ok()) return row.status();
@@ -123,16 +125,52 @@ Result<std::shared_ptr<const DatasetIndex>> DatasetLibrary::index(int64_t id) {
         return Status::Ok();
       },
       MissingNormalization::kLeaveEmpty);  // the routes show values as stored
-  if (!header.ok()) return unreadable(id, header.status());
+  if (!header.ok()) return damaged(id, header.status());
   index->header = std::move(*header);
   return keep_cached(indexes_, id, std::shared_ptr<const DatasetIndex>(std::move(index)));
 }
 
 Result<Trajectory> DatasetLibrary::trajectory(int64_t id, const DatasetIndex& index,
                                               size_t i) const {
+  if (Status s = refuse_damaged(id); !s.ok()) return s;
   Result<Trajectory> t = read_trajectory(folder(id), index.header, i);
-  if (!t.ok()) return unreadable(id, t.status());
+  if (!t.ok()) return damaged(id, t.status());
+  if (i < index.steps.size() && t->obs.rows() != index.steps[i]) {
+    return damaged(id, Status::InvalidArgument(index.header.trajectories[i].file + " now has " +
+                                               std::to_string(t->obs.rows()) + " steps, " +
+                                               std::to_string(index.steps[i]) +
+                                               " when the dataset was first read"));
+  }
   return t;
+}
+
+std::optional<std::string> DatasetLibrary::damage(int64_t id) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = damaged_.find(id);
+  if (it == damaged_.end()) return std::nullopt;
+  return it->second;
+}
+
+Status DatasetLibrary::refuse_damaged(int64_t id) const {
+  std::optional<std::string> why = damage(id);
+  if (!why) return Status::Ok();
+  return Status::FailedPrecondition(*why).with_field("id");
+}
+
+Status DatasetLibrary::damaged(int64_t id, const Status& why) const {
+  if (why.code() != Status::Code::kInvalidArgument && why.code() != Status::Code::kNotFound) {
+    return unreadable(id, why);
+  }
+  const std::string name = std::to_string(id);
+  const std::string message =
+      "dataset " + name + " is damaged: " + why.message() +
+      " (found when its files were read); it is not used until its folder datasets/" + name +
+      "/ is restored from a backup and the server restarted, or delete it and make it again";
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (damaged_.emplace(id, message).second) std::fprintf(stderr, "phri: %s\n", message.c_str());
+  }
+  return refuse_damaged(id);
 }
 
 Result<std::string> DatasetLibrary::archive(int64_t id) {
@@ -171,6 +209,7 @@ Result<nlohmann::json> DatasetLibrary::baselines(int64_t id, int state_dim) {
   }
   Result<DatasetRecord> row = store_.dataset(id);
   if (!row.ok()) return row.status();
+  if (Status damage = refuse_damaged(id); !damage.ok()) return damage;
   std::shared_ptr<std::mutex> size_lock;
   {
     std::lock_guard<std::mutex> lock(mu_);
@@ -194,7 +233,7 @@ Result<nlohmann::json> DatasetLibrary::baselines(int64_t id, int state_dim) {
   Result<Baselines> computed = compute_baselines_folder(folder(id), options);
   if (!computed.ok()) {
     const Status& s = computed.status();
-    return s.code() == Status::Code::kFailedPrecondition ? s : unreadable(id, s);
+    return s.code() == Status::Code::kFailedPrecondition ? s : damaged(id, s);
   }
   nlohmann::json out = to_json(*computed);
   // Written under another name first: a reader never finds a half-written file.
@@ -210,6 +249,7 @@ Result<nlohmann::json> DatasetLibrary::baselines(int64_t id, int state_dim) {
 }
 
 Result<std::shared_ptr<const JobData>> DatasetLibrary::load_job_data(int64_t id) {
+  if (Status damage = refuse_damaged(id); !damage.ok()) return damage;
   if (auto hit = find_cached(staged_, id)) return hit;
   Result<DatasetRecord> row = store_.dataset(id);
   if (!row.ok()) return row.status();
@@ -217,7 +257,7 @@ Result<std::shared_ptr<const JobData>> DatasetLibrary::load_job_data(int64_t id)
   Status s = make_dirs(scratch);
   if (!s.ok()) return s;
   Result<JobData> staged = stage_dataset_folder(folder(id), scratch);
-  if (!staged.ok()) return unreadable(id, staged.status());
+  if (!staged.ok()) return damaged(id, staged.status());
   return keep_cached(staged_, id, std::make_shared<const JobData>(std::move(*staged)));
 }
 

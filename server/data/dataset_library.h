@@ -10,6 +10,7 @@
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -65,6 +66,13 @@ class DatasetLibrary {
   // NotFound (field "id") for an unknown id; IoError when it cannot be packed.
   Result<std::string> archive(int64_t id);
 
+  // Why the dataset was found damaged when its files were read (a file missing, cut short, no
+  // longer parsing, or with another step count than when first read), as the message of the
+  // FailedPrecondition (field "id") that index(), trajectory(), load_job_data() and baselines()
+  // return for it from then on; nothing while it reads back whole. The mark is kept while the
+  // server runs: a dataset is never repaired in place.
+  std::optional<std::string> damage(int64_t id) const;
+
   std::string folder(int64_t id) const;
   // A fresh, not yet existing path under <data>/tmp for partial work.
   std::string temp_path(const std::string& stem);
@@ -72,6 +80,13 @@ class DatasetLibrary {
   Status clear_temp();
 
  private:
+  // Marks the dataset damaged when `why` says its files are not what was written (InvalidArgument,
+  // NotFound) and returns the FailedPrecondition saying so; other failures (I/O) are returned as
+  // the server's fault, unmarked.
+  Status damaged(int64_t id, const Status& why) const;
+  // The FailedPrecondition of a dataset already marked damaged, else Ok.
+  Status refuse_damaged(int64_t id) const;
+
   Result<DatasetRecord> insert(const std::string& staged, const Dataset& dataset,
                                const std::string& source, const nlohmann::json& params,
                                const IdempotencyKey& key = {});
@@ -88,7 +103,8 @@ class DatasetLibrary {
   static constexpr size_t kCached = 4;
   Store& store_;
   const std::string data_dir_;
-  std::mutex mu_;
+  mutable std::mutex mu_;
+  mutable std::map<int64_t, std::string> damaged_;  // under mu_: id → why
   // One per dataset (under mu_): a dataset's archive is packed once, while another's may be.
   std::map<int64_t, std::shared_ptr<std::mutex>> archive_locks_;
   // One per dataset and state_dim (under mu_): its baselines are computed once.

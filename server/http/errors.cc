@@ -20,8 +20,8 @@ ApiError ApiError::payload_too_large(size_t limit) {
           "body"};
 }
 
-ApiError ApiError::corrupt_file(std::string message, std::string field) {
-  return {500, "corrupt_file", std::move(message), std::move(field)};
+ApiError ApiError::gone(std::string code, std::string message, std::string field) {
+  return {410, std::move(code), std::move(message), std::move(field)};
 }
 
 ApiError ApiError::unauthorized() {

@@ -28,8 +28,9 @@ struct ApiError {
   // Cancelled 409; IoError and Internal are the server's faults, 500, or 507
   // insufficient_storage when the message says the disk is full (is_storage_full).
   static ApiError from(const Status& status);
-  // A 500 for a stored file that no longer matches the digest recorded when it was written.
-  static ApiError corrupt_file(std::string message, std::string field = "id");
+  // 410: a stored file the resource needs is gone or no longer matches the digest recorded when
+  // it was written (code "missing_file" or "corrupt_file"); the rest of the resource still reads.
+  static ApiError gone(std::string code, std::string message, std::string field = "id");
 };
 
 // An answer that may be an error: nullopt means go on.

@@ -327,25 +327,87 @@ TEST(Faults, DamagedCheckpointIsNotServed) {
 
   std::string flipped = bytes;
   flipped[flipped.size() / 2] ^= 0x01;
+  const std::string open_loop = job + "/open-loop?trajectory=0&start=5&horizon=5";
+  ASSERT_EQ(server.get(open_loop).status, 200);
   for (const std::string& damaged : {bytes.substr(0, bytes.size() / 2), flipped}) {
     write_bytes(file, damaged);
     Reply r = server.get(job + "/checkpoint");
-    EXPECT_EQ(r.status, 500) << r.body;
+    EXPECT_EQ(r.status, 410) << r.body;
     EXPECT_EQ(r.parsed()["error"]["code"], "corrupt_file") << r.body;
     EXPECT_NE(r.body.find("job " + id + "'s checkpoint"), std::string::npos) << r.body;
     EXPECT_EQ(server.get(job + "/checkpoint", {{"If-None-Match", good.header("ETag")}}).status,
-              500);
+              410);
+    // The route that loads the model says why it cannot, instead of failing inside the load.
+    Reply ol = server.get(open_loop);
+    EXPECT_EQ(ol.status, 410) << ol.body;
+    EXPECT_EQ(ol.parsed()["error"]["code"], "corrupt_file") << ol.body;
     // Everything else about the job still reads.
     EXPECT_EQ(server.get(job).status, 200);
     EXPECT_EQ(server.get(job + "/metrics").status, 200);
     EXPECT_EQ(server.get(job + "/latent").status, 200);
   }
+  fs::remove(file);
+  Reply missing = server.get(job + "/checkpoint");
+  EXPECT_EQ(missing.status, 410) << missing.body;
+  EXPECT_EQ(missing.parsed()["error"]["code"], "missing_file") << missing.body;
+  EXPECT_NE(missing.body.find("is missing"), std::string::npos) << missing.body;
+  EXPECT_EQ(server.get(open_loop).parsed()["error"]["code"], "missing_file");
+  EXPECT_EQ(server.get(job + "/metrics").status, 200);
   EXPECT_TRUE(log_has(server, {"job " + id + "'s checkpoint", "no longer matches"}, 1));
   write_bytes(file, bytes);
   Reply again = server.get(job + "/checkpoint");
   EXPECT_EQ(again.status, 200);
   EXPECT_EQ(again.header("ETag"), good.header("ETag"));
   EXPECT_EQ(again.body, bytes);
+}
+
+TEST(Faults, TruncatedDatasetFileIsMarkedDamagedAndRefused) {
+  ScratchDir dir("faults-dataset");
+  const fs::path data = dir.path() / "data";
+  ServerProcess server(data, {"--jobs", "1"});
+  ASSERT_TRUE(server.start()) << server.log();
+  Reply d = server.post("/api/v1/datasets", tiny_dataset(60));
+  ASSERT_EQ(d.status, 201) << d.body;
+  const int64_t id = d.parsed()["id"].get<int64_t>();
+  const std::string path = "/api/v1/datasets/" + std::to_string(id);
+  ASSERT_EQ(server.get(path + "/trajectories/1").status, 200);
+  EXPECT_FALSE(server.get(path).parsed().contains("damaged"));
+  const json listed = server.get(path + "/trajectories?limit=1").parsed();
+  const fs::path csv =
+      data / "datasets" / std::to_string(id) / listed["items"][0]["file"].get<std::string>();
+  // Cut inside a row: the last line keeps fewer values than the header names.
+  const std::string bytes = read_bytes(csv);
+  write_bytes(csv, bytes.substr(0, bytes.find(',', bytes.size() / 2) + 1));
+
+  Reply t = server.get(path + "/trajectories/0");
+  EXPECT_EQ(t.status, 409) << t.body;
+  EXPECT_NE(t.body.find("dataset " + std::to_string(id) + " is damaged"), std::string::npos)
+      << t.body;
+  // From then on every route of the dataset says so, the raw CSV included.
+  for (const std::string& route : {path + "/trajectories", path + "/trajectories/1",
+                                   path + "/trajectories/0.csv", path + "/baselines"}) {
+    Reply r = server.get(route);
+    EXPECT_EQ(r.status, 409) << route << ": " << r.body;
+    EXPECT_NE(r.parsed()["error"]["message"].get<std::string>().find("is damaged"),
+              std::string::npos)
+        << r.body;
+  }
+  const json shown = server.get(path).parsed();
+  EXPECT_NE(shown["damaged"].get<std::string>().find("is damaged"), std::string::npos) << shown;
+  Reply s = server.post("/api/v1/sweeps", sweep_body(id, 1));
+  EXPECT_EQ(s.status, 409) << s.body;
+  EXPECT_EQ(s.parsed()["error"]["field"], "dataset_id") << s.body;
+  EXPECT_EQ(server.get("/api/v1/sweeps").parsed()["total"], 0);
+  EXPECT_TRUE(log_has(server, {"dataset " + std::to_string(id) + " is damaged"}, 1));
+  EXPECT_EQ(read_bytes(csv).size(), bytes.find(',', bytes.size() / 2) + 1);  // left as found
+
+  // After a restart, the damage is found again when the files are first read: by a new sweep.
+  ASSERT_EQ(server.terminate(), 0);
+  ASSERT_TRUE(server.start()) << server.log();
+  Reply again = server.post("/api/v1/sweeps", sweep_body(id, 1));
+  EXPECT_EQ(again.status, 409) << again.body;
+  EXPECT_EQ(again.parsed()["error"]["field"], "dataset_id") << again.body;
+  EXPECT_EQ(server.get("/api/v1/health").status, 200);
 }
 
 TEST(Faults, CorruptResumeStateStartsTheJobOverFromEpochZero) {

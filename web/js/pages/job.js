@@ -90,9 +90,16 @@ export function render(view, [id], _query, scope) {
     }
     if (job.state === "succeeded" && !latent) {
       latent = await api.get(`/jobs/${api.seg(id)}/latent`, { split: "test" });
-      const panel = openLoopPathPanel(scope, job);
-      replace(openLoop, panel.el);
-      panel.load().catch(scope.onError);
+      const problem = await checkpointProblem(id);
+      if (problem) {
+        const why = () => h("p", { class: "action-error", id: "job-checkpoint-error", role: "alert" }, problem);
+        replace(openLoop, why());
+        replace(downloads, [why(), ...downloadLinks(job, false)]);
+      } else {
+        const panel = openLoopPathPanel(scope, job);
+        replace(openLoop, panel.el);
+        panel.load().catch(scope.onError);
+      }
       latentNote.textContent = `${(latent.trajectories || []).length} test trajectories, state dim ${latent.state_dim ?? 3}.`;
       drawLatent();
     } else if (job.state !== "succeeded") {
@@ -192,16 +199,29 @@ function drawCurves(valPlot, lossPlot, metrics) {
                    showlegend: false }));
 }
 
-// Download links; the server's Content-Disposition names the files.
-function downloadLinks(job) {
+// Why the succeeded job's checkpoint cannot be used (the server answers 410 when its file is
+// missing or damaged on disk), or null when it reads back as written.
+async function checkpointProblem(id) {
+  const path = api.url(`/jobs/${api.seg(id)}/checkpoint`);
+  const head = await fetch(path, { method: "HEAD" }).catch(() => null);
+  if (!head || head.ok || head.status === 304) return null;
+  const body = await fetch(path).then((r) => r.json()).catch(() => null);
+  return body?.error?.message || `the checkpoint cannot be used (HTTP ${head.status})`;
+}
+
+// Download links; the server's Content-Disposition names the files. checkpointOk false: the
+// checkpoint is shown without a link.
+function downloadLinks(job, checkpointOk = true) {
   const base = `/jobs/${api.seg(job.id)}`;
   const ready = job.state === "succeeded";
-  const hasCheckpoint = job.checkpoint !== undefined ? Boolean(job.checkpoint) : ready || job.epoch > 0;
+  const hasCheckpoint = checkpointOk &&
+    (job.checkpoint !== undefined ? Boolean(job.checkpoint) : ready || job.epoch > 0);
   const item = (label, path, available, note) => h("li", {},
     available ? h("a", { href: api.url(`${base}/${path}`), download: "", class: "download", dataset: { kind: path } }, label)
               : h("span", { class: "muted" }, `${label} (${note})`));
   return [
-    item("Checkpoint (safetensors)", "checkpoint", hasCheckpoint, "after the first epoch"),
+    item("Checkpoint (safetensors)", "checkpoint", hasCheckpoint,
+         checkpointOk ? "after the first epoch" : "not available"),
     item("Metrics per epoch (CSV)", "metrics.csv", true, ""),
     item("Latent states (TensorBoard projector TSV)", "latent.tsv", ready, "after the last epoch"),
     item("Latent labels (projector metadata TSV)", "latent-meta.tsv", ready, "after the last epoch"),
