@@ -9,7 +9,12 @@
 // (scripts/report/summary.mjs; node scripts/report/check-summary.mjs DIR recomputes them).
 //
 //   node scripts/report.mjs --url URL --sweep ID[,ID...] --out DIR [--conditions C,C,...]
-//        [--title TEXT] [--command TEXT] [--started UNIX_SECONDS]
+//        [--title TEXT] [--command TEXT] [--started UNIX_SECONDS] [--trained-by COMMIT]
+//        [--note TEXT]
+//
+// --trained-by names the commit the server's binary was built from, when it is not the commit
+// of this checkout (a long campaign runs a copy of an older binary); --note says what else ran
+// on the machine while the sweeps trained (their run times depend on it).
 //
 // --sweep takes several ids (e.g. a stance-random and a stance-arm sweep): each gets its own
 // sections, with its id in the headings and figure file names, and its entry in summary.json.
@@ -24,7 +29,7 @@ import { parseArgs } from 'node:util';
 import { apiClient, ApiError } from './report/api.mjs';
 import { renderHtml, renderMarkdown } from './report/document.mjs';
 import { latentSvg, learningCurveSvg, openLoopSvg, reservoirSvg } from './report/figures.mjs';
-import { REPO_ROOT, gitInfo, machineInfo } from './report/machine.mjs';
+import { REPO_ROOT, commitInfo, gitInfo, machineInfo } from './report/machine.mjs';
 import {
   REFERENCE, comparisonTable, conditionName, fmt, fmtSeconds, openLoopComparisonTable, openLoopTable, representativeJob,
   resultTable, separabilityTable, sweepWall, timesTable,
@@ -255,13 +260,15 @@ function timeSection(data, started) {
   ];
 }
 
-function provenanceSection(data, command, g) {
+function provenanceSection(data, command, g, trainedBy, note) {
   const m = machineInfo();
   return [
     { h: 'Provenance' },
     { list: [
       `Command: \`${command || '(not given)'}\``,
-      `Commit: \`${g.commit}\` ${g.subject}${g.dirty ? ' (tracked files differ from it)' : ''}`,
+      `Commit of the report's checkout: \`${g.commit}\` ${g.subject}${g.dirty ? ' (tracked files differ from it)' : ''}`,
+      `Commit of the server's binary, which trained every job: ${trainedBy ? `\`${trainedBy.sha}\` ${trainedBy.subject}` : 'the same'}`,
+      ...(note ? [`While the jobs trained: ${note}`] : []),
       'The numbers behind this report, with every job\'s per-seed test values: `summary.json` (check with `node scripts/report/check-summary.mjs DIR`)',
       `phri ${data.health.version}, schema ${data.health.schema_version}, ${data.health.executor?.slots ?? '?'} job slots`,
       `Machine writing this report (also the server's when scripts/reproduce.sh started it): ${m.cpu}, ${m.cores} cores, ${m.memoryGiB.toFixed(1)} GiB memory, ${m.kernel}`,
@@ -275,6 +282,7 @@ async function main() {
     options: {
       url: { type: 'string' }, sweep: { type: 'string' }, out: { type: 'string' }, conditions: { type: 'string' },
       title: { type: 'string' }, command: { type: 'string' }, started: { type: 'string' },
+      'trained-by': { type: 'string' }, note: { type: 'string' },
     },
   });
   if (!o.url || !o.sweep || !o.out) throw new ApiError('report: --url, --sweep and --out are required');
@@ -299,6 +307,7 @@ async function main() {
   });
   const reservoirs = await fetchReservoirs(api, sweeps);
   const commit = gitInfo();
+  const trainedBy = o['trained-by'] ? commitInfo(o['trained-by']) : null;
   const figures = {};
   const started = o.started ? Number(o.started) : null;
   const blocks = [
@@ -311,14 +320,14 @@ async function main() {
       ...timeSection(s, i === sweeps.length - 1 ? started : null),
     ]),
     ...reservoirSection(reservoirs, sweeps.length, figures),
-    ...provenanceSection(sweeps[0], o.command, commit),
+    ...provenanceSection(sweeps[0], o.command, commit, trainedBy, o.note),
   ];
   const one = sweeps[0].sweep;
   const title = o.title || (multi
     ? `phri: ${sweeps.map((s) => `${s.sweep.name} (sweep ${s.sweep.id})`).join(' + ')}`
     : `phri ablation: ${one.name} (preset ${one.preset}, ${plural(one.config.epochs, 'epoch')}, ${plural(one.seeds.length, 'seed')})`);
   const reportCommand = ['node', path.relative(REPO_ROOT, fileURLToPath(import.meta.url)), ...process.argv.slice(2)].join(' ');
-  const summary = reportSummary({ sweeps, health, url: o.url, command: o.command, reportCommand, commit, conditionsFilter: only });
+  const summary = reportSummary({ sweeps, health, url: o.url, command: o.command, reportCommand, commit, trainedBy, note: o.note, conditionsFilter: only });
   mkdirSync(o.out, { recursive: true });
   for (const [file, svg] of Object.entries(figures)) writeFileSync(path.join(o.out, file), svg + '\n');
   writeFileSync(path.join(o.out, 'report.md'), renderMarkdown(title, blocks));

@@ -45,12 +45,16 @@ function expectClose(where, name, stated, recomputed) {
   if (!close(stated, recomputed)) fail(where, `${name} is ${show(stated)} in the summary but ${show(recomputed)} recomputed from the per-seed values`);
 }
 
-function checkCommit(summary) {
-  const sha = summary.commit?.sha;
-  if (!/^[0-9a-f]{40}$/.test(sha || '')) fail('commit', `${show(sha)} is not a 40-digit commit id`);
-  if (git(['cat-file', '-t', sha]) !== 'commit') fail('commit', `${sha} is not a commit of this checkout`);
+function checkCommitId(where, sha) {
+  if (!/^[0-9a-f]{40}$/.test(sha || '')) fail(where, `${show(sha)} is not a 40-digit commit id`);
+  if (git(['cat-file', '-t', sha]) !== 'commit') fail(where, `${sha} is not a commit of this checkout`);
   // git() gives null on a non-zero exit; --is-ancestor prints nothing and exits 0 when it is.
-  if (git(['merge-base', '--is-ancestor', sha, 'HEAD']) === null) fail('commit', `${sha} is not in the history of HEAD (git log)`);
+  if (git(['merge-base', '--is-ancestor', sha, 'HEAD']) === null) fail(where, `${sha} is not in the history of HEAD (git log)`);
+}
+
+function checkCommit(summary) {
+  checkCommitId('commit', summary.commit?.sha);
+  if (summary.trained_by) checkCommitId('trained_by', summary.trained_by.sha);
 }
 
 function checkJobs(where, sweep, pc) {

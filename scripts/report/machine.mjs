@@ -23,6 +23,13 @@ export function gitInfo() {
   return { commit: commit || 'unknown', subject: subject || '', dirty: Boolean(dirty) };
 }
 
+// {sha, subject} of a commit of this checkout (any name git knows); throws when there is none.
+export function commitInfo(name) {
+  const sha = git(['rev-parse', '--verify', '--quiet', `${name}^{commit}`]);
+  if (!sha) throw new Error(`report: '${name}' is not a commit of this checkout`);
+  return { sha, subject: git(['log', '-1', '--format=%s', sha]) || '' };
+}
+
 // {cpu, cores, memoryGiB, kernel} from /proc/cpuinfo and /proc/meminfo.
 export function machineInfo() {
   let cpu = 'unknown';

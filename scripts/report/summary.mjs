@@ -6,7 +6,9 @@
 //   "format": "phri-report-summary/1", "generated_at",
 //   "command" (what made the report folder, e.g. scripts/reproduce.sh …; null when not given),
 //   "report_command" (the scripts/report.mjs invocation itself),
-//   "commit": {sha, subject, dirty}, "server": {url, version, schema_version, executor},
+//   "commit": {sha, subject, dirty} (the report's checkout),
+//   "trained_by": {sha, subject} | null (the server binary's commit when another; --trained-by),
+//   "note": what else ran on the machine | null, "server": {url, version, schema_version, executor},
 //   "conditions_filter": null | [conditions asked for],
 //   "sweeps": [{
 //     id, name, state, preset, overrides, config, epochs, seeds, reference,
@@ -99,13 +101,15 @@ export function sweepSummary(s) {
   };
 }
 
-export function reportSummary({ sweeps, health, url, command, reportCommand, commit, conditionsFilter }) {
+export function reportSummary({ sweeps, health, url, command, reportCommand, commit, trainedBy, note, conditionsFilter }) {
   return {
     format: FORMAT,
     generated_at: new Date().toISOString(),
     command: command || null,
     report_command: reportCommand || null,
     commit: { sha: commit.commit, subject: commit.subject, dirty: commit.dirty },
+    trained_by: trainedBy ?? null,
+    note: note ?? null,
     server: { url, version: health.version, schema_version: health.schema_version, executor: health.executor ?? null },
     conditions_filter: conditionsFilter,
     sweeps: sweeps.map(sweepSummary),
