@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   phri::cli::register_reservoir(app, &exit_code);
   phri::cli::register_worker(app, &exit_code);
   phri::cli::register_baselines(app, &exit_code);
+  phri::cli::register_backup(app, &exit_code);
   phri::cli::register_client(app, &exit_code);
   try {
     app.parse(argc, argv);

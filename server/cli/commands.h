@@ -15,6 +15,7 @@ void register_bench(CLI::App& app, int* exit_code);
 void register_reservoir(CLI::App& app, int* exit_code);
 void register_worker(CLI::App& app, int* exit_code);
 void register_baselines(CLI::App& app, int* exit_code);
+void register_backup(CLI::App& app, int* exit_code);
 // submit, list, show, wait, table, cancel, download: the client of a running server.
 void register_client(CLI::App& app, int* exit_code);
 
