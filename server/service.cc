@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <sstream>
 #include <thread>
@@ -84,21 +85,31 @@ Status check_writable(const std::string& data_dir) {
   return Status::Ok();
 }
 
-// Job folders whose job is gone (a delete that stopped between its commit and the folder's
-// removal) are removed; anything else in jobs/ is left as it is.
-void remove_orphan_job_folders(Store& store, const std::string& data_dir) {
+// Folders under dir named by the id of a row that is gone (a delete that stopped between its
+// commit and the folder's removal, or an insert that stopped before its commit) are removed;
+// anything else there is left as it is. exists: whether the row is there (an error: it is).
+void remove_orphan_folders(const fs::path& dir, const std::function<Status(int64_t)>& exists,
+                           const char* what) {
   std::error_code ec;
-  for (const fs::directory_entry& e : fs::directory_iterator(fs::path(data_dir) / "jobs", ec)) {
+  for (const fs::directory_entry& e : fs::directory_iterator(dir, ec)) {
     const std::string name = e.path().filename().string();
     if (name.empty() || name.size() > 18 ||
         name.find_first_not_of("0123456789") != std::string::npos || !e.is_directory(ec)) {
       continue;
     }
-    Result<JobRecord> job = store.job(std::stoll(name));
-    if (job.ok() || job.status().code() != Status::Code::kNotFound) continue;
+    const Status row = exists(std::stoll(name));
+    if (row.ok() || row.code() != Status::Code::kNotFound) continue;
     fs::remove_all(e.path(), ec);
-    std::cerr << "phri: removed " << e.path().string() << " (its job was deleted)\n";
+    std::cerr << "phri: removed " << e.path().string() << " (its " << what << " was deleted)\n";
   }
+}
+
+void remove_orphan_folders(Store& store, const std::string& data_dir) {
+  remove_orphan_folders(
+      fs::path(data_dir) / "jobs", [&](int64_t id) { return store.job(id).status(); }, "job");
+  remove_orphan_folders(
+      fs::path(data_dir) / "datasets", [&](int64_t id) { return store.dataset(id).status(); },
+      "dataset");
 }
 
 }  // namespace
@@ -158,7 +169,7 @@ Result<std::unique_ptr<Service>> Service::open(const ServiceOptions& options) {
   service->datasets_ = std::make_unique<DatasetLibrary>(*service->store_, options.data_dir);
   Status s = service->datasets_->clear_temp();
   if (!s.ok()) return s;
-  remove_orphan_job_folders(*service->store_, options.data_dir);
+  remove_orphan_folders(*service->store_, options.data_dir);
   if (options.port == 0) {
     service->port_ = service->http_.bind_to_any_port(options.host);
   } else if (service->http_.bind_to_port(options.host, options.port)) {

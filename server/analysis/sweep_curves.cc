@@ -26,8 +26,7 @@ std::pair<double, double> mean_std(const std::vector<double>& v) {
 
 }  // namespace
 
-json learning_curves(const std::vector<std::string>& conditions,
-                     const std::vector<JobEpochs>& jobs) {
+json learning_curves(const std::vector<Series>& series, const std::vector<JobEpochs>& jobs) {
   using Metric = std::function<double(const EpochRecord&)>;
   const std::vector<std::pair<const char*, Metric>> metrics = {
       {"loss", [](const EpochRecord& e) { return e.loss; }},
@@ -43,13 +42,16 @@ json learning_curves(const std::vector<std::string>& conditions,
       {"dyn_rollout_obs_mse_k30",
        [](const EpochRecord& e) { return at_horizon(e.val.dyn_rollout_obs_mse, 30); }}};
   json out = json::array();
-  for (const std::string& condition : conditions) {
+  for (const Series& row : series) {
     std::map<int, std::vector<const EpochRecord*>> by_epoch;
     for (const JobEpochs& job : jobs) {
-      if (job.condition != condition) continue;
+      if (!in_series(row, job.condition, job.grid)) continue;
       for (const EpochRecord& e : job.epochs) by_epoch[e.epoch].push_back(&e);
     }
-    json entry = {{"condition", condition}, {"epochs", json::array()}, {"n", json::array()}};
+    json entry = {{"condition", row.condition},
+                  {"grid", row.grid},
+                  {"epochs", json::array()},
+                  {"n", json::array()}};
     for (const auto& [name, metric] : metrics) {
       entry[name] = {{"mean", json::array()}, {"std", json::array()}};
     }
@@ -69,8 +71,7 @@ json learning_curves(const std::vector<std::string>& conditions,
   return {{"conditions", out}};
 }
 
-json open_loop_curves(const std::vector<std::string>& conditions,
-                      const std::vector<JobRecord>& jobs) {
+json open_loop_curves(const std::vector<Series>& series, const std::vector<JobRecord>& jobs) {
   size_t horizon = 0;
   for (const JobRecord& j : jobs) {
     if (j.state == JobState::kSucceeded && j.test) {
@@ -79,14 +80,14 @@ json open_loop_curves(const std::vector<std::string>& conditions,
     }
   }
   json out = json::array();
-  for (const std::string& condition : conditions) {
+  for (const Series& row : series) {
     std::vector<const SplitMetrics*> tests;
     for (const JobRecord& j : jobs) {
-      if (j.condition == condition && j.state == JobState::kSucceeded && j.test) {
+      if (in_series(row, j.condition, j.grid) && j.state == JobState::kSucceeded && j.test) {
         tests.push_back(&*j.test);
       }
     }
-    json entry = {{"condition", condition}, {"n", tests.size()}};
+    json entry = {{"condition", row.condition}, {"grid", row.grid}, {"n", tests.size()}};
     for (const auto& [name, curve] :
          {std::pair{"rollout_obs_mse", &SplitMetrics::rollout_obs_mse},
           std::pair{"dyn_rollout_obs_mse", &SplitMetrics::dyn_rollout_obs_mse}}) {

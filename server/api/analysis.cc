@@ -8,6 +8,7 @@
 #include <utility>
 #include <vector>
 
+#include "analysis/grid_series.h"
 #include "analysis/latent_separability.h"
 #include "analysis/sweep_curves.h"
 #include "api/api.h"
@@ -169,42 +170,79 @@ json baseline_rows(const json& baselines, int state_dim) {
 
 }  // namespace
 
-Result<json> Api::table_json(const SweepRecord& sweep) {
-  Result<std::vector<JobRecord>> jobs = store_.sweep_jobs(sweep.id);
-  if (!jobs.ok()) return jobs.status();
-  std::vector<JobResult> results;
-  std::vector<std::string> names;
-  for (const auto& [name, value] : named_metrics(SplitMetrics{})) names.push_back(name);
-  for (const JobRecord& j : *jobs) {
-    if (j.state != JobState::kSucceeded || !j.test) continue;
-    std::map<std::string, double> values;
-    for (const auto& [name, value] : named_metrics(*j.test)) values[name] = value;
-    results.emplace_back(j.condition, static_cast<int64_t>(j.seed), std::move(values));
-  }
-  const SweepTable table = build_sweep_table(results, sweep.conditions, names);
+namespace {
+
+// A table row's JSON: condition, grid point, n, each metric's column and the historical p names.
+json table_row(const SweepTableRow& row, const json& grid,
+               const std::vector<std::string>& metrics) {
   // The p-values of the one-step metrics also under their historical names.
   const std::vector<std::pair<const char*, const char*>> p_names = {
       {"p_action", "action_mse"}, {"p_obs", "obs_mse"}, {"p_policy", "policy_mse"}};
-  json rows = json::array();
-  for (const SweepTableRow& row : table.rows) {
-    json r = {{"condition", row.condition}, {"n", row.n}};
-    for (const std::string& metric : table.metrics) r[metric] = to_json(row.column(metric));
-    for (const auto& [name, metric] : p_names) r[name] = optional_number(row.column(metric).p);
-    rows.push_back(std::move(r));
+  json r = {{"condition", row.condition}, {"grid", grid}, {"n", row.n}};
+  for (const std::string& metric : metrics) r[metric] = to_json(row.column(metric));
+  for (const auto& [name, metric] : p_names) r[name] = optional_number(row.column(metric).p);
+  return r;
+}
+
+// The row with the lowest finite mean of the metric (the first on a tie); nullptr when none.
+const json* best_row(const json& rows, const std::string& metric) {
+  const json* best = nullptr;
+  for (const json& r : rows) {
+    const json& mean = r[metric]["mean"];
+    if (mean.is_number() && (best == nullptr || mean.get<double>() < (*best)[metric]["mean"])) {
+      best = &r;
+    }
   }
-  json best = json::object();
-  for (const std::string& metric : table.metrics) {
-    const std::string& c = table.best_of(metric);
-    best[metric] = c.empty() ? json(nullptr) : json(c);
+  return best;
+}
+
+}  // namespace
+
+Result<json> Api::table_json(const SweepRecord& sweep) {
+  Result<std::vector<JobRecord>> jobs = store_.sweep_jobs(sweep.id);
+  if (!jobs.ok()) return jobs.status();
+  std::vector<std::string> names;
+  for (const auto& [name, value] : named_metrics(SplitMetrics{})) names.push_back(name);
+  // One table per grid point: p and shift compare against the reference at the same point.
+  const std::vector<json> points = grid_points(sweep.grid);
+  std::vector<SweepTable> tables;
+  for (const json& point : points) {
+    std::vector<JobResult> results;
+    for (const JobRecord& j : *jobs) {
+      if (j.state != JobState::kSucceeded || !j.test || j.grid != point) continue;
+      std::map<std::string, double> values;
+      for (const auto& [name, value] : named_metrics(*j.test)) values[name] = value;
+      results.emplace_back(j.condition, static_cast<int64_t>(j.seed), std::move(values));
+    }
+    tables.push_back(build_sweep_table(results, sweep.conditions, names));
+  }
+  const std::vector<std::string>& metrics = tables.front().metrics;
+  json rows = json::array();
+  for (const std::string& condition : sweep.conditions) {
+    for (size_t i = 0; i < points.size(); ++i) {
+      for (const SweepTableRow& row : tables[i].rows) {
+        if (row.condition == condition) rows.push_back(table_row(row, points[i], metrics));
+      }
+    }
+  }
+  // Best: the row with the lowest mean; for a grid sweep also its grid point.
+  json best = json::object(), best_grid = json::object();
+  for (const std::string& metric : metrics) {
+    const json* b = best_row(rows, metric);
+    best[metric] = b ? (*b)["condition"] : json(nullptr);
+    best_grid[metric] = b ? (*b)["grid"] : json(nullptr);
   }
   const int state_dim = sweep.config.value("state_dim", 3);
   Result<json> baselines = datasets_.baselines(sweep.dataset_id, state_dim);
-  return json{{"sweep_id", sweep.id},
+  json out = {{"sweep_id", sweep.id},
               {"reference", SweepTable::kReferenceCondition},
-              {"metrics", table.metrics},
+              {"grid", sweep.grid},
+              {"metrics", metrics},
               {"rows", rows},
               {"best", best},
               {"baselines", baselines.ok() ? baseline_rows(*baselines, state_dim) : json(nullptr)}};
+  if (!sweep.grid.empty()) out["best_grid"] = best_grid;
+  return out;
 }
 
 void Api::sweep_table(const httplib::Request& req, httplib::Response& res, const Params& p) {
@@ -222,7 +260,7 @@ void Api::sweep_curves(const httplib::Request& req, httplib::Response& res, cons
   if (Refusal r = find_sweep(store_, p, &sweep)) return write_error(res, *r);
   Result<std::vector<JobEpochs>> epochs = store_.sweep_epochs(sweep.id);
   if (!epochs.ok()) return write_error(res, ApiError::from(epochs.status()));
-  json out = learning_curves(sweep.conditions, *epochs);
+  json out = learning_curves(sweep_series(sweep), *epochs);
   out["sweep_id"] = sweep.id;
   write_json(res, 200, out);
 }
@@ -248,12 +286,14 @@ void Api::sweep_separability(const httplib::Request& req, httplib::Response& res
     (*known)[j.id] = std::move(s);
   }
   json conditions = json::array();
-  for (const std::string& condition : sweep.conditions) {
+  for (const Series& row : sweep_series(sweep)) {
     std::vector<const JobRecord*> scored;
     for (const JobRecord& j : *jobs) {
-      if (j.condition == condition && known->count(j.id)) scored.push_back(&j);
+      if (in_series(row, j.condition, j.grid) && known->count(j.id)) scored.push_back(&j);
     }
-    conditions.push_back(separability_json(condition, scored, *known));
+    json entry = separability_json(row.condition, scored, *known);
+    entry["grid"] = row.grid;
+    conditions.push_back(std::move(entry));
   }
   write_json(res, 200, {{"sweep_id", sweep.id}, {"k", 5}, {"conditions", conditions}});
 }

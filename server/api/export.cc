@@ -1,6 +1,6 @@
 // A sweep's results as CSV (table.csv, jobs.csv, metrics.csv: a header row, numbers in
-// shortest round-trip form, an empty cell for a missing value) and several sweeps' tables side
-// by side (GET /compare?sweeps=…).
+// shortest round-trip form, an empty cell for a missing value, a column per grid key) and several
+// sweeps' tables side by side (GET /compare?sweeps=…).
 #include <charconv>
 #include <cmath>
 #include <set>
@@ -44,6 +44,21 @@ std::string line(const std::vector<std::string>& cells) {
   return out + "\n";
 }
 
+// The grid's keys, in the order of their columns (alphabetical); none without a grid.
+std::vector<std::string> grid_keys(const SweepRecord& sweep) {
+  std::vector<std::string> keys;
+  for (auto it = sweep.grid.begin(); it != sweep.grid.end(); ++it) keys.push_back(it.key());
+  return keys;
+}
+
+// The cells of a grid point under the grid's columns (empty where it has no value).
+void add_grid_cells(const std::vector<std::string>& keys, const json& point,
+                    std::vector<std::string>* cells) {
+  for (const std::string& k : keys) {
+    cells->push_back(point.is_object() && point.contains(k) ? cell(point[k]) : "");
+  }
+}
+
 void write_csv(httplib::Response& res, const std::string& body, const std::string& filename) {
   res.set_header("Content-Disposition", "attachment; filename=\"" + filename + "\"");
   res.status = 200;
@@ -75,7 +90,10 @@ void Api::sweep_table_csv(const httplib::Request& req, httplib::Response& res, c
   if (Refusal r = find_sweep(store_, p[0], &sweep)) return write_error(res, *r);
   Result<json> table = table_json(sweep);
   if (!table.ok()) return write_error(res, ApiError::from(table.status()));
-  std::vector<std::string> head = {"condition", "n"};
+  const std::vector<std::string> keys = grid_keys(sweep);
+  std::vector<std::string> head = {"condition"};
+  head.insert(head.end(), keys.begin(), keys.end());
+  head.push_back("n");
   for (const json& m : (*table)["metrics"]) {
     const std::string name = m.get<std::string>();
     for (const char* part : {"mean", "median", "std", "p", "hl_shift", "hl_low", "hl_high"}) {
@@ -84,7 +102,9 @@ void Api::sweep_table_csv(const httplib::Request& req, httplib::Response& res, c
   }
   std::string csv = line(head);
   for (const json& row : (*table)["rows"]) {
-    std::vector<std::string> cells = {cell(row["condition"]), cell(row["n"])};
+    std::vector<std::string> cells = {cell(row["condition"])};
+    add_grid_cells(keys, row["grid"], &cells);
+    cells.push_back(cell(row["n"]));
     for (const json& m : (*table)["metrics"]) {
       const json& c = row[m.get<std::string>()];
       const json hl = c.contains("hl") && c["hl"].is_object() ? c["hl"] : json::object();
@@ -105,13 +125,18 @@ void Api::sweep_jobs_csv(const httplib::Request& req, httplib::Response& res, co
   if (Refusal r = find_sweep(store_, p[0], &sweep)) return write_error(res, *r);
   Result<std::vector<JobRecord>> jobs = store_.sweep_jobs(sweep.id);
   if (!jobs.ok()) return write_error(res, ApiError::from(jobs.status()));
-  std::vector<std::string> head = {"job_id", "condition", "seed", "state"};
+  const std::vector<std::string> keys = grid_keys(sweep);
+  std::vector<std::string> head = {"job_id", "condition", "seed"};
+  head.insert(head.end(), keys.begin(), keys.end());
+  head.push_back("state");
   for (const auto& [name, value] : named_metrics(SplitMetrics{})) head.push_back("test_" + name);
   head.push_back("seconds");
   std::string csv = line(head);
   for (const JobRecord& j : *jobs) {
     std::vector<std::string> cells = {std::to_string(j.id), cell(json(j.condition)),
-                                      std::to_string(j.seed), to_string(j.state)};
+                                      std::to_string(j.seed)};
+    add_grid_cells(keys, j.grid, &cells);
+    cells.push_back(to_string(j.state));
     for (const auto& [name, value] : named_metrics(j.test ? *j.test : SplitMetrics{})) {
       cells.push_back(j.test ? cell(value) : "");
     }
@@ -131,11 +156,20 @@ void Api::sweep_metrics_csv(const httplib::Request& req, httplib::Response& res,
   if (!epochs.ok()) return write_error(res, ApiError::from(epochs.status()));
   std::map<int64_t, const JobRecord*> by_id;
   for (const JobRecord& j : *jobs) by_id[j.id] = &j;
-  std::string csv = line({"job_id", "condition", "seed", "epoch", "split", "metric", "value"});
+  const std::vector<std::string> keys = grid_keys(sweep);
+  std::vector<std::string> head = {"job_id", "condition", "seed"};
+  head.insert(head.end(), keys.begin(), keys.end());
+  for (const char* c : {"epoch", "split", "metric", "value"}) head.push_back(c);
+  std::string csv = line(head);
   const auto row = [&](const JobRecord& j, int epoch, const char* split, const std::string& metric,
                        double value) {
-    csv += line({std::to_string(j.id), cell(json(j.condition)), std::to_string(j.seed),
-                 std::to_string(epoch), split, metric, cell(value)});
+    std::vector<std::string> cells = {std::to_string(j.id), cell(json(j.condition)),
+                                      std::to_string(j.seed)};
+    add_grid_cells(keys, j.grid, &cells);
+    for (std::string c : {std::to_string(epoch), std::string(split), metric, cell(value)}) {
+      cells.push_back(std::move(c));
+    }
+    csv += line(cells);
   };
   for (const JobEpochs& je : *epochs) {
     auto it = by_id.find(je.job_id);
@@ -180,6 +214,7 @@ void Api::compare(const httplib::Request& req, httplib::Response& res, const Par
                    {"dataset_id", sweep.dataset_id},
                    {"config", sweep.config},
                    {"overrides", sweep.overrides},
+                   {"grid", sweep.grid},
                    {"state", sweep.state},
                    {"table", *table}});
   }

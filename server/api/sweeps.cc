@@ -4,7 +4,9 @@
 #include <filesystem>
 #include <set>
 
+#include "analysis/grid_series.h"
 #include "analysis/sweep_curves.h"
+#include "api/annotation.h"
 #include "api/api.h"
 #include "api/json_shapes.h"
 #include "api/request_fields.h"
@@ -84,6 +86,55 @@ Refusal read_seeds(const json* seeds, const json* num_seeds, const std::string& 
   return std::nullopt;
 }
 
+constexpr size_t kMaxJobs = 1000;  // a grid sweep's conditions × grid points × seeds
+
+// A config error of apply_json (field "config.<key>") as a refusal naming `field` instead.
+ApiError config_error(const Status& s, const std::string& field) {
+  ApiError e = ApiError::from(s);
+  if (s.message().rfind("unknown config key", 0) == 0) e.code = "unknown_field";
+  e.field = field;
+  return e;
+}
+
+// "grid": {"<config key>": [values…], …} over `config` (the preset with the overrides): each
+// value checked as a config override and kept as the config holds it (so 20.0 for an integer
+// key is 20); a key also in the overrides, an empty list or a value listed twice is refused.
+Refusal read_grid(const json& grid, const TrainConfig& config, const json& overrides, json* out) {
+  if (!grid.is_object()) {
+    return ApiError::bad_request(
+        "wrong_type", "grid must be an object of config keys, each with a list of values", "grid");
+  }
+  *out = json::object();
+  for (auto it = grid.begin(); it != grid.end(); ++it) {
+    const std::string field = "grid." + it.key();
+    if (overrides.contains(it.key())) {
+      return ApiError::bad_request("invalid_argument",
+                                   it.key() + " is in both config and grid: give it in one", field);
+    }
+    if (!it.value().is_array() || it.value().empty()) {
+      return ApiError::bad_request("wrong_type", field + " must be a non-empty list of values",
+                                   field);
+    }
+    json values = json::array();
+    for (size_t i = 0; i < it.value().size(); ++i) {
+      const std::string item = field + "[" + std::to_string(i) + "]";
+      TrainConfig point = config;
+      Status s = apply_json(point, json{{it.key(), it.value()[i]}});
+      if (!s.ok()) {
+        return config_error(s, s.message().rfind("unknown config key", 0) == 0 ? field : item);
+      }
+      const json value = to_json(point)[it.key()];
+      if (std::find(values.begin(), values.end(), value) != values.end()) {
+        return ApiError::bad_request("invalid_argument",
+                                     it.key() + " " + value.dump() + " is listed twice", item);
+      }
+      values.push_back(value);
+    }
+    (*out)[it.key()] = values;
+  }
+  return std::nullopt;
+}
+
 // The body of POST /sweeps as a NewSweep (without the idempotency fields).
 Refusal read_sweep(const json& body, NewSweep* out) {
   JsonFields f(body);
@@ -103,82 +154,26 @@ Refusal read_sweep(const json& body, NewSweep* out) {
   out->overrides = json::object();
   if (const json* overrides = f.take("config")) {
     Status s = apply_json(*config, *overrides);
-    if (!s.ok()) {
-      const bool unknown = s.message().rfind("unknown config key", 0) == 0;
-      ApiError e = ApiError::from(s);
-      if (unknown) e.code = "unknown_field";
-      return e;
-    }
+    if (!s.ok()) return config_error(s, s.field());
     out->overrides = *overrides;
   }
+  if (const json* grid = f.take("grid")) {
+    if (Refusal r = read_grid(*grid, *config, out->overrides, &out->grid)) return r;
+  }
   if (Refusal r = f.finish()) return r;
+  out->points = grid_points(out->grid);
+  const size_t jobs = out->conditions.size() * out->points.size() * out->seeds.size();
+  if (!out->grid.empty() && jobs > kMaxJobs) {
+    return ApiError::bad_request("out_of_range",
+                                 "a grid sweep has at most " + std::to_string(kMaxJobs) +
+                                     " jobs; this one has " + std::to_string(jobs) + " (" +
+                                     std::to_string(out->conditions.size()) + " conditions × " +
+                                     std::to_string(out->points.size()) + " grid points × " +
+                                     std::to_string(out->seeds.size()) + " seeds)",
+                                 "grid");
+  }
   out->config = to_json(*config);
   return std::nullopt;
-}
-
-constexpr size_t kMaxNotes = 10000;
-constexpr size_t kMaxTags = 32;
-
-// A tag: 1 to 32 characters, a letter or digit first, then letters, digits and . _ : -.
-bool valid_tag(const std::string& t) {
-  if (t.empty() || t.size() > 32 || !std::isalnum(static_cast<unsigned char>(t[0]))) return false;
-  for (unsigned char c : t) {
-    if (!std::isalnum(c) && c != '.' && c != '_' && c != ':' && c != '-') return false;
-  }
-  return true;
-}
-
-Refusal tag_error(const std::string& field, const std::string& tag) {
-  return ApiError::bad_request("invalid_argument",
-                               "a tag is 1 to 32 letters, digits, '.', '_', ':' or '-', starting "
-                               "with a letter or digit; \"" +
-                                   tag.substr(0, 40) + "\" is not one",
-                               field);
-}
-
-// The body of PATCH /sweeps/{id} or /jobs/{id}: name, notes, tags (duplicates dropped, order
-// kept), each optional.
-struct Annotation {
-  std::optional<std::string> name, notes;
-  std::optional<std::vector<std::string>> tags;
-};
-
-Refusal read_annotation(const json& body, Annotation* out) {
-  JsonFields f(body);
-  std::string name;
-  if (body.contains("name") && !body["name"].is_null()) {
-    if (Refusal r = f.string("name", 0, kMaxName, &name)) return r;
-    out->name = name;
-  }
-  if (const json* notes = f.take("notes")) {
-    if (!notes->is_string()) {
-      return ApiError::bad_request("wrong_type", "notes must be a string", "notes");
-    }
-    if (notes->get<std::string>().size() > kMaxNotes) {
-      return ApiError::bad_request("out_of_range", "notes may hold at most 10000 bytes", "notes");
-    }
-    out->notes = notes->get<std::string>();
-  }
-  if (const json* tags = f.take("tags")) {
-    if (!tags->is_array()) {
-      return ApiError::bad_request("wrong_type", "tags must be a list of strings", "tags");
-    }
-    if (tags->size() > kMaxTags) {
-      return ApiError::bad_request("out_of_range", "at most 32 tags", "tags");
-    }
-    std::vector<std::string> list;
-    for (size_t i = 0; i < tags->size(); ++i) {
-      const std::string field = "tags[" + std::to_string(i) + "]";
-      if (!(*tags)[i].is_string()) {
-        return ApiError::bad_request("wrong_type", field + " must be a string", field);
-      }
-      const std::string t = (*tags)[i].get<std::string>();
-      if (!valid_tag(t)) return tag_error(field, t);
-      if (std::find(list.begin(), list.end(), t) == list.end()) list.push_back(t);
-    }
-    out->tags = list;
-  }
-  return f.finish();
 }
 
 }  // namespace
@@ -242,15 +237,8 @@ void Api::list_sweeps(const httplib::Request& req, httplib::Response& res, const
   Page page;
   if (Refusal r = query_page(req, &page)) return write_error(res, *r);
   std::optional<std::string> tag;
-  if (req.has_param("tag")) {
-    tag = req.get_param_value("tag");
-    if (!valid_tag(*tag)) return write_error(res, *tag_error("tag", *tag));
-  }
-  const std::string order = req.has_param("order") ? req.get_param_value("order") : "asc";
-  if (order != "asc" && order != "desc") {
-    return write_error(
-        res, ApiError::bad_request("invalid_argument", "order must be asc or desc", "order"));
-  }
+  bool descending = false;
+  if (Refusal r = read_list_order(req, &tag, &descending)) return write_error(res, *r);
   std::optional<std::string> state;
   if (req.has_param("state")) {
     state = req.get_param_value("state");
@@ -261,7 +249,7 @@ void Api::list_sweeps(const httplib::Request& req, httplib::Response& res, const
                    "state must be queued, running, succeeded, failed or cancelled", "state"));
     }
   }
-  Result<Listing<SweepRecord>> list = store_.sweeps(state, page, tag, order == "desc");
+  Result<Listing<SweepRecord>> list = store_.sweeps(state, page, tag, descending);
   if (!list.ok()) return write_error(res, ApiError::from(list.status()));
   const double now = unix_now();
   json items = json::array();
@@ -313,7 +301,7 @@ void Api::sweep_open_loop(const httplib::Request& req, httplib::Response& res, c
   if (!w.ok()) return write_error(res, ApiError::from(w.status()));
   Result<std::vector<JobRecord>> jobs = store_.sweep_jobs(id);
   if (!jobs.ok()) return write_error(res, ApiError::from(jobs.status()));
-  json out = open_loop_curves(w->conditions, *jobs);
+  json out = open_loop_curves(sweep_series(*w), *jobs);
   out["sweep_id"] = id;
   write_json(res, 200, out);
 }

@@ -325,16 +325,26 @@ int print_list(const Connection& c, const std::string& what, const json& items) 
   return 0;
 }
 
-// The sweep table as text: per condition n and mean ± std of each metric, with p.
+// The sweep table as text: per condition (and grid point, a column per grid key) n and mean ±
+// std of each metric, with p.
 void print_table(const json& t) {
-  std::vector<std::string> metrics;
+  std::vector<std::string> metrics, keys;
   for (const json& m : t["metrics"]) metrics.push_back(m.get<std::string>());
-  std::printf("%-8s %3s", "cond", "n");
+  if (t.contains("grid") && t["grid"].is_object()) {
+    for (auto it = t["grid"].begin(); it != t["grid"].end(); ++it) keys.push_back(it.key());
+  }
+  std::printf("%-8s", "cond");
+  for (const std::string& k : keys) std::printf(" %12s", k.c_str());
+  std::printf(" %3s", "n");
   for (const std::string& m : metrics) std::printf("  %-28s", m.c_str());
   std::printf("\n");
   for (const json& row : t["rows"]) {
-    std::printf("%-8s %3s", row.value("condition", std::string()).c_str(),
-                id_text(row["n"]).c_str());
+    std::printf("%-8s", row.value("condition", std::string()).c_str());
+    for (const std::string& k : keys) {
+      const bool has = row.contains("grid") && row["grid"].contains(k);
+      std::printf(" %12s", has ? id_text(row["grid"][k]).c_str() : "");
+    }
+    std::printf(" %3s", id_text(row["n"]).c_str());
     for (const std::string& m : metrics) {
       const json& col = row[m];
       const std::string cell = number(col["mean"]) + " ± " + number(col["std"], 2) +
@@ -345,7 +355,8 @@ void print_table(const json& t) {
   }
   if (t.contains("baselines") && t["baselines"].is_object()) {
     for (const json& b : t["baselines"]["rows"]) {
-      std::printf("%-12s", b.value("name", std::string()).c_str());
+      std::printf("%-*s", static_cast<int>(12 + 13 * keys.size()),
+                  b.value("name", std::string()).c_str());
       for (const std::string& m : metrics) {
         std::printf("  %-28s", b.contains(m) ? number(b[m]).c_str() : "");
       }

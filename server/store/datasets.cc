@@ -152,4 +152,41 @@ Result<Listing<DatasetRecord>> Store::datasets(const Page& page) {
   return out;
 }
 
+Status Store::delete_dataset(int64_t id) {
+  std::lock_guard<std::mutex> lock(write_mu_);
+  Transaction tx(writer_);
+  if (!tx.status().ok()) return tx.status();
+  {
+    Stmt st(writer_, "SELECT COUNT(*) FROM datasets WHERE id = ?");
+    st.bind(1, id);
+    if (st.step() != SQLITE_ROW) return st.error();
+    if (st.i64(0) == 0) return not_found("dataset", id);
+  }
+  std::vector<int64_t> sweeps;
+  {
+    Stmt st(writer_, "SELECT id FROM sweeps WHERE dataset_id = ? ORDER BY id");
+    st.bind(1, id);
+    int rc;
+    while ((rc = st.step()) == SQLITE_ROW) sweeps.push_back(st.i64(0));
+    if (rc != SQLITE_DONE) return st.error();
+  }
+  if (!sweeps.empty()) {
+    std::string list;
+    for (size_t i = 0; i < sweeps.size() && i < 5; ++i)
+      list += (i ? ", " : "") + std::to_string(sweeps[i]);
+    if (sweeps.size() > 5) list += ", …";
+    return Status::FailedPrecondition(
+               "dataset " + std::to_string(id) + " is used by " + std::to_string(sweeps.size()) +
+               (sweeps.size() == 1 ? " sweep (" : " sweeps (") + list + "): delete them first")
+        .with_field("id");
+  }
+  for (const char* sql : {"DELETE FROM dataset_idempotency_keys WHERE dataset_id = ?1",
+                          "DELETE FROM datasets WHERE id = ?1"}) {
+    Stmt st(writer_, sql);
+    Status s = st.bind(1, id).run();
+    if (!s.ok()) return s;
+  }
+  return tx.commit();
+}
+
 }  // namespace phri::server

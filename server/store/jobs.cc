@@ -36,33 +36,60 @@ Result<JobRecord> Store::job(int64_t id) {
 }
 
 Result<Listing<JobRecord>> Store::jobs(const std::optional<int64_t>& sweep_id,
-                                       const std::optional<JobState>& state, const Page& page) {
+                                       const std::optional<JobState>& state, const Page& page,
+                                       const std::optional<std::string>& tag, bool descending) {
   auto r = reader();
   if (!r.ok()) return r.status();
   std::optional<std::string> state_text;
   if (state) state_text = to_string(*state);
   constexpr const char* kWhere =
-      " WHERE (?1 IS NULL OR j.sweep_id = ?1) AND (?2 IS NULL OR j.state = ?2)";
+      " WHERE (?1 IS NULL OR j.sweep_id = ?1) AND (?2 IS NULL OR j.state = ?2) AND (?5 IS NULL OR "
+      "EXISTS (SELECT 1 FROM json_each(j.tags) WHERE value = ?5))";
   Listing<JobRecord> out;
   {
     const std::string sql = std::string("SELECT COUNT(*) FROM jobs j") + kWhere;
     Stmt st((*r)->db(), sql.c_str());
     if (!st.prepared()) return st.error();
-    st.bind_optional(1, sweep_id).bind_optional(2, state_text);
+    st.bind_optional(1, sweep_id).bind_optional(2, state_text).bind_optional(5, tag);
     if (st.step() != SQLITE_ROW) return st.error();
     out.total = st.i64(0);
   }
-  const std::string sql = std::string(kJobSelect) + kWhere + " ORDER BY j.id LIMIT ?3 OFFSET ?4";
+  const std::string sql = std::string(kJobSelect) + kWhere +
+                          (descending ? " ORDER BY j.id DESC" : " ORDER BY j.id") +
+                          " LIMIT ?3 OFFSET ?4";
   Stmt st((*r)->db(), sql.c_str());
   if (!st.prepared()) return st.error();
   st.bind_optional(1, sweep_id)
       .bind_optional(2, state_text)
       .bind(3, page.limit)
-      .bind(4, page.offset);
+      .bind(4, page.offset)
+      .bind_optional(5, tag);
   Result<std::vector<JobRecord>> rows = job_rows(st);
   if (!rows.ok()) return rows.status();
   out.items = std::move(*rows);
   return out;
+}
+
+Status Store::update_job(int64_t id, const std::optional<std::string>& name,
+                         const std::optional<std::string>& notes,
+                         const std::optional<std::vector<std::string>>& tags) {
+  std::lock_guard<std::mutex> lock(write_mu_);
+  Stmt st(writer_,
+          "UPDATE jobs SET name = IFNULL(?2, name), notes = IFNULL(?3, notes), "
+          "tags = IFNULL(?4, tags) WHERE id = ?1");
+  if (!st.prepared()) return st.error();
+  std::optional<std::string> tag_text;
+  if (tags) tag_text = json(*tags).dump();
+  Status s = st.bind(1, id)
+                 .bind_optional(2, name)
+                 .bind_optional(3, notes)
+                 .bind_optional(4, tag_text)
+                 .run();
+  if (!s.ok()) return s;
+  if (sqlite3_changes(writer_) == 0) {
+    return Status::NotFound("no job " + std::to_string(id)).with_field("id");
+  }
+  return Status::Ok();
 }
 
 Result<JobCounts> Store::job_counts() {

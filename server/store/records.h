@@ -48,6 +48,8 @@ struct SweepRecord {
   nlohmann::json overrides;  // the request's "config" object
   std::vector<std::string> conditions;
   std::vector<uint64_t> seeds;
+  // Config keys and their values, one job per condition × grid point × seed; {} without a grid.
+  nlohmann::json grid = nlohmann::json::object();
   double created_at = 0;
   std::string notes;
   std::vector<std::string> tags;
@@ -71,7 +73,10 @@ struct JobRecord {
   int epoch = 0;  // last finished epoch
   std::string error;
   int attempts = 0;
-  nlohmann::json config;  // the sweep's config
+  nlohmann::json config;                           // the sweep's config with the grid point
+  nlohmann::json grid = nlohmann::json::object();  // the job's grid point; {} without a grid
+  std::string name, notes;
+  std::vector<std::string> tags;
   double created_at = 0;
   std::optional<double> started_at, finished_at;
   std::string checkpoint_etag;
@@ -92,6 +97,10 @@ struct NewSweep {
   nlohmann::json overrides;
   std::vector<std::string> conditions;
   std::vector<uint64_t> seeds;
+  nlohmann::json grid = nlohmann::json::object();  // the request's grid, values as in config
+  // The grid's points, one job per condition × point × seed (conditions outer, seeds inner);
+  // [{}] without a grid.
+  std::vector<nlohmann::json> points = {nlohmann::json::object()};
   std::string idempotency_key;  // empty: none
   std::string request_hash;     // what the key was used with
   double created_at = 0;
@@ -126,6 +135,7 @@ struct Listing {
 struct JobEpochs {
   int64_t job_id = 0;
   std::string condition;
+  nlohmann::json grid = nlohmann::json::object();  // the job's grid point
   std::vector<EpochRecord> epochs;
 };
 

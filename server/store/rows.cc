@@ -10,7 +10,7 @@ using nlohmann::json;
 const char* const kJobSelect = R"SQL(
 SELECT j.id, j.sweep_id, w.dataset_id, j.condition, j.seed, j.state, j.progress, j.epoch,
   j.error, j.attempts, w.config, j.created_at, j.started_at, j.finished_at, j.checkpoint_etag,
-  t.obs_mse, t.action_mse, t.policy_mse, t.job_id, t.open_loop
+  t.obs_mse, t.action_mse, t.policy_mse, t.job_id, t.open_loop, j.name, j.notes, j.tags, j.grid
 FROM jobs j JOIN sweeps w ON w.id = j.sweep_id LEFT JOIN test_results t ON t.job_id = j.id
 )SQL";
 
@@ -57,6 +57,17 @@ Result<JobRecord> job_row(const Stmt& st) {
   Result<json> config = parse_json(st.text(10));
   if (!config.ok()) return config.status();
   j.config = *config;
+  j.name = st.text(20);
+  j.notes = st.text(21);
+  Result<json> tags = parse_json(st.text(22));
+  if (tags.ok() && tags->is_array()) {
+    for (const json& t : *tags) {
+      if (t.is_string()) j.tags.push_back(t.get<std::string>());
+    }
+  }
+  Result<json> grid = parse_json(st.text(23));
+  if (grid.ok() && grid->is_object()) j.grid = *grid;
+  if (j.config.is_object()) j.config.update(j.grid);  // the grid point over the sweep's config
   j.created_at = st.f64(11);
   j.started_at = st.opt_f64(12);
   j.finished_at = st.opt_f64(13);

@@ -16,8 +16,9 @@
 
 namespace phri::server::sql {
 
-// A job with its sweep's dataset and config and its test results (job_row's columns); a query
-// adds its WHERE and ORDER BY.
+// A job with its sweep's dataset, its config (the sweep's with the job's grid point over it), its
+// name, notes, tags and grid point, and its test results (job_row's columns); a query adds its
+// WHERE and ORDER BY.
 extern const char* const kJobSelect;
 Result<JobRecord> job_row(const Stmt& st);
 // Every row a job query gives.

@@ -56,9 +56,14 @@ class Store {
   Result<std::optional<int64_t>> dataset_for_key(const IdempotencyKey& key);
   Result<DatasetRecord> dataset(int64_t id);
   Result<Listing<DatasetRecord>> datasets(const Page& page);
+  // Removes the dataset's row and its idempotency keys in one transaction (its folder is the
+  // caller's to remove, after this commit). FailedPrecondition naming the sweeps while any
+  // sweep uses it; NotFound when unknown.
+  Status delete_dataset(int64_t id);
 
   // --- sweeps ---------------------------------------------------------------------------------
-  // Creates the sweep and one queued job per condition × seed (conditions outer), atomically.
+  // Creates the sweep and one queued job per condition × grid point × seed (conditions outer,
+  // seeds inner), each job with its point, atomically.
   // With an idempotency key seen before: the same sweep (replayed) when request_hash matches,
   // FailedPrecondition (field "Idempotency-Key") when it does not. NotFound (field
   // "dataset_id") for an unknown dataset.
@@ -86,9 +91,16 @@ class Store {
 
   // --- jobs -----------------------------------------------------------------------------------
   Result<JobRecord> job(int64_t id);
-  // Jobs by id ascending, optionally of one sweep and in one state.
+  // Jobs by id (descending: newest first), optionally of one sweep, in one state or with one
+  // tag.
   Result<Listing<JobRecord>> jobs(const std::optional<int64_t>& sweep_id,
-                                  const std::optional<JobState>& state, const Page& page);
+                                  const std::optional<JobState>& state, const Page& page,
+                                  const std::optional<std::string>& tag = std::nullopt,
+                                  bool descending = false);
+  // Sets the fields given. NotFound for an unknown job.
+  Status update_job(int64_t id, const std::optional<std::string>& name,
+                    const std::optional<std::string>& notes,
+                    const std::optional<std::vector<std::string>>& tags);
   // Counts over every job.
   Result<JobCounts> job_counts();
 

@@ -32,7 +32,7 @@ WITH c AS (
   FROM jobs WHERE (?1 IS NULL OR sweep_id = ?1) GROUP BY sweep_id),
 v AS (
   SELECT w.id, w.name, w.dataset_id, w.preset, w.config, w.overrides, w.conditions, w.seeds,
-    w.created_at, w.notes, w.tags, IFNULL(c.q, 0) AS q, IFNULL(c.r, 0) AS r, IFNULL(c.s, 0) AS s,
+    w.created_at, w.notes, w.tags, w.grid, IFNULL(c.q, 0) AS q, IFNULL(c.r, 0) AS r, IFNULL(c.s, 0) AS s,
     IFNULL(c.f, 0) AS f, IFNULL(c.x, 0) AS x, IFNULL(c.done, 0) AS done,
     IFNULL(c.trained, 0) AS trained, c.first_start,
     CASE WHEN IFNULL(c.q, 0) + IFNULL(c.r, 0) > 0 THEN NULL ELSE c.last_end END AS last_end,
@@ -79,12 +79,14 @@ Result<SweepRecord> sweep_row(const Stmt& st) {
   if (tags.ok() && tags->is_array()) {
     for (const json& t : *tags) w.tags.push_back(t.get<std::string>());
   }
+  Result<json> grid = parse_json(st.text(21));
+  if (grid.ok() && grid->is_object()) w.grid = *grid;
   return w;
 }
 
 constexpr const char* kSweepColumns =
     "id, name, dataset_id, preset, config, overrides, conditions, seeds, created_at, q, r, s, f, "
-    "x, done, trained, first_start, last_end, state, notes, tags";
+    "x, done, trained, first_start, last_end, state, notes, tags, grid";
 
 }  // namespace
 
@@ -126,7 +128,7 @@ Result<CreatedSweep> Store::create_sweep(const NewSweep& n) {
       json seeds = n.seeds;
       Stmt st(writer_,
               "INSERT INTO sweeps(name, dataset_id, preset, config, overrides, conditions, seeds, "
-              "created_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?)");
+              "created_at, grid) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)");
       st.bind(1, n.name)
           .bind(2, n.dataset_id)
           .bind(3, n.preset)
@@ -134,22 +136,26 @@ Result<CreatedSweep> Store::create_sweep(const NewSweep& n) {
           .bind(5, n.overrides.dump())
           .bind(6, conditions.dump())
           .bind(7, seeds.dump())
-          .bind(8, n.created_at);
+          .bind(8, n.created_at)
+          .bind(9, n.grid.dump());
       Status s = st.run();
       if (!s.ok()) return s;
       sweep_id = sqlite3_last_insert_rowid(writer_);
       const double now = n.created_at;
       for (const std::string& condition : n.conditions) {
-        for (uint64_t seed : n.seeds) {
-          Stmt job(writer_,
-                   "INSERT INTO jobs(sweep_id, condition, seed, state, created_at) "
-                   "VALUES (?, ?, ?, 'queued', ?)");
-          s = job.bind(1, sweep_id)
-                  .bind(2, condition)
-                  .bind(3, static_cast<int64_t>(seed))
-                  .bind(4, now)
-                  .run();
-          if (!s.ok()) return s;
+        for (const json& point : n.points) {
+          for (uint64_t seed : n.seeds) {
+            Stmt job(writer_,
+                     "INSERT INTO jobs(sweep_id, condition, seed, state, created_at, grid) "
+                     "VALUES (?, ?, ?, 'queued', ?, ?)");
+            s = job.bind(1, sweep_id)
+                    .bind(2, condition)
+                    .bind(3, static_cast<int64_t>(seed))
+                    .bind(4, now)
+                    .bind(5, point.dump())
+                    .run();
+            if (!s.ok()) return s;
+          }
         }
       }
       if (!n.idempotency_key.empty()) {
@@ -323,7 +329,7 @@ Result<std::vector<JobEpochs>> Store::sweep_epochs(int64_t sweep_id) {
   if (!r.ok()) return r.status();
   Stmt st((*r)->db(),
           "SELECT j.id, j.condition, e.epoch, e.loss, e.val_obs_mse, e.val_action_mse, "
-          "e.val_policy_mse, e.seconds, e.val_open_loop FROM jobs j JOIN epochs e "
+          "e.val_policy_mse, e.seconds, e.val_open_loop, j.grid FROM jobs j JOIN epochs e "
           "ON e.job_id = j.id WHERE j.sweep_id = ? ORDER BY j.id, e.epoch");
   if (!st.prepared()) return st.error();
   st.bind(1, sweep_id);
@@ -331,7 +337,9 @@ Result<std::vector<JobEpochs>> Store::sweep_epochs(int64_t sweep_id) {
   int rc;
   while ((rc = st.step()) == SQLITE_ROW) {
     if (out.empty() || out.back().job_id != st.i64(0)) {
-      out.push_back({st.i64(0), st.text(1), {}});
+      Result<json> grid = parse_json(st.text(9));
+      out.push_back(
+          {st.i64(0), st.text(1), grid.ok() && grid->is_object() ? *grid : json::object(), {}});
     }
     EpochRecord e;
     e.epoch = st.i32(2);

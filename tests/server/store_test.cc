@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <tuple>
 
 namespace phri::server {
 namespace {
@@ -314,6 +315,93 @@ TEST_F(StoreTest, JobLifecycleAndResults) {
   EXPECT_EQ(queued->total, 2);
   EXPECT_EQ(queued->items.size(), 1u);
   EXPECT_EQ(store->job_counts()->queued, 2);
+}
+
+TEST_F(StoreTest, GridSweepMakesAJobPerConditionPointAndSeedWithItsConfig) {
+  auto store = open_store(migrations_);
+  ASSERT_NE(store, nullptr);
+  const int64_t dataset = add_dataset(*store);
+  NewSweep n = new_sweep(dataset, 2, 2);
+  n.config = {{"epochs", 2}, {"n_rc", 1000}, {"lr", 0.001}};
+  n.grid = {{"n_rc", {20, 40}}};
+  n.points = {{{"n_rc", 20}}, {{"n_rc", 40}}};
+  Result<CreatedSweep> created = store->create_sweep(n);
+  ASSERT_TRUE(created.ok()) << created.status().message();
+  EXPECT_EQ(created->sweep.grid, n.grid);
+  ASSERT_EQ(created->jobs.size(), 8u);
+  Result<std::vector<JobRecord>> jobs = store->sweep_jobs(created->sweep.id);
+  ASSERT_TRUE(jobs.ok());
+  // Conditions outer, grid points, then seeds.
+  const std::vector<std::tuple<std::string, int, uint64_t>> expected = {
+      {"-D-A-C", 20, 0}, {"-D-A-C", 20, 1}, {"-D-A-C", 40, 0}, {"-D-A-C", 40, 1},
+      {"-D-A+C", 20, 0}, {"-D-A+C", 20, 1}, {"-D-A+C", 40, 0}, {"-D-A+C", 40, 1}};
+  for (size_t i = 0; i < expected.size(); ++i) {
+    const JobRecord& j = (*jobs)[i];
+    EXPECT_EQ(j.condition, std::get<0>(expected[i])) << i;
+    EXPECT_EQ(j.grid, (nlohmann::json{{"n_rc", std::get<1>(expected[i])}})) << i;
+    EXPECT_EQ(j.seed, std::get<2>(expected[i])) << i;
+    // The job's config is the sweep's with its grid point over it.
+    EXPECT_EQ(j.config["n_rc"], std::get<1>(expected[i])) << i;
+    EXPECT_EQ(j.config["lr"], 0.001) << i;
+  }
+  EXPECT_EQ(store->job(created->jobs[2])->config["n_rc"], 40);
+  // The sweep keeps its own config; a sweep without a grid has {} and jobs with {}.
+  EXPECT_EQ(store->sweep(created->sweep.id)->config["n_rc"], 1000);
+  Result<CreatedSweep> plain = store->create_sweep(new_sweep(dataset, 1, 1));
+  ASSERT_TRUE(plain.ok());
+  EXPECT_EQ(plain->sweep.grid, nlohmann::json::object());
+  EXPECT_EQ(store->job(plain->jobs[0])->grid, nlohmann::json::object());
+}
+
+TEST_F(StoreTest, JobNamesNotesTagsAndTheirListing) {
+  auto store = open_store(migrations_);
+  ASSERT_NE(store, nullptr);
+  Result<CreatedSweep> created = store->create_sweep(new_sweep(add_dataset(*store), 1, 3));
+  ASSERT_TRUE(created.ok());
+  const std::vector<int64_t>& ids = created->jobs;
+  ASSERT_TRUE(
+      store->update_job(ids[0], "first", "a note", std::vector<std::string>{"a", "b"}).ok());
+  ASSERT_TRUE(
+      store->update_job(ids[2], std::nullopt, std::nullopt, std::vector<std::string>{"b"}).ok());
+  // Only the fields given change.
+  ASSERT_TRUE(store->update_job(ids[0], std::nullopt, "another", std::nullopt).ok());
+  Result<JobRecord> first = store->job(ids[0]);
+  EXPECT_EQ(first->name, "first");
+  EXPECT_EQ(first->notes, "another");
+  EXPECT_EQ(first->tags, (std::vector<std::string>{"a", "b"}));
+  EXPECT_EQ(store->update_job(9999, "x", std::nullopt, std::nullopt).code(),
+            Status::Code::kNotFound);
+
+  Result<Listing<JobRecord>> tagged = store->jobs(std::nullopt, std::nullopt, Page{}, "b", true);
+  ASSERT_TRUE(tagged.ok());
+  ASSERT_EQ(tagged->total, 2);
+  EXPECT_EQ(tagged->items[0].id, ids[2]);  // newest first
+  EXPECT_EQ(tagged->items[1].id, ids[0]);
+  EXPECT_EQ(store->jobs(std::nullopt, std::nullopt, Page{}, "a")->total, 1);
+  EXPECT_EQ(store->jobs(std::nullopt, std::nullopt, Page{})->items[0].id, ids[0]);
+}
+
+TEST_F(StoreTest, DatasetDeleteIsRefusedWhileASweepUsesIt) {
+  auto store = open_store(migrations_);
+  ASSERT_NE(store, nullptr);
+  const int64_t used = add_dataset(*store);
+  const int64_t spare = add_dataset(*store);
+  Result<CreatedSweep> created = store->create_sweep(new_sweep(used, 1, 1));
+  ASSERT_TRUE(created.ok());
+  Status refused = store->delete_dataset(used);
+  EXPECT_EQ(refused.code(), Status::Code::kFailedPrecondition);
+  EXPECT_NE(refused.message().find("used by 1 sweep (" + std::to_string(created->sweep.id) + ")"),
+            std::string::npos)
+      << refused.message();
+  EXPECT_TRUE(store->dataset(used).ok());
+  ASSERT_TRUE(store->delete_dataset(spare).ok());
+  EXPECT_EQ(store->dataset(spare).status().code(), Status::Code::kNotFound);
+  EXPECT_EQ(store->delete_dataset(spare).code(), Status::Code::kNotFound);
+  // Once its sweep is gone the dataset can go too.
+  ASSERT_TRUE(*store->cancel_if_queued(created->jobs[0], 3.0));
+  ASSERT_TRUE(store->delete_sweep(created->sweep.id).ok());
+  EXPECT_TRUE(store->delete_dataset(used).ok());
+  EXPECT_EQ(store->datasets(Page{})->total, 0);
 }
 
 }  // namespace
