@@ -1,5 +1,5 @@
 // The phri client subcommands (submit, list, show, wait, table, cancel, download) against a
-// real server, including a wrong token and a server that is down.
+// real server, including a grid sweep, a wrong token and a server that is down.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "server_harness.h"
 
@@ -131,6 +132,51 @@ TEST_F(ClientCli, RefusalsAndFailuresHaveExitCodesAndMessages) {
   CliRun cancel = phri("cancel job " + std::to_string(jobs[0]["id"].get<int64_t>()));
   EXPECT_EQ(cancel.code, 2);
   EXPECT_NE(cancel.err.find("409"), std::string::npos) << cancel.err;
+}
+
+TEST_F(ClientCli, GridSweepFromFlagsAndItsTableWithAColumnPerGridKey) {
+  const std::string id = std::to_string(dataset());
+  CliRun submitted = phri("submit --dataset " + id +
+                          " --preset smoke --conditions +D+A+C,-D-A-C --seeds 0 --grid "
+                          "n_rc=20,40 --grid hidden=8 --wait");
+  ASSERT_EQ(submitted.code, 0) << submitted.err;
+  const std::string sweep = submitted.out.substr(0, submitted.out.find('\n'));
+  const json shown = json::parse(phri("show sweep " + sweep).out);
+  EXPECT_EQ(shown["grid"], (json{{"hidden", {8}}, {"n_rc", {20, 40}}}));
+  EXPECT_EQ(shown["jobs"].size(), 4u);
+
+  CliRun table = phri("table " + sweep);
+  ASSERT_EQ(table.code, 0) << table.err;
+  std::vector<std::string> rows;
+  std::stringstream in(table.out);
+  for (std::string l; std::getline(in, l);) rows.push_back(l);
+  ASSERT_GE(rows.size(), 5u) << table.out;
+  std::stringstream head(rows[0]);
+  std::vector<std::string> columns;
+  for (std::string c; head >> c;) columns.push_back(c);
+  ASSERT_GE(columns.size(), 4u) << rows[0];
+  EXPECT_EQ(columns[1], "hidden");
+  EXPECT_EQ(columns[2], "n_rc");
+  EXPECT_EQ(columns[3], "n");
+  // The conditions in the order given, each at n_rc 20 then 40.
+  const std::vector<std::string> starts = {"+D+A+C", "+D+A+C", "-D-A-C", "-D-A-C"};
+  const std::vector<std::string> n_rc = {"20", "40", "20", "40"};
+  for (size_t i = 0; i < 4; ++i) {
+    std::stringstream row(rows[1 + i]);
+    std::string condition, hidden, point, n;
+    row >> condition >> hidden >> point >> n;
+    EXPECT_EQ(condition, starts[i]) << rows[1 + i];
+    EXPECT_EQ(hidden, "8") << rows[1 + i];
+    EXPECT_EQ(point, n_rc[i]) << rows[1 + i];
+    EXPECT_EQ(n, "1") << rows[1 + i];
+  }
+  CliRun csv = phri("table " + sweep + " --csv");
+  ASSERT_EQ(csv.code, 0) << csv.err;
+  EXPECT_EQ(csv.out.rfind("condition,hidden,n_rc,n,", 0), 0u) << csv.out;
+  // A grid key the server refuses: its field, exit 2.
+  CliRun bad = phri("submit --dataset " + id + " --preset smoke --grid n_rc=20,x");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("grid.n_rc[1]"), std::string::npos) << bad.err;
 }
 
 }  // namespace
