@@ -69,6 +69,14 @@ std::map<std::string, Operation> operations() {
       {400, 401, 409, 413, 415, 507}};
   ops["GET /api/v1/datasets/{id}"] = {"One dataset", json::array({id}),        nullptr, 200,
                                       "OK",          json_body(ref("Dataset"))};
+  ops["DELETE /api/v1/datasets/{id}"] = {
+      "Delete a dataset no sweep uses, with its folder (409 naming the sweeps that use it)",
+      json::array({id}),
+      nullptr,
+      200,
+      "Deleted",
+      json_body(object({{"deleted", object({{"dataset", integer()}})}})),
+      {401, 404, 409}};
   json with_paging = paging();
   with_paging.insert(with_paging.begin(), id);
   ops["GET /api/v1/datasets/{id}/trajectories"] = {
@@ -128,7 +136,7 @@ std::map<std::string, Operation> operations() {
       query_param("order", {{"type", "string"}, {"enum", {"asc", "desc"}}, {"default", "asc"}},
                   "by id: asc oldest first, desc newest first"));
   ops["POST /api/v1/sweeps"] = {
-      "Create a sweep: one job per condition × seed",
+      "Create a sweep: one job per condition × grid point × seed",
       json::array({idempotency_key("a retried POST with the same key returns the same sweep")}),
       json_body(ref("SweepCreate")),
       201,
@@ -172,7 +180,8 @@ std::map<std::string, Operation> operations() {
                                            json_body(ref("Curves"))};
   const json csv = {{"text/csv", {{"schema", string()}}}};
   ops["GET /api/v1/sweeps/{id}/table.csv"] = {
-      "The table as CSV: a row per condition, per metric mean, median, std, p and HL shift",
+      "The table as CSV: a row per condition and grid point (a column per grid key), per metric "
+      "mean, median, std, p and HL shift",
       json::array({id}),
       nullptr,
       200,
@@ -180,7 +189,7 @@ std::map<std::string, Operation> operations() {
       csv,
       {404}};
   ops["GET /api/v1/sweeps/{id}/jobs.csv"] = {
-      "A row per job: id, condition, seed, state, every test metric, seconds",
+      "A row per job: id, condition, seed, grid keys, state, every test metric, seconds",
       json::array({id}),
       nullptr,
       200,
@@ -188,7 +197,7 @@ std::map<std::string, Operation> operations() {
       csv,
       {404}};
   ops["GET /api/v1/sweeps/{id}/metrics.csv"] = {
-      "Every metric in long form: job_id, condition, seed, epoch, split, metric, value",
+      "Every metric in long form: job_id, condition, seed, grid keys, epoch, split, metric, value",
       json::array({id}),
       nullptr,
       200,
@@ -204,7 +213,8 @@ std::map<std::string, Operation> operations() {
       json_body(object({{"sweeps", array_of(object({{"id", integer()},
                                                     {"name", string()},
                                                     {"preset", string()},
-                                                    {"table", {{"type", "object"}}}}))}})),
+                                                    {"grid", {{"type", "object"}}},
+                                                    {"table", ref("Table")}}))}})),
       {400, 404}};
   ops["GET /api/v1/sweeps/{id}/open-loop"] = {
       "Test open-loop error against the horizon per condition, mean ± std over seeds",
@@ -227,10 +237,22 @@ std::map<std::string, Operation> operations() {
   json jobs_params = paging();
   jobs_params.push_back(query_param("sweep_id", integer(), "only this sweep's jobs"));
   jobs_params.push_back(query_param("state", state_enum(), "only jobs in this state"));
-  ops["GET /api/v1/jobs"] = {"List jobs", jobs_params, nullptr,
-                             200,         "OK",        json_body(list_of("Job"))};
+  jobs_params.push_back(query_param("tag", string(), "only jobs with this tag"));
+  jobs_params.push_back(
+      query_param("order", {{"type", "string"}, {"enum", {"asc", "desc"}}, {"default", "asc"}},
+                  "by id: asc oldest first, desc newest first"));
+  ops["GET /api/v1/jobs"] = {
+      "List jobs", jobs_params, nullptr, 200, "OK", json_body(list_of("Job")), {400, 404}};
   ops["GET /api/v1/jobs/{id}"] = {"One job", json::array({id}),    nullptr, 200,
                                   "OK",      json_body(ref("Job"))};
+  ops["PATCH /api/v1/jobs/{id}"] = {
+      "Set a job's name, notes and tags (up to 32 tags of 1 to 32 letters, digits, . _ : -)",
+      json::array({id}),
+      json_body(object({{"name", string()}, {"notes", string()}, {"tags", array_of(string())}})),
+      200,
+      "The job",
+      json_body(ref("Job")),
+      {400, 401, 404}};
   ops["POST /api/v1/jobs/{id}/cancel"] = {"Cancel a job; a running one stops within a second",
                                           json::array({id}),
                                           nullptr,

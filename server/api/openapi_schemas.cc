@@ -181,9 +181,18 @@ json schemas() {
          {"maximum", 1000},
          {"description",
           "seeds 0 … n-1; default: the preset's count (paper 20, quick 2, smoke 1)"}}},
-       {"config", ref("Config")}},
+       {"config", ref("Config")},
+       {"grid",
+        {{"type", "object"},
+         {"additionalProperties", {{"type", "array"}, {"minItems", 1}}},
+         {"description",
+          "config keys (not also in config), each with its distinct values, checked as config "
+          "overrides; jobs are conditions × grid points × seeds (at most 1000), each with "
+          "config = preset + config + its point"}}}},
       {"dataset_id"});
   s["SweepCreate"]["additionalProperties"] = false;
+  const json grid_point = {{"type", "object"},
+                           {"description", "one value per grid key; {} without a grid"}};
   json counts = object({{"queued", integer()},
                         {"running", integer()},
                         {"succeeded", integer()},
@@ -198,6 +207,12 @@ json schemas() {
                        {"overrides", {{"type", "object"}}},
                        {"conditions", array_of(condition)},
                        {"seeds", array_of(integer())},
+                       {"grid",
+                        {{"type", "object"},
+                         {"additionalProperties", {{"type", "array"}}},
+                         {"description", "config keys and their values; {} without a grid"}}},
+                       {"notes", string()},
+                       {"tags", array_of(string())},
                        {"state", state_enum()},
                        {"counts", counts},
                        {"progress", {{"type", "number"}, {"minimum", 0}, {"maximum", 1}}},
@@ -209,8 +224,12 @@ json schemas() {
   s["Job"] = object({{"id", integer()},
                      {"sweep_id", integer()},
                      {"dataset_id", integer()},
+                     {"name", string()},
                      {"condition", condition},
+                     {"grid", grid_point},
                      {"seed", integer()},
+                     {"notes", string()},
+                     {"tags", array_of(string())},
                      {"state", state_enum()},
                      {"progress", number()},
                      {"epoch", integer()},
@@ -250,6 +269,7 @@ json schemas() {
       "one metric over seeds; p: two-sided Mann-Whitney U against the reference (exact over "
       "all splits with ties up to 10^6 splits, else normal), null for the reference row";
   json table_row = object({{"condition", condition},
+                           {"grid", grid_point},
                            {"n", integer()},
                            {"action_mse", column},
                            {"obs_mse", column},
@@ -258,16 +278,28 @@ json schemas() {
                            {"p_obs", nullable(number())},
                            {"p_policy", nullable(number())}});
   table_row["additionalProperties"] = column;  // every other name in "metrics"
-  s["Table"] = object({{"sweep_id", integer()},
-                       {"reference", string()},
-                       {"metrics", array_of(string())},
-                       {"rows", array_of(table_row)},
-                       {"best",
-                        {{"type", "object"},
-                         {"additionalProperties", nullable(string())},
-                         {"description", "per metric, the condition with the lowest mean"}}}});
+  s["Table"] =
+      object({{"sweep_id", integer()},
+              {"reference", string()},
+              {"grid", {{"type", "object"}, {"description", "the sweep's grid; {} without one"}}},
+              {"metrics", array_of(string())},
+              {"rows",
+               {{"type", "array"},
+                {"items", table_row},
+                {"description",
+                 "a row per condition and grid point (conditions outer); p and hl against the "
+                 "reference at the same grid point"}}},
+              {"best",
+               {{"type", "object"},
+                {"additionalProperties", nullable(string())},
+                {"description", "per metric, the condition of the row with the lowest mean"}}},
+              {"best_grid",
+               {{"type", "object"},
+                {"additionalProperties", nullable(grid_point)},
+                {"description", "grid sweeps only: per metric, the grid point of that row"}}}});
   json series = object({{"mean", array_of(number())}, {"std", array_of(number())}});
   s["Curves"] = object({{"conditions", array_of(object({{"condition", condition},
+                                                        {"grid", grid_point},
                                                         {"epochs", array_of(integer())},
                                                         {"n", array_of(integer())},
                                                         {"action_mse", series},
@@ -282,6 +314,7 @@ json schemas() {
   s["OpenLoopCurves"] =
       object({{"horizon", integer()},
               {"conditions", array_of(object({{"condition", condition},
+                                              {"grid", grid_point},
                                               {"n", integer()},
                                               {"rollout_obs_mse", curve},
                                               {"dyn_rollout_obs_mse", curve}}))}});
@@ -310,6 +343,7 @@ json schemas() {
        {"conditions",
         array_of(object(
             {{"condition", condition},
+             {"grid", grid_point},
              {"n", integer()},
              {"silhouette", mean_std_n},
              {"knn_accuracy", per_factor(mean_std_n,

@@ -4,6 +4,7 @@
 // against the reference at the same point.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <map>
 #include <sstream>
 #include <string>
@@ -192,6 +193,24 @@ TEST_F(GridApi, JobsPerPointAndResultsGroupedByConditionAndPoint) {
   EXPECT_EQ(first_line(server_->get("/api/v1/sweeps/" + plain_id + "/table.csv").body)
                 .rfind("condition,n,", 0),
             0u);
+}
+
+TEST_F(GridApi, OpenApiDescribesGridsJobAnnotationsAndDatasetDelete) {
+  const json doc = server_->get("/api/v1/openapi.json").parsed();
+  const json& schemas = doc["components"]["schemas"];
+  EXPECT_TRUE(schemas["SweepCreate"]["properties"].contains("grid"));
+  EXPECT_TRUE(schemas["Sweep"]["properties"].contains("grid"));
+  for (const char* field : {"grid", "name", "notes", "tags"}) {
+    EXPECT_TRUE(schemas["Job"]["properties"].contains(field)) << field;
+  }
+  EXPECT_TRUE(schemas["Table"]["properties"]["rows"]["items"]["properties"].contains("grid"));
+  const json& paths = doc["paths"];
+  EXPECT_TRUE(paths["/api/v1/jobs/{id}"]["patch"].contains("requestBody"));
+  EXPECT_TRUE(paths["/api/v1/datasets/{id}"]["delete"]["responses"].contains("409"));
+  std::vector<std::string> params;
+  for (const json& p : paths["/api/v1/jobs"]["get"]["parameters"]) params.push_back(p["name"]);
+  EXPECT_NE(std::find(params.begin(), params.end(), "tag"), params.end());
+  EXPECT_NE(std::find(params.begin(), params.end(), "order"), params.end());
 }
 
 }  // namespace
