@@ -129,7 +129,20 @@ bool is_loopback(const std::string& host) {
   return dots == 3;
 }
 
-Service::Service(const ServiceOptions& options) : options_(options) {}
+namespace {
+
+GuardOptions guard_options(const ServiceOptions& options) {
+  GuardOptions guard;
+  guard.threads = options.http_threads;
+  guard.request_timeout_s = options.request_timeout_s;
+  guard.read_timeout_s = options.read_timeout_s;
+  return guard;
+}
+
+}  // namespace
+
+Service::Service(const ServiceOptions& options)
+    : options_(options), http_(guard_options(options)) {}
 
 Service::~Service() {
   if (executor_) executor_->shutdown();
@@ -194,8 +207,6 @@ Result<std::unique_ptr<Service>> Service::open(const ServiceOptions& options) {
   api.max_queued_jobs = options.max_queued_jobs;
   service->api_ = std::make_unique<Api>(*service->store_, *service->datasets_, *service->executor_,
                                         service->telemetry_, api);
-  const int threads = options.http_threads;
-  service->http_.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
   service->api_->install(service->http_);
   return service;
 }
@@ -245,7 +256,7 @@ Status Service::run() {
          << " job slot" << (executor_->slots() == 1 ? "" : "s")
          << (options_.token.empty() ? "" : ", token required for changes") << ")\n";
     std::cerr << line.str() << std::flush;
-    http_.listen_after_bind();
+    http_.serve();
   }
   serving_done_ = true;
   std::cerr << "phri: stopping: running jobs go back to the queue\n";

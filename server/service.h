@@ -10,7 +10,7 @@
 
 #include "api/api.h"
 #include "data/dataset_library.h"
-#include "http/httplib.h"
+#include "http/guarded_server.h"
 #include "jobs/executor.h"
 #include "jobs/slurm_executor.h"
 #include "store/migrations.h"
@@ -31,6 +31,7 @@ struct ServiceOptions {
   int http_threads = 16;
   size_t max_upload_bytes = size_t{1} << 30;
   int read_timeout_s = 30;            // a client silent this long mid-request is cut off
+  double request_timeout_s = 10;      // a request's line and headers must arrive within this
   int64_t max_queued_jobs = 1000000;  // POST /sweeps beyond: 429
   std::string executor = "local";     // "local" or "slurm"
   // For the Slurm executor; data_dir comes from above, an empty server_url becomes this
@@ -68,7 +69,7 @@ class Service {
   std::unique_ptr<DatasetLibrary> datasets_;
   std::unique_ptr<JobExecutor> executor_;
   std::unique_ptr<Api> api_;
-  httplib::Server http_;
+  GuardedServer http_;
   int port_ = 0;
   int lock_fd_ = -1;  // flock on <data>/phri.lock, released when the process ends
   std::atomic<bool> stop_requested_{false};

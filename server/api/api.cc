@@ -20,11 +20,6 @@ bool is_mutating(const std::string& method) {
 }
 
 // The dashboard needs inline styles (Plotly sets them); nothing else comes from elsewhere.
-constexpr const char* kContentSecurityPolicy =
-    "default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; "
-    "img-src 'self' data: blob:; connect-src 'self'; object-src 'none'; base-uri 'none'; "
-    "frame-ancestors 'none'";
-
 std::string lower(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(),
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
@@ -373,10 +368,7 @@ void Api::install(httplib::Server& server) {
   // then waits for the client's delayed ACK of the headers, 40 ms on Linux.
   server.set_tcp_nodelay(true);
   server.set_write_timeout(120, 0);
-  server.set_default_headers({{"Content-Security-Policy", kContentSecurityPolicy},
-                              {"X-Content-Type-Options", "nosniff"},
-                              {"Referrer-Policy", "no-referrer"},
-                              {"X-Frame-Options", "DENY"}});
+  server.set_default_headers(security_headers());
   server.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
     Params params;
     bool known = false;

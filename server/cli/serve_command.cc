@@ -27,6 +27,7 @@ struct ServeArgs {
   int jobs = 0;
   int64_t max_upload_mb = 1024;
   int read_timeout_s = 30;
+  double request_timeout_s = 10;
   std::string slurm_args;  // one string, split on blanks
 };
 
@@ -50,6 +51,7 @@ int serve(const ServeArgs& args) {
   options.slurm.args = split_words(args.slurm_args);
   options.max_upload_bytes = static_cast<size_t>(args.max_upload_mb) << 20;
   options.read_timeout_s = args.read_timeout_s;
+  options.request_timeout_s = args.request_timeout_s;
 
   // A client that hangs up mid-answer must not end the server.
   signal(SIGPIPE, SIG_IGN);
@@ -105,6 +107,11 @@ void register_serve(CLI::App& app, int* exit_code) {
   cmd->add_option("--read-timeout", args->read_timeout_s,
                   "seconds a client may stay silent while sending a request")
       ->check(CLI::Range(1, 3600))
+      ->capture_default_str();
+  cmd->add_option("--request-timeout", args->request_timeout_s,
+                  "seconds from a request's first byte to its last header line (a slower "
+                  "client is answered 408); its body then has this long plus 1 s per 64 KiB")
+      ->check(CLI::Range(0.1, 3600.0))
       ->capture_default_str();
   cmd->add_option("--executor", args->options.executor,
                   "where jobs train: local (threads of this process) or slurm (one sbatch job "

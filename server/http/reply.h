@@ -12,6 +12,11 @@
 
 namespace phri::server {
 
+// The headers every answer carries: Content-Security-Policy (only the server's own scripts,
+// styles, images and connections; no framing), X-Content-Type-Options: nosniff,
+// Referrer-Policy: no-referrer, X-Frame-Options: DENY.
+const httplib::Headers& security_headers();
+
 // Compact JSON text; invalid UTF-8 becomes U+FFFD.
 std::string dump_json(const nlohmann::json& value);
 

@@ -104,14 +104,18 @@ TEST_F(JobsTest, SweepCancelStopsEveryUnfinishedJob) {
 }
 
 TEST_F(JobsTest, FailedJobSaysWhyAndRetries) {
-  // A dataset whose folder has gone from the data folder: its jobs fail, saying so.
+  // A dataset whose folder goes from the data folder while its job waits: the job fails,
+  // saying so (a sweep submitted once the folder is gone is refused, naming dataset_id).
+  const std::string blocker = job_path(long_sweep(1), 0);
+  ASSERT_TRUE(server_->wait_for(blocker, [](const json& j) { return j["state"] == "running"; }));
   Reply d = server_->post("/api/v1/datasets", tiny_dataset(20, 7));
   ASSERT_EQ(d.status, 201);
   const int64_t id = d.parsed()["id"].get<int64_t>();
-  fs::remove_all(dir_.path() / "data" / "datasets" / std::to_string(id));
-  Reply s = server_->post("/api/v1/sweeps",
-                          {{"dataset_id", id}, {"preset", "smoke"}, {"conditions", {"+D+A+C"}}});
+  const json body = {{"dataset_id", id}, {"preset", "smoke"}, {"conditions", {"+D+A+C"}}};
+  Reply s = server_->post("/api/v1/sweeps", body);
   ASSERT_EQ(s.status, 201);
+  fs::remove_all(dir_.path() / "data" / "datasets" / std::to_string(id));
+  ASSERT_EQ(server_->request("POST", blocker + "/cancel").status, 200);
   const std::string job = job_path(s.parsed(), 0);
   ASSERT_TRUE(server_->wait_for(job, [](const json& j) { return j["state"] == "failed"; }));
   const json failed = server_->get(job).parsed();
@@ -127,6 +131,9 @@ TEST_F(JobsTest, FailedJobSaysWhyAndRetries) {
   ASSERT_EQ(retry.status, 200) << retry.body;
   ASSERT_TRUE(server_->wait_for(job, [](const json& j) { return j["state"] == "failed"; }));
   EXPECT_EQ(server_->get(job).parsed()["attempts"], 2);  // started twice, the second from scratch
+  Reply refused = server_->post("/api/v1/sweeps", body);
+  EXPECT_EQ(refused.status, 409) << refused.body;
+  EXPECT_EQ(refused.parsed()["error"]["field"], "dataset_id") << refused.body;
 }
 
 }  // namespace

@@ -221,9 +221,7 @@ TEST_F(SecurityTest, OversizedBodiesHeadersAndUris) {
   std::string many = "GET /api/v1/health HTTP/1.1\r\n" + host;
   for (int i = 0; i < 5000; ++i) many += "X-H" + std::to_string(i) + ": v\r\n";
   RawReply many_headers = raw_request(port, many + "Connection: close\r\n\r\n");
-  EXPECT_TRUE(many_headers.status == 0 || many_headers.status == 200 ||
-              (many_headers.status >= 400 && many_headers.status < 500))
-      << many_headers.head;
+  EXPECT_TRUE(many_headers.status == 0 || many_headers.status == 431) << many_headers.head;
   RawReply long_uri = raw_get(port, "/api/v1/datasets?name=" + std::string(20000, 'a'));
   EXPECT_EQ(long_uri.status, 414) << long_uri.head;
   // Nothing of that was stored, and the server answers as before.
@@ -233,13 +231,13 @@ TEST_F(SecurityTest, OversizedBodiesHeadersAndUris) {
 
 TEST_F(SecurityTest, SlowClientIsCutOffOthersAreServed) {
   const int port = server_->port();
-  // Silent mid-headers for longer than the read timeout (1 s): answered 400 after about a
-  // second, the connection closed once httplib's keep-alive wait (5 s) is over.
+  // Silent mid-headers for longer than the read timeout (1 s): answered 408 after about a
+  // second, and closed.
   RawConnection silent(port);
   ASSERT_TRUE(silent.send("GET /api/v1/health HTTP/1.1\r\nHo"));
   const auto start = std::chrono::steady_clock::now();
   RawReply cut = silent.read_reply(10 * slowdown());
-  EXPECT_EQ(cut.status, 400) << cut.head;
+  EXPECT_EQ(cut.status, 408) << cut.head;
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
             3.0 * slowdown());
   EXPECT_TRUE(silent.closed_within(10 * slowdown()));
@@ -253,7 +251,7 @@ TEST_F(SecurityTest, SlowClientIsCutOffOthersAreServed) {
                              "\r\nContent-Type: application/json\r\nContent-Length: 100\r\n\r\n{"));
   EXPECT_TRUE(half_body.closed_within(15 * slowdown()));
 
-  // Byte by byte, each within the timeout: the slow clients hold a thread each while the
+  // Byte by byte, each within the timeout: the slow clients are answered in the end while the
   // server keeps answering others promptly.
   std::atomic<int> slow_ok{0};
   std::vector<std::thread> slow;
