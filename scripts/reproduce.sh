@@ -6,14 +6,17 @@
 # with every job's per-seed test values, checked by scripts/report/check-summary.mjs. Starts its own
 # `phri serve` on a free loopback port with the data folder <out>/server-data, stopped on exit,
 # or uses a running server (--url or $PHRI_URL, with
-# $PHRI_TOKEN if set). Rerun with the same name and options to pick up an interrupted sweep.
+# $PHRI_TOKEN if set). The sweep is submitted and followed with the phri client (`phri submit`
+# with an Idempotency-Key made of the options, `phri wait`). Rerun with the same name and
+# options to pick up an interrupted sweep.
 #
 # Usage: scripts/reproduce.sh [--preset quick|paper|smoke] [--seeds N] [--epochs E] [--name NAME]
 #                             [--conditions C,C,...] [--stance random|arm|centered]
 #                             [--set key=value]... [--url URL] [--jobs J] [--out DIR] [--binary PATH]
 # --conditions runs those conditions in that order (default all 8); --set adds a config override;
 # --stance simulates the dataset with that stance (the default dataset is stance random).
-# --binary (or $PHRI_BINARY) uses that phri and skips setup and build.
+# --binary (or $PHRI_BINARY) uses that phri and skips setup and build; with --url, build/phri is
+# the client when it is there.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -64,7 +67,7 @@ done
 [ -n "$name" ] || name=$preset
 [[ "$name" =~ ^[A-Za-z0-9._-]+$ ]] || die "--name may hold only letters, digits, '.', '_' and '-'"
 [ -n "$out" ] || out=reports/$name
-command -v node >/dev/null || die "node (Node.js 20) is required"
+command -v node >/dev/null || die "node (Node.js 20) is required (the dataset and the report)"
 
 started=$(date +%s)
 
@@ -84,13 +87,16 @@ trap stop_server EXIT
 trap 'exit 130' INT
 trap 'exit 143' TERM
 
+# The phri that serves (without --url) and is the client.
+if [ -z "$binary" ] && [ -n "$url" ] && [ -x build/phri ]; then binary=build/phri; fi
+if [ -z "$binary" ]; then
+  scripts/setup.sh
+  scripts/build.sh release >&2
+  binary=build/phri
+fi
+[ -x "$binary" ] || die "$binary is not an executable phri"
+
 if [ -z "$url" ]; then
-  if [ -z "$binary" ]; then
-    scripts/setup.sh
-    scripts/build.sh release >&2
-    binary=build/phri
-  fi
-  [ -x "$binary" ] || die "$binary is not an executable phri"
   mkdir -p "$out"
   log=$out/server.log
   serve=("$binary" serve --data "$out/server-data" --host 127.0.0.1 --port 0)
@@ -109,22 +115,33 @@ else
   [ -z "$jobs" ] || echo "reproduce: --jobs is ignored with --url (the server's own slots run the jobs)" >&2
   mkdir -p "$out"
 fi
-curl -fsS -o /dev/null "$url/api/v1/health" 2>/dev/null || die "server unreachable at $url"
+phri() { "$binary" "$@" --url "$url"; }
+phri list datasets >/dev/null 2>&1 || die "server unreachable at $url"
 
-sweep_args=(--url "$url" --name "$name" --preset "$preset")
-[ -z "$seeds" ] || sweep_args+=(--seeds "$seeds")
-[ -z "$epochs" ] || sweep_args+=(--epochs "$epochs")
-[ -z "$conditions" ] || sweep_args+=(--conditions "$conditions")
-[ -z "$stance" ] || sweep_args+=(--stance "$stance")
-for s in "${sets[@]}"; do sweep_args+=(--set "$s"); done
+dataset_args=(--url "$url")
+[ -z "$stance" ] || dataset_args+=(--stance "$stance")
+dataset_id=$(node scripts/report/ensure-dataset.mjs "${dataset_args[@]}") || die "no dataset"
+
+submit_args=(--dataset "$dataset_id" --name "$name" --preset "$preset")
+[ -z "$seeds" ] || submit_args+=(--num-seeds "$seeds")
+[ -z "$epochs" ] || submit_args+=(--set "epochs=$epochs")
+[ -z "$conditions" ] || submit_args+=(--conditions "$conditions")
+for s in "${sets[@]}"; do submit_args+=(--set "$s"); done
+# The same options against the same server give the same key, so a rerun follows the same sweep.
+key=$(printf '%s\n' "$dataset_id" "${submit_args[@]}" | sha256sum | cut -c1-32)
+sweep_id=$(phri submit "${submit_args[@]}" --key "reproduce/$name/$key") || die "the sweep was refused"
+[ -n "$sweep_id" ] || die "no sweep was submitted"
+echo "$sweep_id" >"$out/sweep-id"
 # In the background so that a signal to this script stops it at once (the traps above).
-node scripts/report/run-sweep.mjs "${sweep_args[@]}" >"$out/sweep-id" &
+"$binary" wait "$sweep_id" --url "$url" --interval 2 &
 follower_pid=$!
 sweep_status=0
 wait "$follower_pid" || sweep_status=$?
 follower_pid=""
-sweep_id=$(cat "$out/sweep-id")
-[ -n "$sweep_id" ] || die "no sweep was submitted"
+if [ "$sweep_status" -eq 3 ]; then
+  phri list jobs --filter "sweep_id=$sweep_id" --filter state=failed >&2
+  phri list jobs --filter "sweep_id=$sweep_id" --filter state=cancelled >&2
+fi
 [ "$sweep_status" -eq 0 ] || [ "$sweep_status" -eq 3 ] || exit "$sweep_status"
 
 node scripts/report.mjs --url "$url" --sweep "$sweep_id" --out "$out" \

@@ -68,11 +68,12 @@ class Client {
     if (!c.token.empty()) http_.set_bearer_token_auth(c.token);
   }
 
-  Answer request(const std::string& method, const std::string& path, const std::string& body = "") {
+  Answer request(const std::string& method, const std::string& path, const std::string& body = "",
+                 const httplib::Headers& headers = {}) {
     const std::string full = "/api/v1" + path;
-    httplib::Result r = method == "GET"    ? http_.Get(full)
-                        : method == "POST" ? http_.Post(full, body, "application/json")
-                                           : http_.Delete(full);
+    httplib::Result r = method == "GET"    ? http_.Get(full, headers)
+                        : method == "POST" ? http_.Post(full, headers, body, "application/json")
+                                           : http_.Delete(full, headers);
     Answer a;
     if (!r) {
       a.code = fail(kFailed,
@@ -154,7 +155,7 @@ std::string id_text(const json& v) {
 
 struct SubmitArgs {
   Connection c;
-  std::string file, name, preset, conditions, seeds_list;
+  std::string file, name, preset, conditions, seeds_list, key;
   int64_t dataset = 0, num_seeds = 0;
   std::vector<std::string> sets, grid;
   bool wait = false;
@@ -285,7 +286,9 @@ int wait_for_sweep(Client& client, const Connection& c, const std::string& id, d
 int run_submit(Client& client, const SubmitArgs& a) {
   json body;
   if (int rc = submit_body(a, &body)) return rc;
-  Answer r = client.request("POST", "/sweeps", body.dump());
+  httplib::Headers headers;
+  if (!a.key.empty()) headers.emplace("Idempotency-Key", a.key);
+  Answer r = client.request("POST", "/sweeps", body.dump(), headers);
   if (r.code != 0) return r.code;
   const json sweep = r.parsed();
   const std::string id = id_text(sweep["id"]);
@@ -395,6 +398,9 @@ void register_client(CLI::App& app, int* exit_code) {
   cmd->add_option("--set", submit->sets, "Config override key=value (repeatable)");
   cmd->add_option("--grid", submit->grid, "Grid key=v1,v2,… (repeatable)");
   cmd->add_flag("--wait", submit->wait, "Wait for the sweep to finish, with progress");
+  cmd->add_option("--key", submit->key,
+                  "Idempotency-Key: submitting the same body with the same key again returns the "
+                  "sweep the first made");
   cmd->callback([submit, exit_code] {
     Client client(submit->c);
     *exit_code = run_submit(client, *submit);

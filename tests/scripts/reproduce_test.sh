@@ -63,9 +63,9 @@ for svg in learning-action learning-policy learning-obs learning-rollout-k10 lea
 done
 [ "$(grep -c '<svg' "$out/report.html")" -ge 5 ] || fail "report.html does not inline the figures"
 if grep -Eq '(src|href)=' "$out/report.html"; then fail "report.html refers to outside resources"; fi
-grep -qE "Commit: .[0-9a-f]{40}." "$out/report.md" || fail "report.md does not name the commit"
+grep -qE "Commit of the report's checkout: .[0-9a-f]{40}." "$out/report.md" || fail "report.md does not name the commit"
 grep -qE 'Command: .(nice -n [0-9]+ )?scripts/reproduce.sh --binary' "$out/report.md" || fail "report.md does not give the command"
-grep -q '8/8 jobs done, 100%' "$tmp/stderr" || fail "no final progress line"
+grep -qE 'succeeded, 8/8 jobs done .*, 100%' "$tmp/stderr" || fail "no final progress line from phri wait"
 grep -q 'stopping phri serve' "$tmp/stderr" || fail "the server was not stopped"
 
 # summary.json: reproduce.sh ran the checker; it passes again here and fails on a changed value.

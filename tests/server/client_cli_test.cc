@@ -138,9 +138,19 @@ TEST_F(ClientCli, GridSweepFromFlagsAndItsTableWithAColumnPerGridKey) {
   const std::string id = std::to_string(dataset());
   CliRun submitted = phri("submit --dataset " + id +
                           " --preset smoke --conditions +D+A+C,-D-A-C --seeds 0 --grid "
-                          "n_rc=20,40 --grid hidden=8 --wait");
+                          "n_rc=20,40 --grid hidden=8 --wait --key grid-1");
   ASSERT_EQ(submitted.code, 0) << submitted.err;
   const std::string sweep = submitted.out.substr(0, submitted.out.find('\n'));
+  // The same body with the same key: the same sweep; another body with it: refused (409).
+  CliRun again = phri("submit --dataset " + id +
+                      " --preset smoke --conditions +D+A+C,-D-A-C --seeds 0 --grid n_rc=20,40 "
+                      "--grid hidden=8 --key grid-1");
+  ASSERT_EQ(again.code, 0) << again.err;
+  EXPECT_EQ(again.out.substr(0, again.out.find('\n')), sweep);
+  CliRun other = phri("submit --dataset " + id + " --preset smoke --seeds 0 --key grid-1");
+  EXPECT_EQ(other.code, 2);
+  EXPECT_NE(other.err.find("409"), std::string::npos) << other.err;
+  EXPECT_EQ(json::parse(phri("list sweeps --json").out).size(), 1u);
   const json shown = json::parse(phri("show sweep " + sweep).out);
   EXPECT_EQ(shown["grid"], (json{{"hidden", {8}}, {"n_rc", {20, 40}}}));
   EXPECT_EQ(shown["jobs"].size(), 4u);
