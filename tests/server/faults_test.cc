@@ -156,6 +156,7 @@ bool log_has(const ServerProcess& server, const std::vector<std::string>& parts,
 }
 
 TEST(Faults, FullDiskFailsTheJobAndTheDatasetAndDamagesNothing) {
+  // Needs root (CAP_SYS_ADMIN) for the tmpfs; CI runs as root.
   if (std::string why = private_mounts(); !why.empty()) GTEST_SKIP() << why;
   ScratchDir dir("faults-full");
   const fs::path data = dir.path() / "data";
@@ -169,7 +170,16 @@ TEST(Faults, FullDiskFailsTheJobAndTheDatasetAndDamagesNothing) {
   const std::string done_etag = server.get(done + "/checkpoint").header("ETag");
   ASSERT_FALSE(done_etag.empty());
 
-  Reply s = server.post("/api/v1/sweeps", sweep_body(done_job["dataset_id"], 100000, "-D-A-C"));
+  // The undisturbed run of the job the full disk will cut short, for its numbers.
+  const int epochs = 120;
+  const json body = sweep_body(done_job["dataset_id"], epochs, "-D-A-C");
+  Reply r = server.post("/api/v1/sweeps", body);
+  ASSERT_EQ(r.status, 201);
+  const std::string reference = first_job(r);
+  ASSERT_TRUE(server.wait_for(reference, [](const json& j) { return is_final_state(j["state"]); }));
+  const json reference_metrics = server.get(reference + "/metrics").parsed();
+
+  Reply s = server.post("/api/v1/sweeps", body);
   ASSERT_EQ(s.status, 201);
   const std::string job = first_job(s);
   const std::string job_id = job.substr(job.rfind('/') + 1);
@@ -177,10 +187,14 @@ TEST(Faults, FullDiskFailsTheJobAndTheDatasetAndDamagesNothing) {
       job, [](const json& j) { return j["state"] == "running" && j["epoch"] >= 1; }));
 
   const fs::path filler = data / "filler";
+  const auto filled = std::chrono::steady_clock::now();
   ASSERT_GT(fill_disk(filler), 0u);
   // The job cannot save its next epoch: it stops, saying why, in the log.
   EXPECT_TRUE(log_has(server, {"job " + job_id + " failed", "No space left on device"}))
       << server.log();
+  std::cout << "full disk: the job's failure was logged "
+            << std::chrono::duration<double>(std::chrono::steady_clock::now() - filled).count()
+            << " s after the disk filled" << std::endl;
   // Reads keep working and show what was stored before.
   EXPECT_EQ(server.get("/api/v1/health").status, 200);
   EXPECT_EQ(server.get(done).parsed(), done_job);
@@ -201,6 +215,21 @@ TEST(Faults, FullDiskFailsTheJobAndTheDatasetAndDamagesNothing) {
   EXPECT_NE(upload.body.find("No space left on device"), std::string::npos) << upload.body;
   EXPECT_TRUE(!fs::exists(data / "tmp") || fs::is_empty(data / "tmp"));
   EXPECT_EQ(server.get("/api/v1/datasets").parsed()["total"], 1);
+  // A new sweep is a write to the database: stored (room left in its log) or 507, never another
+  // 5xx.
+  Reply sweep = server.post("/api/v1/sweeps", body);
+  EXPECT_TRUE(sweep.status == 201 || sweep.status == 507) << sweep.body;
+  if (sweep.status == 507) {
+    EXPECT_EQ(sweep.parsed()["error"]["code"], "insufficient_storage");
+  }
+  if (sweep.status == 201) {
+    ASSERT_EQ(
+        server
+            .request("POST", "/api/v1/sweeps/" +
+                                 std::to_string(sweep.parsed()["id"].get<int64_t>()) + "/cancel")
+            .status,
+        200);
+  }
 
   // Space again: the job's end is recorded, with the disk error, and new work is accepted.
   fs::remove(filler);
@@ -210,6 +239,17 @@ TEST(Faults, FullDiskFailsTheJobAndTheDatasetAndDamagesNothing) {
             std::string::npos)
       << server.get(job).body;
   EXPECT_EQ(server.post("/api/v1/datasets", tiny_dataset(60, 2)).status, 201);
+  // Retried with room again, the job trains from the start to the undisturbed run's numbers.
+  const auto freed = std::chrono::steady_clock::now();
+  ASSERT_EQ(server.request("POST", job + "/retry").status, 200);
+  ASSERT_TRUE(server.wait_for(job, [](const json& j) { return is_final_state(j["state"]); }));
+  std::cout << "full disk: the retried job finished "
+            << std::chrono::duration<double>(std::chrono::steady_clock::now() - freed).count()
+            << " s after it was retried" << std::endl;
+  EXPECT_EQ(server.get(job).parsed()["state"], "succeeded") << server.get(job).body;
+  EXPECT_EQ(numbers(server.get(job + "/metrics").parsed()), numbers(reference_metrics));
+  EXPECT_EQ(server.get(job + "/checkpoint").header("ETag"),
+            server.get(reference + "/checkpoint").header("ETag"));
   EXPECT_EQ(server.terminate(), 0) << server.log();
   EXPECT_EQ(integrity(data / "phri.db"), "ok");
 
