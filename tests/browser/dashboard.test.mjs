@@ -421,6 +421,19 @@ describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
     page.off("request", onRequest);
     assert.equal(posted, false, "no POST for a grid the form cannot read");
     await shot("sweep-form-grid-error");
+    // A value the API refuses: the API's message (field grid.n_rc[1]) beside the Grid field.
+    const apiRefusal = await api("POST", "/sweeps", { name: "browser grid", dataset_id: state.dataset.id,
+                                                      preset: "smoke", conditions: ["-D-A-C", "+D+A+C"],
+                                                      seeds: [0, 1], grid: { n_rc: [20, -5] } });
+    assert.equal(apiRefusal.status, 400);
+    assert.equal(apiRefusal.json.error.field, "grid.n_rc[1]");
+    expectedFailures.add(`${API}/sweeps`);
+    await grid.fill("n_rc=20,-5");
+    await form.getByRole("button", { name: "Submit sweep" }).click();
+    await page.waitForFunction((m) => document.querySelector('#sweep-form [data-field="grid"] .field-error')?.textContent === m,
+                               apiRefusal.json.error.message);
+    assert.equal(await grid.getAttribute("aria-invalid"), "true");
+    expectedFailures.delete(`${API}/sweeps`);
     await grid.fill("n_rc=20,40");
     await form.getByRole("button", { name: "Submit sweep" }).click();
     await page.waitForURL(/#\/sweeps\/[^/?]+/);
