@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cstdio>
+#include <iostream>
 
 #include "server_harness.h"
 
@@ -100,7 +101,12 @@ TEST(Backup, OnlineCopyWhileTrainingRestoresTheFinishedResults) {
   ASSERT_EQ(server.terminate(), 0) << server.log();
 
   ServerProcess again(restored, {"--jobs", "1"});
+  const auto restart = std::chrono::steady_clock::now();
   ASSERT_TRUE(again.start()) << again.log();
+  std::cout << backup.out << "the restored folder's server listened "
+            << std::chrono::duration<double>(std::chrono::steady_clock::now() - restart).count()
+            << " s after its start; " << finished.size() << " of " << jobs.size()
+            << " jobs had finished at the copy" << std::endl;
   for (int64_t id : finished) {
     SCOPED_TRACE("job " + std::to_string(id) + ", finished at the copy");
     const JobAnswers a = answers(again, id);
