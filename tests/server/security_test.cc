@@ -99,12 +99,14 @@ TEST_F(SecurityTest, EveryMutatingRouteNeedsTheToken) {
   }
   EXPECT_GE(checked, 6);
   // Methods no route takes are refused for the token before they are found unknown.
-  for (const char* method : {"PUT", "DELETE"}) {
-    for (const char* path : {"/api/v1/datasets/1", "/api/v1/jobs/1"}) {
-      EXPECT_EQ(server_->request(method, path, "{}").status, 401) << method << " " << path;
-      EXPECT_EQ(server_->request(method, path, "{}", "application/json", auth()).status, 405)
-          << method << " " << path;
-    }
+  for (const auto& [method, path] :
+       std::vector<std::pair<const char*, const char*>>{{"PUT", "/api/v1/datasets/1"},
+                                                        {"PUT", "/api/v1/jobs/1"},
+                                                        {"DELETE", "/api/v1/jobs/1"},
+                                                        {"PATCH", "/api/v1/datasets/1"}}) {
+    EXPECT_EQ(server_->request(method, path, "{}").status, 401) << method << " " << path;
+    EXPECT_EQ(server_->request(method, path, "{}", "application/json", auth()).status, 405)
+        << method << " " << path;
   }
   RawReply patch = raw_request(server_->port(),
                                "PATCH /api/v1/jobs/1 HTTP/1.1\r\nHost: x\r\nContent-Length: 2\r\n"
