@@ -12,7 +12,8 @@
 #   single-thread process alone and then two at once for each (the whole 2-core machine), peak
 #   RSS against trajectory length (phri bench --steps T and 2T), and R rounds of the 2-slot
 #   scaling of the real server executor (phri serve --jobs 1, then --jobs 2, on one small
-#   sweep). Ratios are reported per round and as their median. The raw results stay in
+#   sweep), and a sample of the paper's protocol through phri serve (8 conditions × 1 seed ×
+#   5 epochs, paper preset, 2 slots) extrapolated to its whole wall time. Ratios are reported per round and as their median. The raw results stay in
 #   $PHRI_BENCH_BUILD/bench-results; --report-only rewrites the report from them.
 # Every single-thread process gets one BLAS/OpenMP thread (OPENBLAS_NUM_THREADS and
 # OMP_NUM_THREADS = 1), so the PyTorch side is single-threaded too.
@@ -138,8 +139,8 @@ done
 # One sweep of 4 quick jobs (2 conditions × 2 seeds, 8 epochs: about 10 s each, so that
 # start-up and the last job's tail weigh little) on the default simulated dataset, timed from
 # submission until every job has succeeded, with 1 and with 2 executor slots.
-serve_sweep() {  # SLOTS ROUND
-  local slots=$1 data="$work/serve_$1_$2" port
+start_server() {  # DATA SLOTS: phri serve on a free port (server_pid, api) and dataset ds
+  local data=$1 slots=$2 port
   mkdir -p "$data"
   "$phri" serve --data "$data" --port 0 --jobs "$slots" >"$data/log" 2>&1 &
   server_pid=$!
@@ -150,32 +151,64 @@ serve_sweep() {  # SLOTS ROUND
     sleep 0.1
   done
   [ -n "$port" ] || { echo "phri serve did not start" >&2; cat "$data/log" >&2; exit 1; }
-  local api=http://127.0.0.1:$port/api/v1
-  local ds
+  api=http://127.0.0.1:$port/api/v1
   ds=$(curl -sf -X POST "$api/datasets" -H 'Content-Type: application/json' \
     -d '{"name":"bench","simulator":{"seed":1,"per_condition":[11,3,3],"steps":900}}' |
     "$python" -c 'import json,sys; print(json.load(sys.stdin)["id"])')
-  local start sweep state=
-  start=$(date +%s.%N)
-  sweep=$(curl -sf -X POST "$api/sweeps" -H 'Content-Type: application/json' \
-    -d "{\"name\":\"scaling\",\"dataset_id\":$ds,\"preset\":\"quick\",\"conditions\":[\"+D+A+C\",\"-D-A-C\"],\"seeds\":[0,1],\"config\":{\"epochs\":8}}" |
-    "$python" -c 'import json,sys; print(json.load(sys.stdin)["id"])')
+}
+stop_server() {
+  kill "$server_pid"
+  wait "$server_pid" 2>/dev/null || true
+  server_pid=
+}
+wait_sweep() {  # SWEEP: until it has succeeded
   # Polled with curl and the shell alone, twice a second: a Python start-up per poll would
-  # take CPU from the training threads (nice 10) once both cores train.
-  local body
+  # take CPU from the training threads once both cores train.
+  local body state=
   while :; do
-    body=$(curl -sf "$api/sweeps/$sweep")
+    body=$(curl -sf "$api/sweeps/$1")
     [[ $body =~ \"state\":\"([a-z]+)\" ]] && state=${BASH_REMATCH[1]}
     [ "$state" = succeeded ] && break
     case "$state" in failed | cancelled) echo "sweep $state" >&2; exit 1 ;; esac
     sleep 0.5
   done
+}
+serve_sweep() {  # SLOTS ROUND
+  local slots=$1 api ds
+  start_server "$work/serve_$1_$2" "$slots"
+  local start sweep
+  start=$(date +%s.%N)
+  sweep=$(curl -sf -X POST "$api/sweeps" -H 'Content-Type: application/json' \
+    -d "{\"name\":\"scaling\",\"dataset_id\":$ds,\"preset\":\"quick\",\"conditions\":[\"+D+A+C\",\"-D-A-C\"],\"seeds\":[0,1],\"config\":{\"epochs\":8}}" |
+    "$python" -c 'import json,sys; print(json.load(sys.stdin)["id"])')
+  wait_sweep "$sweep"
   local jobs=4  # 2 conditions × 2 seeds
   "$python" -c "import json,sys; e=float(sys.argv[2])-float(sys.argv[1]); print(json.dumps({'slots': $slots, 'jobs': $jobs, 'seconds': e, 'runs_per_hour': $jobs*3600/e}))" \
     "$start" "$(date +%s.%N)" >"$work/serve_${slots}_$2.json"
-  kill "$server_pid"
-  wait "$server_pid" 2>/dev/null || true
-  server_pid=
+  stop_server
+}
+# --- a sample of the paper's protocol through phri serve ------------------------------------
+# The 8 conditions × 1 seed × 5 epochs at the paper preset on both slots, with evaluation,
+# open-loop metrics and checkpoints as in a real sweep; the report extrapolates each job to
+# 100 epochs and the sample to 20 seeds (scripts/bench/report.py).
+protocol_sample() {
+  local api ds start sweep
+  start_server "$work/protocol" 2
+  start=$(date +%s.%N)
+  sweep=$(curl -sf -X POST "$api/sweeps" -H 'Content-Type: application/json' \
+    -d "{\"name\":\"protocol\",\"dataset_id\":$ds,\"preset\":\"paper\",\"seeds\":[0],\"config\":{\"epochs\":5}}" |
+    "$python" -c 'import json,sys; print(json.load(sys.stdin)["id"])')
+  wait_sweep "$sweep"
+  "$python" -c "import json,sys; print(json.dumps({'seconds': float(sys.argv[2]) - float(sys.argv[1])}))" \
+    "$start" "$(date +%s.%N)" >"$work/protocol_wall.json"
+  curl -sf "$api/sweeps/$sweep" >"$work/protocol_sweep.json"
+  curl -sf "$api/datasets/$ds" >"$work/protocol_dataset.json"
+  curl -sf "$api/jobs?sweep_id=$sweep&limit=100" >"$work/protocol_jobs.json"
+  local id
+  for id in $("$python" -c 'import json,sys; print(*[j["id"] for j in json.load(open(sys.argv[1]))["items"]])' "$work/protocol_jobs.json"); do
+    curl -sf "$api/jobs/$id/metrics" >"$work/protocol_metrics_$id.json"
+  done
+  stop_server
 }
 if [ "$serve" = 1 ]; then
   for r in $(seq 1 "$rounds"); do
@@ -184,6 +217,8 @@ if [ "$serve" = 1 ]; then
       serve_sweep "$slots" "$r"
     done
   done
+  log "phri serve --jobs 2: a sample of the paper protocol (8 conditions × 1 seed × 5 epochs)"
+  protocol_sample
 fi
 
 uptime >"$work/uptime_end"

@@ -75,7 +75,7 @@ for preset in ("quick", "paper"):
     w(f"| {preset} | {fmt(p['sample_steps_per_s'])} | {fmt(t['sample_steps_per_s'])} | "
       f"{ratio:.2f}× | {p['ms_per_step']:.3f} | {t['ms_per_step']:.3f} |")
     if preset == "paper":
-        targets.append(("phri ≥ 6× PyTorch at one thread (paper)", f"{ratio:.2f}×", ratio >= 6))
+        targets.append(("phri ≥ 8× PyTorch at one thread (paper)", f"{ratio:.2f}×", ratio >= 8))
 w("")
 rounds = int(read("rounds"))
 variants = load("torch_variants.json")
@@ -121,8 +121,9 @@ w(f"Paper preset, every single-thread phri run of this report (the run above, th
   f"round's lone run below): {', '.join(f'{e:.3f}' for e in efficiencies)}; median "
   f"{median(efficiencies):.3f}.")
 w("")
-targets.append(("efficiency ≥ 0.6 (paper, 1 thread, median of the runs)",
-                f"{median(efficiencies):.3f}", median(efficiencies) >= 0.6))
+w("Efficiency is a diagnostic (how much of the GEMM rate the whole step reaches), not a "
+  "target: what users feel is the protocol's wall time below and the ratio to PyTorch.")
+w("")
 
 def alone_and_pair(name, r):
     alone = load(f"{name}_alone_{r}.json")["sample_steps_per_s"]
@@ -148,8 +149,8 @@ for r in range(1, rounds + 1):
       f"{pp / tp:.2f}× |")
 w(f"| median | | | {median(p_ratio):.2f} | | | {median(t_ratio):.2f} | {median(machine):.2f}× |")
 w("")
-targets.append(("2 phri ≥ 6× 2 PyTorch processes (whole machine, median)",
-                f"{median(machine):.2f}×", median(machine) >= 6))
+targets.append(("2 phri ≥ 8× 2 PyTorch processes (whole machine, median)",
+                f"{median(machine):.2f}×", median(machine) >= 8))
 # Three decimals for the 1.8× targets, so that a median just below 1.8 does not read as 1.80.
 targets.append(("2 concurrent phri bench ≥ 1.8× one (median)", f"{median(p_ratio):.3f}×",
                 median(p_ratio) >= 1.8))
@@ -173,6 +174,71 @@ if all(s1 and s2 for s1, s2 in serve):
     targets.append(("phri serve --jobs 2 ≥ 1.8× --jobs 1 (runs per hour, median)",
                     f"{median(ratios):.3f}×", median(ratios) >= 1.8))
     w("")
+
+
+def iso_seconds(text):
+    from datetime import datetime
+    return datetime.fromisoformat(text.replace("Z", "+00:00")).timestamp()
+
+
+def protocol_section(pair_ms_per_step):
+    """The paper protocol's wall time, extrapolated from the 8-job sample through phri serve."""
+    wall, sweep = load("protocol_wall.json"), load("protocol_sweep.json")
+    jobs, dataset = load("protocol_jobs.json"), load("protocol_dataset.json")
+    if not (wall and sweep and jobs and dataset):
+        return
+    epochs, slots = sweep["config"]["epochs"], 2
+    seeds, full_epochs = 20, 100
+    w("### The paper's protocol through phri serve (wall time)")
+    w("")
+    w(f"A real sample of the protocol: one sweep of the 8 conditions × 1 seed × {epochs} epochs "
+      f"(preset {sweep['preset']}) on the default simulated dataset, {slots} executor slots, with "
+      "validation, open-loop metrics, test evaluation, latents and checkpoints as in any "
+      f"sweep; {wall['seconds']:.1f} s from submission until every job had succeeded. Each "
+      f"job's time is split into its epochs (the sum of their wall times) and the rest (start, "
+      f"test evaluation, latents, checkpoint); the protocol's job = the rest + "
+      f"{full_epochs}/{epochs} × the epochs, and the protocol = {seeds} seeds × the 8 jobs "
+      f"over {slots} busy slots.")
+    w("")
+    w("| job | condition | wall s | epochs s | rest s | s per epoch | protocol job min |")
+    w("|---:|---|---:|---:|---:|---:|---:|")
+    total, epoch_times = 0.0, []
+    for j in sorted(jobs["items"], key=lambda j: j["id"]):
+        m = load(f"protocol_metrics_{j['id']}.json")
+        job_wall = iso_seconds(j["finished_at"]) - iso_seconds(j["started_at"])
+        in_epochs = sum(e["seconds"] for e in m["epochs"])
+        rest = job_wall - in_epochs
+        full = rest + full_epochs / epochs * in_epochs
+        total += full
+        epoch_times += [e["seconds"] for e in m["epochs"]]
+        w(f"| {j['id']} | {j['condition']} | {job_wall:.1f} | {in_epochs:.1f} | {rest:.1f} | "
+          f"{in_epochs / len(m['epochs']):.2f} | {full / 60:.1f} |")
+    hours = seeds * total / slots / 3600
+    w("")
+    w(f"**Protocol (8 conditions × {seeds} seeds × {full_epochs} epochs) on this machine: "
+      f"{hours:.2f} h** with {slots} slots.")
+    targets.append(("the paper protocol's wall time ≤ 4.5 h (2 slots)", f"{hours:.2f} h",
+                    hours <= 4.5))
+    train = dataset["splits"]["train"]
+    steps = dataset["simulator"]["steps"] - 1
+    batch = sweep["config"]["batch"]
+    per_epoch = -(-train // batch) * steps  # training steps per epoch: batches × (T − 1)
+    train_s = per_epoch * pair_ms_per_step / 1000
+    share = 1 - train_s / median(epoch_times)
+    w("")
+    w(f"Outside the training steps: an epoch trains {per_epoch} steps ({-(-train // batch)} "
+      f"batches × {steps}); at the rate of two concurrent `phri bench` processes above "
+      f"({pair_ms_per_step:.3f} ms per step) that is {train_s:.2f} s of the median epoch's "
+      f"{median(epoch_times):.2f} s, so validation, open-loop metrics and the resume state "
+      f"take about {100 * share:.0f}% of an epoch (an estimate from two measurements).")
+    targets.append(("per-epoch work outside the training steps ≤ 10% (estimate)",
+                    f"{100 * share:.0f}%", share <= 0.10))
+    w("")
+
+
+pair_ms = median([load(f"phri_pair_{r}_{i}.json")["ms_per_step"]
+                  for r in range(1, rounds + 1) for i in range(2)])
+protocol_section(pair_ms)
 rss = {t: load(f"rss_{t}.json") for t in (400, 800)}
 w("### Memory of one paper-preset job against trajectory length")
 w("")
