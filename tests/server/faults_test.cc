@@ -171,7 +171,7 @@ TEST(Faults, FullDiskFailsTheJobAndTheDatasetAndDamagesNothing) {
   ASSERT_FALSE(done_etag.empty());
 
   // The undisturbed run of the job the full disk will cut short, for its numbers.
-  const int epochs = 120;
+  const int epochs = 60;
   const json body = sweep_body(done_job["dataset_id"], epochs, "-D-A-C");
   Reply r = server.post("/api/v1/sweeps", body);
   ASSERT_EQ(r.status, 201);

@@ -38,7 +38,7 @@ class SlowClients : public ::testing::Test {
   }
 
   ScratchDir dir_{"slow-clients"};
-  const double request_timeout_s_ = 4 * slowdown();
+  const double request_timeout_s_ = 2.5 * slowdown();
   std::unique_ptr<ServerProcess> server_;
 };
 
