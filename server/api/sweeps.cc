@@ -1,6 +1,7 @@
 // /api/v1/sweeps: create (idempotent with Idempotency-Key), list, read, cancel, open-loop curves.
 #include <algorithm>
 #include <cctype>
+#include <cstdio>
 #include <filesystem>
 #include <set>
 
@@ -135,6 +136,26 @@ Refusal read_grid(const json& grid, const TrainConfig& config, const json& overr
   return std::nullopt;
 }
 
+// At most kMaxJobs jobs in a grid sweep, counted without listing its points (a grid of many
+// keys can have more points than memory holds).
+Refusal check_job_count(const NewSweep& sweep) {
+  if (sweep.grid.empty()) return std::nullopt;
+  double points = 1;  // exact up to 2^53, far beyond the limit
+  for (const json& values : sweep.grid) points *= static_cast<double>(values.size());
+  const double jobs = points * static_cast<double>(sweep.conditions.size() * sweep.seeds.size());
+  if (jobs <= static_cast<double>(kMaxJobs)) return std::nullopt;
+  char count[32];
+  std::snprintf(count, sizeof count, "%.0f", jobs);
+  char point_count[32];
+  std::snprintf(point_count, sizeof point_count, "%.0f", points);
+  return ApiError::bad_request(
+      "out_of_range",
+      "a grid sweep has at most " + std::to_string(kMaxJobs) + " jobs; this one has " + count +
+          " (" + std::to_string(sweep.conditions.size()) + " conditions × " + point_count +
+          " grid points × " + std::to_string(sweep.seeds.size()) + " seeds)",
+      "grid");
+}
+
 // The body of POST /sweeps as a NewSweep (without the idempotency fields).
 Refusal read_sweep(const json& body, NewSweep* out) {
   JsonFields f(body);
@@ -161,17 +182,8 @@ Refusal read_sweep(const json& body, NewSweep* out) {
     if (Refusal r = read_grid(*grid, *config, out->overrides, &out->grid)) return r;
   }
   if (Refusal r = f.finish()) return r;
+  if (Refusal r = check_job_count(*out)) return r;
   out->points = grid_points(out->grid);
-  const size_t jobs = out->conditions.size() * out->points.size() * out->seeds.size();
-  if (!out->grid.empty() && jobs > kMaxJobs) {
-    return ApiError::bad_request("out_of_range",
-                                 "a grid sweep has at most " + std::to_string(kMaxJobs) +
-                                     " jobs; this one has " + std::to_string(jobs) + " (" +
-                                     std::to_string(out->conditions.size()) + " conditions × " +
-                                     std::to_string(out->points.size()) + " grid points × " +
-                                     std::to_string(out->seeds.size()) + " seeds)",
-                                 "grid");
-  }
   out->config = to_json(*config);
   return std::nullopt;
 }

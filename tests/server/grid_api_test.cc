@@ -70,6 +70,18 @@ TEST_F(GridApi, RefusesGridsThatAreNotConfigValues) {
        {{"seeds", {0}}},
        "out_of_range",
        "grid"},
+      // 10⁸ points: refused without listing them.
+      {{{"epochs", {1, 2, 3, 4, 5, 6, 7, 8, 9, 10}},
+        {"batch", {1, 2, 3, 4, 5, 6, 7, 8, 9, 10}},
+        {"hidden", {1, 2, 3, 4, 5, 6, 7, 8, 9, 10}},
+        {"history_dim", {1, 2, 3, 4, 5, 6, 7, 8, 9, 10}},
+        {"n_rc", {1, 2, 3, 4, 5, 6, 7, 8, 9, 10}},
+        {"state_dim", {1, 2, 3, 4, 5, 6, 7, 8, 9, 10}},
+        {"beta1", {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0}},
+        {"beta2", {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0}}},
+       {},
+       "out_of_range",
+       "grid"},
   };
   for (const Case& c : cases) {
     Reply r = server_->post("/api/v1/sweeps", body(c.grid, c.extra));
