@@ -1,4 +1,5 @@
-// /api/v1/sweeps: create (idempotent with Idempotency-Key), list, read, cancel, open-loop curves.
+// /api/v1/sweeps: create (a job per condition × grid point × seed; idempotent with
+// Idempotency-Key), list, read, name/notes/tags, delete, cancel, open-loop curves.
 #include <algorithm>
 #include <cctype>
 #include <cstdio>
