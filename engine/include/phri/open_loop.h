@@ -97,7 +97,7 @@ class OpenLoopEvaluator {
   HorizonErrors memory_, dynamics_;
   // Work space: a_{t0+j}, o_{t0+j+1} for j = 1 … K − 1, saved reservoirs, states.
   std::vector<MatrixF> act_, target_;
-  MatrixF obs_scratch_, first_state_, state_;
+  MatrixF obs_scratch_, state_;
   ReservoirState saved_s_, saved_a_;
 };
 

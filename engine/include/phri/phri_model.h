@@ -95,6 +95,11 @@ class PhriModel {
   // [B, dim s] (dynamics-driven); the rest is forward(·, act, nullptr). state_mean() is not
   // defined after it; loss() and backward() may not follow it.
   void forward_open_loop(const Matrix<T>& act, const Matrix<T>* state);
+  // Right after forward_open_loop(act, nullptr) at the same step: policy, dyn and dec again
+  // with s_t = state [B, dim s] (a dynamics-driven run beside the memory-driven one). feat_a is
+  // that step's (h^a reads true actions only, so both runs share it); the reservoirs still
+  // advance with the memory-driven s_t. Evaluation only, like forward_open_loop.
+  void forward_joint_with_state(const Matrix<T>& state);
   // The reservoir states h^s, h^a (what the next step reads), to set back with
   // restore_memory(): an open-loop run branches off a trajectory and returns to it.
   void save_memory(ReservoirState& s, ReservoirState& a) const;

@@ -199,6 +199,15 @@ void PhriModel<T>::forward_open_loop(const Matrix<T>& act, const Matrix<T>* stat
   forward_joint();
 }
 
+template <typename T>
+void PhriModel<T>::forward_joint_with_state(const Matrix<T>& state) {
+  eigen_assert(state.rows() == batch_);
+  const int s = shape_.state_dim;
+  pol_in_.leftCols(s) = state;
+  dyn_in_.leftCols(s) = state;
+  forward_joint();
+}
+
 namespace {
 
 void copy_planes(const ReservoirState& from, ReservoirState& to) {

@@ -129,18 +129,22 @@ Status OpenLoopEvaluator::after_step(PhriModel<float>& model, const Batch& batch
   if (options_.horizon < 2) return Status::Ok();
   Status s = read_ahead(t);
   if (!s.ok()) return s;
-  first_state_ = model.next_state();
+  // Both runs in one pass: the memory-driven step, then the same step's policy, dyn and dec
+  // with the dynamics-driven state. The dynamics-driven run reads neither h^s nor the priors,
+  // and h^a is the same in both, so the reservoirs advance once per step (the numbers are
+  // those of two separate run_open_loop calls).
+  state_ = model.next_state();
   model.save_memory(saved_s_, saved_a_);
-  for (OpenLoopKind kind : {OpenLoopKind::kMemory, OpenLoopKind::kDynamics}) {
-    HorizonErrors& errors = kind == OpenLoopKind::kMemory ? memory_ : dynamics_;
-    run_open_loop(
-        model, kind, first_state_, act_,
-        [&](int k, const Eigen::Ref<const MatrixF>& pred) {
-          score(errors, k, pred, target_[k - 2]);
-        },
-        state_);
-    model.restore_memory(saved_s_, saved_a_);
+  for (size_t j = 1; j <= act_.size(); ++j) {
+    const int k = static_cast<int>(j) + 1;
+    model.forward_open_loop(act_[j - 1], nullptr);
+    score(memory_, k, model.observation_pred(), target_[j - 1]);
+    model.forward_joint_with_state(state_);
+    score(dynamics_, k, model.observation_pred(), target_[j - 1]);
+    state_ = model.next_state();
+    model.advance();
   }
+  model.restore_memory(saved_s_, saved_a_);
   return Status::Ok();
 }
 
