@@ -13,9 +13,8 @@ import { dirname, join } from "node:path";
 import { after, before, describe, it } from "node:test";
 import { fileURLToPath } from "node:url";
 import { chromium } from "../../web/node_modules/playwright-core/index.mjs";
+import { API, BASE, ROUTE_NAMES, api, pool, probe, readSafetensors, waitSweep } from "./support.mjs";
 
-const BASE = (process.env.PHRI_URL || "http://127.0.0.1:8080").replace(/\/$/, "");
-const API = `${BASE}/api/v1`;
 const HERE = dirname(fileURLToPath(import.meta.url));
 const ARTIFACTS = process.env.PHRI_ARTIFACTS || join(HERE, "artifacts");
 const CHROMIUM = process.env.CHROMIUM || "/usr/bin/chromium";
@@ -29,11 +28,6 @@ let profile;
 const consoleErrors = [];
 // Which of the routes the later steps need the server has (probed in before()).
 const supports = {};
-const ROUTE_NAMES = {
-  order: "GET /sweeps?order=desc", tag: "GET /sweeps?tag=", patch: "PATCH /sweeps/{id} and /jobs/{id}",
-  deleteSweep: "DELETE /sweeps/{id}", deleteDataset: "DELETE /datasets/{id}", compare: "GET /compare",
-  csv: "GET /sweeps/{id}/table.csv, jobs.csv, metrics.csv", grid: "grid in POST /sweeps",
-};
 // URLs whose 4xx answer a step provokes on purpose; Chromium logs those as console errors.
 const expectedFailures = new Set();
 // The same for the whole run (a refusal the dashboard expects from an older server).
@@ -56,41 +50,6 @@ async function shot(name) {
   await page.screenshot({ path: join(ARTIFACTS, `${name}.png`), fullPage: true });
 }
 
-async function api(method, path, body) {
-  const res = await fetch(`${API}${path}`, {
-    method, headers: body ? { "Content-Type": "application/json" } : {},
-    body: body ? JSON.stringify(body) : undefined,
-  });
-  const text = await res.text();
-  let json = null;
-  try {
-    json = text ? JSON.parse(text) : null;
-  } catch {
-    json = null;
-  }
-  return { status: res.status, json, text };
-}
-
-// True when the server has a route for this method and path (an unknown id still answers 404
-// with field "id", an unknown route 404 with field "path" or 405).
-function routed(r) {
-  return !(r.status === 405 || (r.status === 404 && r.json?.error?.field === "path"));
-}
-
-async function probe() {
-  supports.order = (await api("GET", "/sweeps?order=desc&limit=1")).status === 200;
-  supports.tag = (await api("GET", "/sweeps?tag=x&limit=1")).status === 200;
-  supports.patch = routed(await api("PATCH", "/sweeps/999999", { notes: "" })) &&
-                   routed(await api("PATCH", "/jobs/999999", { notes: "" }));
-  supports.deleteSweep = routed(await api("DELETE", "/sweeps/999999"));
-  supports.deleteDataset = routed(await api("DELETE", "/datasets/999999"));
-  supports.compare = routed(await api("GET", "/compare?sweeps=999998,999999"));
-  supports.csv = routed(await api("GET", "/sweeps/999999/table.csv"));
-  // Until the sweep list can ask for newest first it falls back to the server's order, after one
-  // refused request.
-  if (!supports.order) runFailures.add(`${API}/sweeps`);
-}
-
 // Skips the step (as pending) unless the server has every route it needs.
 function needs(t, ...features) {
   const missing = features.filter((f) => !supports[f]);
@@ -99,36 +58,12 @@ function needs(t, ...features) {
   return false;
 }
 
-// Polls the API until the sweep has no queued or running job.
-async function waitSweep(id, timeout = 60000) {
-  const end = Date.now() + timeout;
-  for (;;) {
-    const sweep = (await api("GET", `/sweeps/${encodeURIComponent(id)}`)).json;
-    if (!["queued", "running"].includes(sweep.state)) return sweep;
-    if (Date.now() > end) throw new Error(`sweep ${id} still ${sweep.state} after ${timeout} ms`);
-    await new Promise((r) => setTimeout(r, 200));
-  }
-}
-
 // A smoke sweep of one job made through the API.
 async function tinySweep(name, extra = {}) {
   const r = await api("POST", "/sweeps", { name, dataset_id: state.dataset.id, preset: "smoke",
                                            conditions: ["+D+A+C"], seeds: [0], ...extra });
   assert.equal(r.status, 201, `POST /sweeps: ${r.status} ${r.text}`);
   return r.json;
-}
-
-// Runs fn over items with at most `n` at a time.
-async function pool(items, n, fn) {
-  const out = new Array(items.length);
-  let next = 0;
-  await Promise.all(Array.from({ length: n }, async () => {
-    while (next < items.length) {
-      const i = next++;
-      out[i] = await fn(items[i], i);
-    }
-  }));
-  return out;
 }
 
 // The traces Plotly holds for the plot div with this id (its `data` property).
@@ -146,24 +81,6 @@ async function waitTraces(id, atLeast = 1, timeout = 30000) {
   return traces(id);
 }
 
-function readSafetensors(buf) {
-  assert.ok(buf.length >= 8, "file shorter than the 8-byte header length");
-  const headerLen = Number(buf.readBigUInt64LE(0));
-  assert.ok(headerLen > 0 && 8 + headerLen <= buf.length, `bad header length ${headerLen}`);
-  const header = JSON.parse(buf.subarray(8, 8 + headerLen).toString("utf8"));
-  let end = 0;
-  const tensors = Object.entries(header).filter(([k]) => k !== "__metadata__");
-  for (const [name, t] of tensors) {
-    assert.ok(typeof t.dtype === "string", `${name}: dtype`);
-    assert.ok(Array.isArray(t.shape), `${name}: shape`);
-    const [a, b] = t.data_offsets;
-    assert.ok(0 <= a && a <= b, `${name}: data_offsets`);
-    end = Math.max(end, b);
-  }
-  assert.equal(8 + headerLen + end, buf.length, "tensor data does not end at the end of the file");
-  return { header, tensors };
-}
-
 describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
   before(async () => {
     mkdirSync(ARTIFACTS, { recursive: true });
@@ -177,7 +94,7 @@ describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
     page = context.pages()[0] || (await context.newPage());
     page.setDefaultTimeout(30000);
     page.setDefaultNavigationTimeout(120000); // the first load parses the 4.8 MB Plotly bundle
-    await probe();
+    await probe(supports, runFailures);
   });
 
   after(async () => {
