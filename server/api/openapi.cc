@@ -80,18 +80,25 @@ std::map<std::string, Operation> operations() {
   json with_paging = paging();
   with_paging.insert(with_paging.begin(), id);
   ops["GET /api/v1/datasets/{id}/trajectories"] = {
-      "The dataset's trajectories",           with_paging, nullptr, 200, "OK",
-      json_body(list_of("TrajectorySummary"))};
+      "The dataset's trajectories (409: its files were found damaged)",
+      with_paging,
+      nullptr,
+      200,
+      "OK",
+      json_body(list_of("TrajectorySummary")),
+      {400, 404, 409}};
   const json traj = json::array({id, path_param("index", "the trajectory's index, from 0")});
   ops["GET /api/v1/datasets/{id}/trajectories/{index}"] = {
-      "One trajectory in raw units", traj, nullptr, 200, "OK", json_body(ref("Trajectory"))};
+      "One trajectory in raw units", traj,           nullptr, 200, "OK",
+      json_body(ref("Trajectory")),  {400, 404, 409}};
   ops["GET /api/v1/datasets/{id}/trajectories/{index}.csv"] = {
       "The trajectory's CSV file as imported or simulated",
       traj,
       nullptr,
       200,
       "OK",
-      {{"text/csv", {{"schema", string()}}}}};
+      {{"text/csv", {{"schema", string()}}}},
+      {400, 404, 409}};
   const json mse = nullable(number());
   const json baseline_split = object(
       {{"obs_mse", object({{"persistence", mse}, {"linear", mse}, {"rank_k", mse}})},

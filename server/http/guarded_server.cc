@@ -386,8 +386,11 @@ void GuardedServer::dispatch(std::unique_ptr<Connection> c) {
   } else {
     body_bytes = std::strtod(header_value(head, "content-length").c_str(), nullptr);
   }
-  c->deadline = Clock::now() + seconds(options_.request_timeout_s +
-                                       std::max(0.0, body_bytes) / options_.min_body_bytes_per_s);
+  // At most a year: a deadline far beyond any body, still within the clock's range.
+  const double allowance =
+      std::min(3.2e7, options_.request_timeout_s +
+                          std::max(0.0, body_bytes) / options_.min_body_bytes_per_s);
+  c->deadline = Clock::now() + seconds(allowance);
   Connection* raw = c.release();
   pool_->enqueue([this, raw] { answer(std::unique_ptr<Connection>(raw)); });
 }
