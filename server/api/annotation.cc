@@ -90,4 +90,13 @@ Refusal read_list_order(const httplib::Request& req, std::optional<std::string>*
   return std::nullopt;
 }
 
+Refusal read_patch(const httplib::Request& req, const std::string& id_text, const char* what,
+                   int64_t* id, Annotation* out) {
+  if (Refusal r = check_query(req, {})) return r;
+  if (Refusal r = path_id(id_text, what, id)) return r;
+  json body;
+  if (Refusal r = parse_json_object(req.body, &body)) return r;
+  return read_annotation(body, out);
+}
+
 }  // namespace phri::server

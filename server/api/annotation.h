@@ -2,6 +2,7 @@
 // query parameters of the sweep and job lists. Every refusal is a 400 naming its field.
 #pragma once
 
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -23,6 +24,10 @@ struct Annotation {
 // The body of a PATCH: unknown fields refused by name; a tag is 1 to 32 letters, digits,
 // '.', '_', ':' or '-', starting with a letter or digit (field "tags[i]" otherwise).
 Refusal read_annotation(const nlohmann::json& body, Annotation* out);
+// A whole PATCH request of the record named what ("sweep", "job") whose id is the path's
+// id_text: no query parameters, the id, then the body as read_annotation reads it.
+Refusal read_patch(const httplib::Request& req, const std::string& id_text, const char* what,
+                   int64_t* id, Annotation* out);
 
 // ?tag=T (a tag as above; nullopt when absent) and ?order=asc|desc (true for desc, the default
 // asc) of a list.

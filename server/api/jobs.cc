@@ -126,12 +126,8 @@ void Api::get_job(const httplib::Request& req, httplib::Response& res, const Par
 
 void Api::patch_job(const httplib::Request& req, httplib::Response& res, const Params& p) {
   int64_t id = 0;
-  if (Refusal r = check_query(req, {})) return write_error(res, *r);
-  if (Refusal r = path_id(p[0], "job", &id)) return write_error(res, *r);
-  json body;
-  if (Refusal r = parse_json_object(req.body, &body)) return write_error(res, *r);
   Annotation a;
-  if (Refusal r = read_annotation(body, &a)) return write_error(res, *r);
+  if (Refusal r = read_patch(req, p[0], "job", &id, &a)) return write_error(res, *r);
   Status s = store_.update_job(id, a.name, a.notes, a.tags);
   if (!s.ok()) return write_error(res, ApiError::from(s));
   get_job(req, res, p);

@@ -193,12 +193,8 @@ Refusal read_sweep(const json& body, NewSweep* out) {
 
 void Api::patch_sweep(const httplib::Request& req, httplib::Response& res, const Params& p) {
   int64_t id = 0;
-  if (Refusal r = check_query(req, {})) return write_error(res, *r);
-  if (Refusal r = path_id(p[0], "sweep", &id)) return write_error(res, *r);
-  json body;
-  if (Refusal r = parse_json_object(req.body, &body)) return write_error(res, *r);
   Annotation a;
-  if (Refusal r = read_annotation(body, &a)) return write_error(res, *r);
+  if (Refusal r = read_patch(req, p[0], "sweep", &id, &a)) return write_error(res, *r);
   Status s = store_.update_sweep(id, a.name, a.notes, a.tags);
   if (!s.ok()) return write_error(res, ApiError::from(s));
   get_sweep(req, res, p);

@@ -74,22 +74,7 @@ Status Store::update_job(int64_t id, const std::optional<std::string>& name,
                          const std::optional<std::string>& notes,
                          const std::optional<std::vector<std::string>>& tags) {
   std::lock_guard<std::mutex> lock(write_mu_);
-  Stmt st(writer_,
-          "UPDATE jobs SET name = IFNULL(?2, name), notes = IFNULL(?3, notes), "
-          "tags = IFNULL(?4, tags) WHERE id = ?1");
-  if (!st.prepared()) return st.error();
-  std::optional<std::string> tag_text;
-  if (tags) tag_text = json(*tags).dump();
-  Status s = st.bind(1, id)
-                 .bind_optional(2, name)
-                 .bind_optional(3, notes)
-                 .bind_optional(4, tag_text)
-                 .run();
-  if (!s.ok()) return s;
-  if (sqlite3_changes(writer_) == 0) {
-    return Status::NotFound("no job " + std::to_string(id)).with_field("id");
-  }
-  return Status::Ok();
+  return sql::update_annotation(writer_, "jobs", "job", id, name, notes, tags);
 }
 
 Result<JobCounts> Store::job_counts() {

@@ -118,6 +118,29 @@ Status delete_results(sqlite3* db, int64_t job_id) {
   return Status::Ok();
 }
 
+Status update_annotation(sqlite3* db, const char* table, const char* noun, int64_t id,
+                         const std::optional<std::string>& name,
+                         const std::optional<std::string>& notes,
+                         const std::optional<std::vector<std::string>>& tags) {
+  const std::string text = std::string("UPDATE ") + table +
+                           " SET name = IFNULL(?2, name), notes = IFNULL(?3, notes), "
+                           "tags = IFNULL(?4, tags) WHERE id = ?1";
+  Stmt st(db, text.c_str());
+  if (!st.prepared()) return st.error();
+  std::optional<std::string> tag_text;
+  if (tags) tag_text = nlohmann::json(*tags).dump();
+  Status s = st.bind(1, id)
+                 .bind_optional(2, name)
+                 .bind_optional(3, notes)
+                 .bind_optional(4, tag_text)
+                 .run();
+  if (!s.ok()) return s;
+  if (sqlite3_changes(db) == 0) {
+    return Status::NotFound(std::string("no ") + noun + " " + std::to_string(id)).with_field("id");
+  }
+  return Status::Ok();
+}
+
 Status insert_separability(sqlite3* db, int64_t job_id, const LatentSeparability& s) {
   Stmt st(db, "INSERT OR REPLACE INTO separability(job_id, silhouette, knn) VALUES (?, ?, ?)");
   return st.bind(1, job_id).bind_optional(2, s.silhouette).bind(3, knn_to_json(s.knn).dump()).run();

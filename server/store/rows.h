@@ -6,6 +6,7 @@
 #include <sqlite3.h>
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -35,6 +36,12 @@ void read_open_loop(const Stmt& st, int column, SplitMetrics& m);
 Status insert_epoch(sqlite3* db, int64_t job_id, const EpochRecord& e);
 // Drops a job's epochs, latents, test results and separability.
 Status delete_results(sqlite3* db, int64_t job_id);
+// Sets the name, notes and tags (those given) of row id of table (sweeps or jobs); NotFound
+// naming field id ("no <noun> <id>") when there is no such row. The caller holds the write lock.
+Status update_annotation(sqlite3* db, const char* table, const char* noun, int64_t id,
+                         const std::optional<std::string>& name,
+                         const std::optional<std::string>& notes,
+                         const std::optional<std::vector<std::string>>& tags);
 // Stores (replacing) a job's separability.
 Status insert_separability(sqlite3* db, int64_t job_id, const LatentSeparability& s);
 
