@@ -95,6 +95,28 @@ TEST_F(SlowClients, TricklingConnectionsHoldNoThreadAndAreCutOffAtTheDeadline) {
   EXPECT_EQ(server_->get("/api/v1/health").status, 200);
 }
 
+TEST_F(SlowClients, ATricklingBodyIsCutOffAtTheDeadline) {
+  // Headers at once, then a 1000-byte body one byte every 100 ms (100 s in all): the request's
+  // deadline (the timeout plus 1 s per 64 KiB) ends it long before, holding a thread till then.
+  RawConnection c(server_->port());
+  ASSERT_TRUE(c.send(
+      "POST /api/v1/datasets HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+      "Content-Length: 1000\r\n\r\n{"));
+  const auto started = std::chrono::steady_clock::now();
+  bool open = true;
+  while (open && seconds_since(started) < request_timeout_s_ + 5 * slowdown()) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    open = c.send(" ");
+    if (open && c.closed_within(0.001)) open = false;
+  }
+  const double cut_after = seconds_since(started);
+  std::cout << "a trickling body was cut off after " << cut_after << " s" << std::endl;
+  EXPECT_FALSE(open);
+  EXPECT_LT(cut_after, request_timeout_s_ + 5 * slowdown());
+  EXPECT_GT(cut_after, request_timeout_s_ * 0.9);
+  EXPECT_EQ(server_->get("/api/v1/datasets").parsed()["total"], 0);
+}
+
 TEST_F(SlowClients, HeaderLinesBeyondTheLimitAre431) {
   const int port = server_->port();
   auto with_headers = [&](int n) {
