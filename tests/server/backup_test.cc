@@ -14,20 +14,9 @@
 namespace phri::testing {
 namespace {
 
-struct CommandResult {
-  int code;
-  std::string out;  // stdout and stderr
-};
-
+// phri ARGS, its stdout and stderr together.
 CommandResult run_phri(const std::string& args) {
-  const std::string cmd = phri_binary() + " " + args + " 2>&1";
-  FILE* p = ::popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
-  const int status = ::pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+  return run_shell(phri_binary() + " " + args);
 }
 
 // The ids of the jobs a database file holds as succeeded.

@@ -15,10 +15,7 @@
 namespace phri::testing {
 namespace {
 
-struct CliRun {
-  int code;
-  std::string out, err;
-};
+using CliRun = CommandResult;
 
 class ClientCli : public ::testing::Test {
  protected:
@@ -35,17 +32,7 @@ class ClientCli : public ::testing::Test {
     const std::string err = dir_.file("client-stderr.txt");
     std::string env = "PHRI_URL='" + (url.empty() ? url_ : url) + "' ";
     env += token.empty() ? "PHRI_TOKEN= " : "PHRI_TOKEN='" + token + "' ";
-    const std::string cmd = env + phri_binary() + " " + args + " 2>" + err;
-    FILE* p = ::popen(cmd.c_str(), "r");
-    std::string out;
-    std::array<char, 4096> buf;
-    size_t n;
-    while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
-    const int status = ::pclose(p);
-    std::ifstream in(err);
-    std::stringstream e;
-    e << in.rdbuf();
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out, e.str()};
+    return run_shell(env + phri_binary() + " " + args, err);
   }
 
   int64_t dataset() {

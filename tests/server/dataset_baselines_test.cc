@@ -15,25 +15,9 @@
 namespace phri::testing {
 namespace {
 
-struct CommandResult {
-  int code;
-  std::string out;  // stdout
-  std::string err;  // stderr
-};
-
+// phri ARGS: stdout in out, stderr in err.
 CommandResult run(const std::string& args, const ScratchDir& dir) {
-  const std::string err_file = dir.file("stderr.txt");
-  const std::string cmd = phri_binary() + " " + args + " 2>" + err_file;
-  FILE* p = ::popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
-  const int status = ::pclose(p);
-  std::ifstream in(err_file);
-  std::stringstream err;
-  err << in.rdbuf();
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out, err.str()};
+  return run_shell(phri_binary() + " " + args, dir.file("stderr.txt"));
 }
 
 // The baselines' shape: every key, horizon-long open-loop arrays, numbers or null.

@@ -16,20 +16,11 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct CommandResult {
-  int code;
-  std::string out;  // stdout and stderr
-};
+using phri::testing::CommandResult;
 
+// phri ARGS, its stdout and stderr together.
 CommandResult run(const std::string& args) {
-  const std::string cmd = phri::testing::phri_binary() + " " + args + " 2>&1";
-  FILE* p = ::popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
-  const int status = ::pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+  return phri::testing::run_shell(phri::testing::phri_binary() + " " + args);
 }
 
 std::string slurp(const fs::path& p) {

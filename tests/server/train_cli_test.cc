@@ -49,16 +49,8 @@ std::string quote(const std::string& s) {
 RunResult run_phri(const std::vector<std::string>& args) {
   std::string cmd = quote(phri::testing::phri_binary());
   for (const std::string& a : args) cmd += " " + quote(a);
-  cmd += " 2>&1";
-  RunResult r;
-  FILE* pipe = ::popen(cmd.c_str(), "r");
-  if (pipe == nullptr) return r;
-  char buf[4096];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, pipe)) > 0) r.output.append(buf, n);
-  const int status = ::pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
+  const phri::testing::CommandResult c = phri::testing::run_shell(cmd);
+  return {c.code, c.out};
 }
 
 pid_t spawn_phri(const std::vector<std::string>& args) {
