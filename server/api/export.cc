@@ -10,6 +10,7 @@
 #include "api/json_shapes.h"
 #include "api/request_fields.h"
 #include "http/reply.h"
+#include "phri/csv_text.h"
 
 namespace phri::server {
 namespace {
@@ -26,14 +27,7 @@ std::string cell(double v) {
 std::string cell(const json& v) {
   if (v.is_number()) return cell(v.get<double>());
   if (v.is_string()) {
-    const std::string s = v.get<std::string>();
-    if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
-    std::string out = "\"";
-    for (char c : s) {
-      if (c == '"') out += '"';
-      out += c;
-    }
-    return out + "\"";
+    return csv_field(v.get<std::string>());
   }
   return v.is_null() ? "" : v.dump();
 }

@@ -15,6 +15,7 @@
 
 #include "phri/batch.h"
 #include "phri/checkpoint.h"
+#include "phri/csv_text.h"
 #include "phri/open_loop.h"
 #include "phri/phri_model.h"
 #include "phri/resume_state.h"
@@ -401,16 +402,6 @@ Result<TrainOutcome> TrainingJob::run() {
     if (!s.ok()) return s;
   }
   return outcome;
-}
-
-std::string csv_field(const std::string& s) {
-  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"') out += '"';
-    out += c;
-  }
-  return out + "\"";
 }
 
 }  // namespace
