@@ -383,6 +383,10 @@ void GuardedServer::dispatch(std::unique_ptr<Connection> c) {
   double body_bytes = 0;
   if (!header_value(head, "transfer-encoding").empty()) {
     body_bytes = static_cast<double>(payload_max_length_);
+  } else if (header_value(head, "content-length").empty()) {
+    // A request with neither header has no body (RFC 9112 §6.3); said explicitly, so that a
+    // bodyless POST (curl -X POST) is answered at once instead of waiting for the peer to close.
+    c->pending.insert(end + 2, "Content-Length: 0\r\n");
   } else {
     body_bytes = std::strtod(header_value(head, "content-length").c_str(), nullptr);
   }

@@ -1,7 +1,8 @@
 // Slow clients against the real binary: 64 connections that trickle their headers a byte at a
 // time (half of them after a first request kept alive) must not hold the HTTP threads; reads
 // from other clients stay fast meanwhile, the trickling ones are cut off at the whole-request
-// deadline with 408, and a request with too many header lines is refused with 431.
+// deadline with 408, a request with too many header lines is refused with 431, and a bodyless
+// POST without a length is answered at once.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -138,6 +139,19 @@ TEST_F(SlowClients, HeaderLinesBeyondTheLimitAre431) {
   }
   EXPECT_EQ(pieces.read_reply(10 * slowdown()).status, 431);
   EXPECT_EQ(server_->get("/api/v1/health").status, 200);
+}
+
+// A POST with neither Content-Length nor Transfer-Encoding has an empty body: it is answered
+// at once, well before the request deadline (the server does not wait for the peer to close).
+TEST_F(SlowClients, APostWithoutLengthHasAnEmptyBody) {
+  const auto start = std::chrono::steady_clock::now();
+  RawReply r = raw_request(server_->port(),
+                           "POST /api/v1/jobs/999/cancel HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n",
+                           10 * slowdown());
+  EXPECT_EQ(r.status, 404) << r.head << r.body;
+  const json body = json::parse(r.body, nullptr, false);
+  EXPECT_EQ(body["error"]["field"], "id") << r.body;
+  EXPECT_LT(seconds_since(start), request_timeout_s_ / 2);
 }
 
 }  // namespace
