@@ -316,10 +316,17 @@ int print_list(const Connection& c, const std::string& what, const json& items) 
                   static_cast<int>(100 * i.value("progress", 0.0)),
                   i.value("preset", std::string()).c_str());
     } else if (what == "jobs") {
-      std::printf("%s\t%s\t%s\tseed %s\tepoch %s\n", id_text(i["id"]).c_str(),
+      // A grid sweep's job also names its point, e.g. "n_rc=200 lr=0.001".
+      std::string point;
+      if (i.contains("grid") && i["grid"].is_object()) {
+        for (auto it = i["grid"].begin(); it != i["grid"].end(); ++it) {
+          point += "\t" + it.key() + "=" + it.value().dump();
+        }
+      }
+      std::printf("%s\t%s\t%s\tseed %s\tepoch %s%s\n", id_text(i["id"]).c_str(),
                   i.value("state", std::string()).c_str(),
                   i.value("condition", std::string()).c_str(), id_text(i["seed"]).c_str(),
-                  id_text(i["epoch"]).c_str());
+                  id_text(i["epoch"]).c_str(), point.c_str());
     } else {
       std::printf("%s\t%s\t%s trajectories\n", id_text(i["id"]).c_str(),
                   i.value("name", std::string()).c_str(), id_text(i["trajectories"]).c_str());

@@ -170,6 +170,11 @@ TEST_F(ClientCli, GridSweepFromFlagsAndItsTableWithAColumnPerGridKey) {
   CliRun csv = phri("table " + sweep + " --csv");
   ASSERT_EQ(csv.code, 0) << csv.err;
   EXPECT_EQ(csv.out.rfind("condition,hidden,n_rc,n,", 0), 0u) << csv.out;
+  // The job list names each job's grid point.
+  CliRun jobs = phri("list jobs --filter sweep_id=" + sweep);
+  ASSERT_EQ(jobs.code, 0) << jobs.err;
+  EXPECT_NE(jobs.out.find("\thidden=8\tn_rc=20\n"), std::string::npos) << jobs.out;
+  EXPECT_NE(jobs.out.find("\thidden=8\tn_rc=40\n"), std::string::npos) << jobs.out;
   // A grid key the server refuses: its field, exit 2.
   CliRun bad = phri("submit --dataset " + id + " --preset smoke --grid n_rc=20,x");
   EXPECT_EQ(bad.code, 2);
