@@ -1,13 +1,14 @@
 // Browser tests of the dashboard in Debian's Chromium (headless, driven by playwright-core)
 // against a real `phri serve` at PHRI_URL: generate a small dataset through its form, submit a
 // smoke sweep through the sweep form, watch it finish, and check the table, the plots, a
-// checkpoint download, a form error from the API; then a grid sweep through the form, name,
+// checkpoint download, a form error from the API, the reason shown when a job's checkpoint file
+// is gone (with PHRI_DATA, the server's data folder); then a grid sweep through the form, name,
 // notes and tags and the tag filter, the compare page, deleting sweeps and datasets through the
 // confirm dialog, paging past 100 sweeps, the CSV downloads, and that no page logs a console
 // error. A step whose API route the server does not have yet is skipped and says which route.
 // Screenshots of every page go to tests/browser/artifacts/.
 import assert from "node:assert/strict";
-import { mkdirSync, mkdtempSync, readFileSync, rmSync } from "node:fs";
+import { mkdirSync, mkdtempSync, readFileSync, renameSync, rmSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { dirname, join } from "node:path";
 import { after, before, describe, it } from "node:test";
@@ -276,6 +277,30 @@ describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
     assert.equal(header.__metadata__?.format, "phri-checkpoint/1");
     assert.ok(tensors.length > 0, "tensors in the checkpoint");
     await shot("job");
+  });
+
+  it("shows why a job's checkpoint cannot be used once its file is gone", async (t) => {
+    const data = process.env.PHRI_DATA;
+    if (!data) {
+      t.skip("PHRI_DATA (the server's data folder) is not set");
+      return;
+    }
+    const id = decodeURIComponent(page.url().match(/#\/jobs\/([^/?]+)/)[1]);
+    const file = join(data, "jobs", id, "model.safetensors");
+    // The page asks for the checkpoint and is answered 410: an expected failed load.
+    expectedFailures.add(`${API}/jobs/${id}/checkpoint`);
+    renameSync(file, `${file}.aside`);
+    try {
+      await page.goto(`${BASE}/#/sweeps`);
+      await page.goto(`${BASE}/#/jobs/${id}`);
+      const why = page.locator("#job-checkpoint-error");
+      await why.waitFor();
+      assert.match(await why.textContent(), /is missing from the data folder/);
+      assert.equal(await page.locator('a.download[data-kind="checkpoint"]').count(), 0);
+      await shot("job-checkpoint-missing");
+    } finally {
+      renameSync(`${file}.aside`, file);
+    }
   });
 
   it("draws RC and CRC free responses on the reservoir page", async () => {

@@ -51,7 +51,7 @@ fi
 echo "browser tests against $url" >&2
 
 status=0
-PHRI_URL="$url" node --test --test-reporter=spec tests/browser/dashboard.test.mjs || status=$?
+PHRI_URL="$url" PHRI_DATA="$tmp/data" node --test --test-reporter=spec tests/browser/dashboard.test.mjs || status=$?
 if [ "$status" -ne 0 ]; then
   echo "browser tests failed; server log:" >&2
   tail -n 50 "$tmp/server.log" >&2

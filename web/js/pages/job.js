@@ -92,9 +92,9 @@ export function render(view, [id], _query, scope) {
       latent = await api.get(`/jobs/${api.seg(id)}/latent`, { split: "test" });
       const problem = await checkpointProblem(id);
       if (problem) {
-        const why = () => h("p", { class: "action-error", id: "job-checkpoint-error", role: "alert" }, problem);
-        replace(openLoop, why());
-        replace(downloads, [why(), ...downloadLinks(job, false)]);
+        replace(openLoop, h("p", { class: "action-error" }, problem));
+        replace(downloads, [h("li", { class: "action-error", id: "job-checkpoint-error", role: "alert" }, problem),
+                            ...downloadLinks(job, false)]);
       } else {
         const panel = openLoopPathPanel(scope, job);
         replace(openLoop, panel.el);
