@@ -174,7 +174,8 @@ function checkBaselines(where, sweep) {
   const stateDim = sweep.config.state_dim ?? 3;
   if (table.state_dim !== stateDim || data.state_dim !== stateDim) fail(at, `state_dim ${table.state_dim} (table) and ${data.state_dim} (dataset) but the config's is ${stateDim}`);
   const test = data.test || {};
-  const row = (name) => (table.rows || []).find((r) => r.name === name) || {};
+  // The rank_k row at the config's state_dim (a grid over state_dim adds one per value).
+  const row = (name) => (table.rows || []).find((r) => r.name === name && (r.state_dim ?? stateDim) === stateDim) || {};
   const pairs = [
     ['persistence', 'obs_mse', test.obs_mse?.persistence], ['linear', 'obs_mse', test.obs_mse?.linear],
     ['rank_k', 'obs_mse', test.obs_mse?.rank_k], ['zero', 'action_mse', test.action_mse?.zero],

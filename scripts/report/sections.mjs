@@ -36,10 +36,10 @@ function baselineRows(table, names, groups) {
   if (!b || !Array.isArray(b.rows)) return [];
   const rows = b.rows.filter((r) => names.includes(r.name) && groups.some(([m]) => Number.isFinite(r[m])));
   if (rows.length === 0) return [];
-  const label = (name) => (name === 'rank_k' ? `rank_k (k = ${b.state_dim})` : name);
+  const label = (r) => (r.name === 'rank_k' ? `rank_k (k = ${r.state_dim ?? b.state_dim})` : r.name);
   return [
     { kind: 'divider', label: `trivial predictors on the ${b.split} split (docs/baselines.md)` },
-    ...rows.map((r) => ({ kind: 'reference', cells: [label(r.name), '', ...groups.flatMap(([m, width, cell]) => (Number.isFinite(r[m]) ? cell(r[m]) : Array(width).fill('')))] })),
+    ...rows.map((r) => ({ kind: 'reference', cells: [label(r), '', ...groups.flatMap(([m, width, cell]) => (Number.isFinite(r[m]) ? cell(r[m]) : Array(width).fill('')))] })),
   ];
 }
 

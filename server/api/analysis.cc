@@ -162,7 +162,7 @@ json baseline_rows(const json& baselines, int state_dim) {
                             {"action_mse", act["linear"]},
                             {"policy_mse", act["linear"]}},
                            "linear"));
-  rows.push_back({{"name", "rank_k"}, {"obs_mse", obs["rank_k"]}});
+  rows.push_back({{"name", "rank_k"}, {"state_dim", state_dim}, {"obs_mse", obs["rank_k"]}});
   rows.push_back({{"name", "zero"}, {"action_mse", act["zero"]}, {"policy_mse", act["zero"]}});
   rows.push_back({{"name", "ones"}, {"action_mse", act["ones"]}, {"policy_mse", act["ones"]}});
   return {{"split", "test"}, {"state_dim", state_dim}, {"rows", rows}};
@@ -198,6 +198,22 @@ const json* best_row(const json& rows, const std::string& metric) {
 
 }  // namespace
 
+json Api::table_baselines(const SweepRecord& sweep) {
+  const int state_dim = sweep.config.value("state_dim", 3);
+  Result<json> baselines = datasets_.baselines(sweep.dataset_id, state_dim);
+  if (!baselines.ok()) return nullptr;
+  json out = baseline_rows(*baselines, state_dim);
+  if (!sweep.grid.contains("state_dim")) return out;
+  for (const json& k : sweep.grid["state_dim"]) {
+    if (!k.is_number_integer() || k.get<int>() == state_dim) continue;
+    Result<json> other = datasets_.baselines(sweep.dataset_id, k.get<int>());
+    if (!other.ok()) continue;
+    out["rows"].push_back(
+        {{"name", "rank_k"}, {"state_dim", k}, {"obs_mse", (*other)["test"]["obs_mse"]["rank_k"]}});
+  }
+  return out;
+}
+
 Result<json> Api::table_json(const SweepRecord& sweep) {
   Result<std::vector<JobRecord>> jobs = store_.sweep_jobs(sweep.id);
   if (!jobs.ok()) return jobs.status();
@@ -232,15 +248,13 @@ Result<json> Api::table_json(const SweepRecord& sweep) {
     best[metric] = b ? (*b)["condition"] : json(nullptr);
     best_grid[metric] = b ? (*b)["grid"] : json(nullptr);
   }
-  const int state_dim = sweep.config.value("state_dim", 3);
-  Result<json> baselines = datasets_.baselines(sweep.dataset_id, state_dim);
   json out = {{"sweep_id", sweep.id},
               {"reference", SweepTable::kReferenceCondition},
               {"grid", sweep.grid},
               {"metrics", metrics},
               {"rows", rows},
               {"best", best},
-              {"baselines", baselines.ok() ? baseline_rows(*baselines, state_dim) : json(nullptr)}};
+              {"baselines", table_baselines(sweep)}};
   if (!sweep.grid.empty()) out["best_grid"] = best_grid;
   return out;
 }

@@ -87,6 +87,9 @@ class Api {
   Refusal damaged_dataset(const httplib::Request& req);
   // The sweep table's JSON (GET /sweeps/{id}/table), for the table, its CSV and compare.
   Result<nlohmann::json> table_json(const SweepRecord& sweep);
+  // The table's baselines (persistence, linear, rank_k, zero, ones on the test split) at the
+  // sweep's state_dim, with a rank_k row per other state_dim of its grid; null when unscored.
+  nlohmann::json table_baselines(const SweepRecord& sweep);
   // Authentication and the body limits of the matched route (nullptr: none matched, the
   // defaults apply). before_body: only what must be refused unread.
   Refusal admit(const httplib::Request& req, const Route* route, bool before_body) const;

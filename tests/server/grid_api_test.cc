@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <map>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -205,6 +206,36 @@ TEST_F(GridApi, JobsPerPointAndResultsGroupedByConditionAndPoint) {
   EXPECT_EQ(first_line(server_->get("/api/v1/sweeps/" + plain_id + "/table.csv").body)
                 .rfind("condition,n,", 0),
             0u);
+}
+
+// A grid over state_dim: the table's rank_k baseline is given at every k of the grid, each row
+// with its state_dim and the dataset's own baselines at that k.
+TEST_F(GridApi, StateDimGridHasARankKBaselinePerValue) {
+  Reply created = server_->post("/api/v1/sweeps", body({{"state_dim", {2, 4}}}, {{"seeds", {0}}}));
+  ASSERT_EQ(created.status, 201) << created.body;
+  const std::string id = std::to_string(created.parsed()["id"].get<int64_t>());
+  const json base = server_->get("/api/v1/sweeps/" + id).parsed();
+  const int sweep_k = base["config"].value("state_dim", 3);
+  Reply table = server_->get("/api/v1/sweeps/" + id + "/table");
+  ASSERT_EQ(table.status, 200) << table.body;
+  const json b = table.parsed()["baselines"];
+  ASSERT_TRUE(b.is_object()) << table.body;
+  EXPECT_EQ(b["state_dim"], sweep_k);
+  std::map<int, double> rank_k;
+  for (const json& r : b["rows"]) {
+    if (r["name"] == "rank_k") rank_k[r["state_dim"].get<int>()] = r["obs_mse"].get<double>();
+  }
+  std::set<int> want = {sweep_k, 2, 4};
+  ASSERT_EQ(rank_k.size(), want.size()) << b.dump();
+  for (int k : want) {
+    ASSERT_TRUE(rank_k.count(k)) << k << " " << b.dump();
+    const json direct = server_
+                            ->get("/api/v1/datasets/" + std::to_string(dataset_.get<int64_t>()) +
+                                  "/baselines?state_dim=" + std::to_string(k))
+                            .parsed();
+    EXPECT_EQ(rank_k[k], direct["test"]["obs_mse"]["rank_k"].get<double>()) << k;
+  }
+  EXPECT_GT(rank_k[2], rank_k[4]);  // a wider code reconstructs better
 }
 
 TEST_F(GridApi, OpenApiDescribesGridsJobAnnotationsAndDatasetDelete) {

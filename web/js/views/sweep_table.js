@@ -114,7 +114,7 @@ function baselineFoot(baselines, columns, keys = []) {
     h("tr", {}, h("th", { scope: "rowgroup", colspan: 2 + keys.length + columns.length, class: "group" },
                   "Baselines: trivial predictors on the same test steps (no training)")));
   for (const b of rows) {
-    const label = b.name === "rank_k" ? `rank_${baselines.state_dim ?? "k"}` : b.name;
+    const label = b.name === "rank_k" ? `rank_${b.state_dim ?? baselines.state_dim ?? "k"}` : b.name;
     const tr = h("tr", { class: "baseline", dataset: { baseline: b.name } },
                  h("th", { scope: "row" }, label), keys.map(() => h("td", {}, "")), h("td", { class: "num" }, "—"));
     for (const c of columns) {
