@@ -2,7 +2,9 @@
 // Two conditions of a report's summary.json compared directly (the report compares each with
 // +D+A+C only): per test metric the two-sided Mann-Whitney p and the Hodges-Lehmann shift
 // (first − second) with its 95% interval, from the per-seed values by the report's own
-// statistics (scripts/report/stats.mjs). One JSON line per metric.
+// statistics (scripts/report/stats.mjs). One JSON line per metric. A condition is taken from
+// the summary's first sweep (or --sweep ID), or from sweep ID when written ID:CONDITION (e.g.
+// 3:+D+A+C 5:+D+A+C compares one condition across two sweeps of a multi-sweep report).
 //
 //   node scripts/report/pair.mjs [--sweep ID] DIR/summary.json -- CONDITION CONDITION
 import { readFileSync } from 'node:fs';
@@ -17,9 +19,14 @@ function main() {
   if (positionals.length !== 3) throw new Error('usage: pair.mjs [--sweep ID] SUMMARY.json -- CONDITION CONDITION');
   const [file, a, b] = positionals;
   const summary = JSON.parse(readFileSync(file, 'utf8'));
-  const sweep = o.sweep ? summary.sweeps.find((s) => String(s.id) === o.sweep) : summary.sweeps[0];
-  if (!sweep) throw new Error(`pair: no sweep ${o.sweep} in ${file}`);
-  const jobs = (c) => {
+  const sweepOf = (id) => {
+    const sweep = id ? summary.sweeps.find((s) => String(s.id) === id) : summary.sweeps[0];
+    if (!sweep) throw new Error(`pair: no sweep ${id} in ${file}`);
+    return sweep;
+  };
+  const jobs = (text) => {
+    const [id, c] = text.includes(':') ? text.split(':') : [o.sweep, text];
+    const sweep = sweepOf(id);
     const pc = sweep.per_condition.find((p) => p.condition === c);
     if (!pc) throw new Error(`pair: sweep ${sweep.id} has no condition ${c}`);
     return pc.jobs.filter((j) => j.state === 'succeeded');
