@@ -171,7 +171,12 @@ TEST(SlurmExecutor, LostSlurmJobResumesFromItsLastEpoch) {
   ::kill(slurm.jobs().back(), SIGKILL);
   const int64_t again = make_sweep(s, body)[0];  // the same job, undisturbed
   expect_all_succeed(s, {job, again}, 300);
-  EXPECT_NE(s.log().find("without a result; back to the queue"), std::string::npos) << s.log();
+  // "… ended (STATE) without a result[; its log … ends: LINE]; back to the queue (1 of 3 …)":
+  // the log's last line is there only when the worker wrote one before it was killed.
+  const std::string log = s.log();
+  const size_t lost = log.find("without a result");
+  ASSERT_NE(lost, std::string::npos) << log;
+  EXPECT_NE(log.find("; back to the queue (1 of", lost), std::string::npos) << log;
   EXPECT_EQ(s.get(job_path(job)).parsed()["attempts"], 2);
   EXPECT_EQ(numbers(s.get(job_path(job) + "/metrics").parsed()),
             numbers(s.get(job_path(again) + "/metrics").parsed()));
