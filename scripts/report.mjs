@@ -9,12 +9,14 @@
 // (scripts/report/summary.mjs; node scripts/report/check-summary.mjs DIR recomputes them).
 //
 //   node scripts/report.mjs --url URL --sweep ID[,ID...] --out DIR [--conditions C,C,...]
-//        [--title TEXT] [--command TEXT] [--started UNIX_SECONDS] [--trained-by COMMIT]
-//        [--note TEXT]
+//        [--title TEXT] [--command TEXT] [--started UNIX_SECONDS]
+//        [--trained-by COMMIT | --trained-by ID=COMMIT,ID=COMMIT,...] [--note TEXT]
 //
 // --trained-by names the commit the server's binary was built from, when it is not the commit
-// of this checkout (a long campaign runs a copy of an older binary); --note says what else ran
-// on the machine while the sweeps trained (their run times depend on it).
+// of this checkout (a long campaign runs a copy of an older binary); written ID=COMMIT,... it
+// names one per sweep, for sweeps trained by different binaries (every sweep of --sweep once);
+// --note says what else ran on the machine while the sweeps trained (their run times depend
+// on it).
 //
 // --sweep takes several ids (e.g. a stance-random and a stance-arm sweep): each gets its own
 // sections, with its id in the headings and figure file names, and its entry in summary.json.
@@ -260,14 +262,41 @@ function timeSection(data, started) {
   ];
 }
 
-function provenanceSection(data, command, g, trainedBy, note) {
+// The provenance line of the binaries: one commit for every job, or one per sweep.
+function trainedByLine(trainedBy, sweeps) {
+  const show = (c) => `\`${c.sha}\` ${c.subject}`;
+  if (trainedBy) return `Commit of the server's binary, which trained every job: ${show(trainedBy)}`;
+  const named = sweeps.filter((s) => s.trainedBy);
+  if (!named.length) return "Commit of the server's binary, which trained every job: the same";
+  return `Commits of the server's binaries that trained the jobs: ${named.map((s) => `sweep ${s.sweep.id} ${show(s.trainedBy)}`).join('; ')}`;
+}
+
+// --trained-by: {single: commit name} or {perSweep: Map(id → commit name)} naming every sweep.
+function parseTrainedBy(text, ids) {
+  if (!text) return {};
+  if (!text.includes('=')) return { single: text };
+  const perSweep = new Map();
+  for (const part of text.split(',').map((x) => x.trim())) {
+    const [id, commit, ...rest] = part.split('=');
+    if (rest.length || !commit || !ids.includes(id)) {
+      throw new ApiError(`report: --trained-by takes COMMIT or ID=COMMIT,... for the sweeps of --sweep (${ids.join(', ')}), not '${part}'`);
+    }
+    if (perSweep.has(id)) throw new ApiError(`report: --trained-by names sweep ${id} twice`);
+    perSweep.set(id, commit);
+  }
+  const missing = ids.filter((id) => !perSweep.has(id));
+  if (missing.length) throw new ApiError(`report: --trained-by ID=COMMIT names no commit for sweep(s) ${missing.join(', ')}`);
+  return { perSweep };
+}
+
+function provenanceSection(data, command, g, trainedByText, note) {
   const m = machineInfo();
   return [
     { h: 'Provenance' },
     { list: [
       `Command: \`${command || '(not given)'}\``,
       `Commit of the report's checkout: \`${g.commit}\` ${g.subject}${g.dirty ? ' (tracked files differ from it)' : ''}`,
-      `Commit of the server's binary, which trained every job: ${trainedBy ? `\`${trainedBy.sha}\` ${trainedBy.subject}` : 'the same'}`,
+      trainedByText,
       ...(note ? [`While the jobs trained: ${note}`] : []),
       'The numbers behind this report, with every job\'s per-seed test values: `summary.json` (check with `node scripts/report/check-summary.mjs DIR`)',
       `phri ${data.health.version}, schema ${data.health.schema_version}, ${data.health.executor?.slots ?? '?'} job slots`,
@@ -291,6 +320,9 @@ async function main() {
     throw new ApiError(`report: --sweep takes distinct sweep ids separated by commas, not '${o.sweep}'`);
   }
   const only = o.conditions ? o.conditions.split(',').map((c) => c.trim()) : null;
+  const trainedByArg = parseTrainedBy(o['trained-by'], ids);
+  const trainedBy = trainedByArg.single ? commitInfo(trainedByArg.single) : null;
+  const sweepCommits = new Map([...(trainedByArg.perSweep || [])].map(([id, c]) => [id, commitInfo(c)]));
   const api = apiClient(o.url);
   const health = await api.get('/health');
   const sweeps = [];
@@ -304,10 +336,10 @@ async function main() {
     s.health = health;
     s.label = multi ? `Sweep ${s.sweep.id} "${s.sweep.name}"` : '';
     s.prefix = multi ? `sweep${s.sweep.id}-` : '';
+    s.trainedBy = trainedBy || sweepCommits.get(String(s.sweep.id)) || null;
   });
   const reservoirs = await fetchReservoirs(api, sweeps);
   const commit = gitInfo();
-  const trainedBy = o['trained-by'] ? commitInfo(o['trained-by']) : null;
   const figures = {};
   const started = o.started ? Number(o.started) : null;
   const blocks = [
@@ -320,7 +352,7 @@ async function main() {
       ...timeSection(s, i === sweeps.length - 1 ? started : null),
     ]),
     ...reservoirSection(reservoirs, sweeps.length, figures),
-    ...provenanceSection(sweeps[0], o.command, commit, trainedBy, o.note),
+    ...provenanceSection(sweeps[0], o.command, commit, trainedByLine(trainedBy, sweeps), o.note),
   ];
   const one = sweeps[0].sweep;
   const title = o.title || (multi

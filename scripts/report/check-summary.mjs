@@ -1,6 +1,7 @@
 #!/usr/bin/env node
 // Checks a report folder's summary.json (scripts/report/summary.mjs) without the server:
-//   - its commit is a commit of this checkout's history (an ancestor of HEAD);
+//   - its commit, and the commits of the binaries that trained it (trained_by, overall or per
+//     sweep), are commits of this checkout's history (ancestors of HEAD);
 //   - every condition reported has one succeeded job per seed the summary names, none still
 //     queued or running, and every job trained the summary's epochs (the length of its
 //     GET /jobs/{id}/metrics as recorded, and its last epoch);
@@ -55,6 +56,9 @@ function checkCommitId(where, sha) {
 function checkCommit(summary) {
   checkCommitId('commit', summary.commit?.sha);
   if (summary.trained_by) checkCommitId('trained_by', summary.trained_by.sha);
+  for (const sweep of summary.sweeps || []) {
+    if (sweep.trained_by) checkCommitId(`sweep ${sweep.id} trained_by`, sweep.trained_by.sha);
+  }
 }
 
 function checkJobs(where, sweep, pc) {

@@ -18,8 +18,11 @@ import urllib.request
 
 
 def fetch(url):
-    with urllib.request.urlopen(url, timeout=60) as answer:
-        return answer.read()
+    try:
+        with urllib.request.urlopen(url, timeout=60) as answer:
+            return answer.read()
+    except urllib.error.HTTPError as e:
+        raise ValueError(f"GET {url}: HTTP {e.code}") from e
 
 
 def tensors(blob):

@@ -7,11 +7,14 @@
 //   "command" (what made the report folder, e.g. scripts/reproduce.sh …; null when not given),
 //   "report_command" (the scripts/report.mjs invocation itself),
 //   "commit": {sha, subject, dirty} (the report's checkout),
-//   "trained_by": {sha, subject} | null (the server binary's commit when another; --trained-by),
+//   "trained_by": {sha, subject} | null (the server binary's commit when another and the same
+//                 for every sweep; --trained-by COMMIT),
 //   "note": what else ran on the machine | null, "server": {url, version, schema_version, executor},
 //   "conditions_filter": null | [conditions asked for],
 //   "sweeps": [{
 //     id, name, state, preset, overrides, config, epochs, seeds, reference,
+//     trained_by: {sha, subject} | null (the commit of the binary that trained this sweep, when
+//                 another than the report's: --trained-by COMMIT or ID=COMMIT),
 //     conditions (those in this report, in the sweep's order), sweep_conditions (all of them),
 //     counts, created_at, started_at, finished_at,
 //     dataset: {id, name, source, simulator, dt, obs_dim, act_dim, trajectories, splits},
@@ -86,6 +89,7 @@ export function sweepSummary(s) {
     epochs: sweep.config.epochs,
     seeds: sweep.seeds,
     reference: table.reference,
+    trained_by: s.trainedBy ?? null,
     conditions: s.conditions,
     sweep_conditions: sweep.conditions,
     counts: sweep.counts,

@@ -3,13 +3,15 @@
 # simulated dataset) against the given phri binary, into a temporary folder removed afterwards,
 # then checks the report's table rows and baseline rows, figures and self-containedness, that
 # scripts/report/check-summary.mjs accepts its summary.json and rejects a changed one, and the
-# error exits.
+# error exits; then, on a server started again on the run's data folder, a report naming the
+# binary's commit per sweep (--trained-by ID=COMMIT) and scripts/report/same-training.py.
 # Usage: tests/scripts/reproduce_test.sh PATH_TO_PHRI
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 binary=$(realpath "${1:?usage: reproduce_test.sh PATH_TO_PHRI}")
 tmp=$(mktemp -d "${TMPDIR:-/tmp}/phri-reproduce.XXXXXX")
-trap 'rm -rf "$tmp"' EXIT
+server_pid=""
+trap '[ -z "$server_pid" ] || kill "$server_pid" 2>/dev/null; rm -rf "$tmp"' EXIT
 
 fail() {
   echo "reproduce_test: $*" >&2
@@ -87,4 +89,40 @@ if node scripts/report/check-summary.mjs "$tmp/tampered" 2>"$tmp/tampered.err"; 
   fail "check-summary accepted a changed per-seed value"
 fi
 grep -q 'obs_mse: mean is' "$tmp/tampered.err" || fail "check-summary did not name the changed statistic: $(cat "$tmp/tampered.err")"
+# The sweep's data folder served again: the binary named per sweep, and two jobs compared.
+"$binary" serve --data "$out/server-data" --host 127.0.0.1 --port 0 2>"$tmp/again.log" &
+server_pid=$!
+url=""
+for _ in $(seq 300); do
+  url=$(grep -o 'listening on http://127\.0\.0\.1:[0-9]*' "$tmp/again.log" | sed 's/^listening on //') || true
+  [ -n "$url" ] && break
+  sleep 0.1
+done
+[ -n "$url" ] || fail "phri serve did not start again on the run's data folder: $(cat "$tmp/again.log")"
+node scripts/report.mjs --url "$url" --sweep 1 --trained-by 1=HEAD --out "$tmp/per-sweep" 2>"$tmp/per-sweep.err" ||
+  fail "report.mjs --trained-by 1=HEAD failed: $(cat "$tmp/per-sweep.err")"
+head_sha=$(git rev-parse HEAD)
+node -e '
+  const s = JSON.parse(require("fs").readFileSync(process.argv[1], "utf8"));
+  if (s.trained_by !== null || s.sweeps[0].trained_by?.sha !== process.argv[2]) process.exit(1);
+' "$tmp/per-sweep/summary.json" "$head_sha" || fail "summary.json does not name sweep 1's binary commit"
+grep -q "binaries that trained the jobs: sweep 1 .$head_sha" "$tmp/per-sweep/report.md" ||
+  fail "report.md does not name sweep 1's binary commit"
+node scripts/report/check-summary.mjs "$tmp/per-sweep" >/dev/null 2>&1 || fail "check-summary rejects a per-sweep trained_by"
+if node scripts/report.mjs --url "$url" --sweep 1 --trained-by 2=HEAD --out "$tmp/bad-sweep" 2>"$tmp/bad-sweep.err"; then
+  fail "--trained-by accepted a sweep that is not reported"
+fi
+grep -q "for the sweeps of --sweep (1), not '2=HEAD'" "$tmp/bad-sweep.err" ||
+  fail "no message for --trained-by naming another sweep: $(cat "$tmp/bad-sweep.err")"
+python3 scripts/report/same-training.py --url "$url" 1 1 >"$tmp/same.json" ||
+  fail "same-training.py finds a job different from itself: $(cat "$tmp/same.json")"
+grep -q '"same_tensors": true' "$tmp/same.json" || fail "same-training.py did not compare the tensors"
+status=0
+python3 scripts/report/same-training.py --url "$url" 1 2 >"$tmp/differ.json" || status=$?
+[ "$status" -eq 1 ] || fail "same-training.py exited $status, not 1, for two conditions' jobs"
+grep -q '"same_test_metrics": false' "$tmp/differ.json" || fail "same-training.py found two conditions' test metrics equal"
+status=0
+python3 scripts/report/same-training.py --url "$url" 1 999 2>"$tmp/missing.err" >/dev/null || status=$?
+[ "$status" -eq 2 ] || fail "same-training.py exited $status, not 2, for a job that does not exist"
+
 echo "reproduce_test: ok"
