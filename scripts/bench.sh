@@ -8,12 +8,14 @@
 #   tree in $PHRI_BENCH_BUILD (default build-bench, the flags of scripts/build.sh release), then
 #   runs in order: the microbenchmarks, phri bench at the quick and paper presets,
 #   benchmarks/torch_reference.py right after at the same sizes (after its --check and its
-#   variants timed alternately, --compare), R rounds (default 3) of one
-#   single-thread process alone and then two at once for each (the whole 2-core machine), peak
-#   RSS against trajectory length (phri bench --steps T and 2T), and R rounds of the 2-slot
+#   variants timed alternately, --compare), R rounds (default 3) of one single-thread process
+#   alone and then two at once for each (the whole 2-core machine), R rounds of a real job's
+#   epochs split into training steps and the rest (phri bench --data, alone and two at once),
+#   peak RSS against trajectory length (phri bench --steps T and 2T), R rounds of the 2-slot
 #   scaling of the real server executor (phri serve --jobs 1, then --jobs 2, on one small
 #   sweep), and a sample of the paper's protocol through phri serve (8 conditions × 1 seed ×
-#   5 epochs, paper preset, 2 slots) extrapolated to its whole wall time. Ratios are reported per round and as their median. The raw results stay in
+#   5 epochs, paper preset, 2 slots) extrapolated to its whole wall time. Ratios are reported
+#   per round and as their median. The raw results stay in
 #   $PHRI_BENCH_BUILD/bench-results; --report-only rewrites the report from them.
 # Every single-thread process gets one BLAS/OpenMP thread (OPENBLAS_NUM_THREADS and
 # OMP_NUM_THREADS = 1), so the PyTorch side is single-threaded too.
@@ -126,6 +128,17 @@ for r in $(seq 1 "$rounds"); do
   log "round $r/$rounds: torch_reference.py --preset paper alone, then 2 at once"
   alone_and_pair torch "$r" "$python" benchmarks/torch_reference.py --preset paper --threads 1 \
     --seconds "$seconds"
+done
+
+# --- a real job's epochs: the training steps against the rest -------------------------------
+# phri bench --data on the default simulated dataset (the server's, 11/3/3 per condition ×
+# 900 steps): each epoch split at its last optimizer step; alone, then two at once.
+log "phri simulate: the default dataset, for the per-epoch split"
+"$phri" simulate --out "$work/epoch_data" --seed 1 --quiet >/dev/null
+for r in $(seq 1 "$rounds"); do
+  log "round $r/$rounds: phri bench --data (paper, 4 epochs) alone, then 2 at once"
+  alone_and_pair epochs "$r" "$phri" bench --preset paper --threads 1 --data "$work/epoch_data" \
+    --epochs 4
 done
 
 # --- peak RSS against trajectory length -----------------------------------------------------

@@ -181,7 +181,7 @@ def iso_seconds(text):
     return datetime.fromisoformat(text.replace("Z", "+00:00")).timestamp()
 
 
-def protocol_section(pair_ms_per_step):
+def protocol_section():
     """The paper protocol's wall time, extrapolated from the 8-job sample through phri serve."""
     wall, sweep = load("protocol_wall.json"), load("protocol_sweep.json")
     jobs, dataset = load("protocol_jobs.json"), load("protocol_dataset.json")
@@ -219,26 +219,55 @@ def protocol_section(pair_ms_per_step):
       f"{hours:.2f} h** with {slots} slots.")
     targets.append(("the paper protocol's wall time ≤ 4.5 h (2 slots)", f"{hours:.2f} h",
                     hours <= 4.5))
-    train = dataset["splits"]["train"]
-    steps = dataset["simulator"]["steps"] - 1
-    batch = sweep["config"]["batch"]
-    per_epoch = -(-train // batch) * steps  # training steps per epoch: batches × (T − 1)
-    train_s = per_epoch * pair_ms_per_step / 1000
-    share = 1 - train_s / median(epoch_times)
-    w("")
-    w(f"Outside the training steps: an epoch trains {per_epoch} steps ({-(-train // batch)} "
-      f"batches × {steps}); at the rate of two concurrent `phri bench` processes above "
-      f"({pair_ms_per_step:.3f} ms per step) that is {train_s:.2f} s of the median epoch's "
-      f"{median(epoch_times):.2f} s, so validation, open-loop metrics and the resume state "
-      f"take about {100 * share:.0f}% of an epoch (an estimate from two measurements).")
-    targets.append(("per-epoch work outside the training steps ≤ 10% (estimate)",
-                    f"{100 * share:.0f}%", share <= 0.10))
     w("")
 
 
-pair_ms = median([load(f"phri_pair_{r}_{i}.json")["ms_per_step"]
-                  for r in range(1, rounds + 1) for i in range(2)])
-protocol_section(pair_ms)
+def epoch_split_section():
+    """A real job's epochs split by phri bench --data: training steps against the rest."""
+    runs = [(r, load(f"epochs_alone_{r}.json"), [load(f"epochs_pair_{r}_{i}.json") for i in range(2)])
+            for r in range(1, rounds + 1)]
+    runs = [(r, a, p) for r, a, p in runs if a and all(p)]
+    if not runs:
+        return
+    first = runs[0][1]
+    n_epochs = len(first["epochs"])
+    w("### Per-epoch work outside the training steps")
+    w("")
+    w(f"`phri bench --data` trains a real job ({first['preset']} preset, {first['flags']}, "
+      f"{n_epochs} epochs) on the default simulated dataset ({first['train_trajectories']} "
+      f"training trajectories, {first['steps_per_epoch']} optimizer steps an epoch; "
+      f"{first['val_trajectories']} validation trajectories) and splits each epoch's wall time "
+      "at its last optimizer step: the training steps, and the rest (validation with its "
+      "open-loop metrics, then the resume state written). Epoch 1, which also builds the "
+      "model, is left out; each process's share is the median over its other epochs. "
+      f"{len(runs)} rounds of one process alone, then two at once (the protocol's 2 slots).")
+    w("")
+    w("| round | alone: training s | outside s | share | 2 at once: training s | outside s | shares |")
+    w("|---:|---:|---:|---:|---:|---:|---|")
+
+    def later(run, key):
+        return median([e[key] for e in run["epochs"][1:]])
+
+    pair_shares = []
+    for r, alone, pair in runs:
+        pair_shares += [p["outside_share"] for p in pair]
+        w(f"| {r} | {later(alone, 'train_seconds'):.2f} | {later(alone, 'outside_seconds'):.3f} | "
+          f"{100 * alone['outside_share']:.1f}% | "
+          f"{median([later(p, 'train_seconds') for p in pair]):.2f} | "
+          f"{median([later(p, 'outside_seconds') for p in pair]):.3f} | "
+          f"{', '.join('%.1f%%' % (100 * p['outside_share']) for p in pair)} |")
+    alone_share = median([a["outside_share"] for _, a, _ in runs])
+    pair_share = median(pair_shares)
+    w("")
+    w(f"Median share outside the training steps: {100 * alone_share:.1f}% alone, "
+      f"{100 * pair_share:.1f}% with two jobs at once.")
+    w("")
+    targets.append(("per-epoch work outside the training steps ≤ 10% (2 at once, median)",
+                    f"{100 * pair_share:.1f}%", pair_share <= 0.10))
+
+
+protocol_section()
+epoch_split_section()
 rss = {t: load(f"rss_{t}.json") for t in (400, 800)}
 w("### Memory of one paper-preset job against trajectory length")
 w("")

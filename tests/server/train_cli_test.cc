@@ -256,5 +256,49 @@ TEST(BenchCli, StepsSetsTheTrajectoryLength) {
   }
 }
 
+TEST(BenchCli, DataSplitsARealJobsEpochs) {
+  const testing::ScratchDir scratch("bench-cli");
+  const std::string data = write_small_dataset(scratch.folder("data"), 20);
+  const std::string tmp = scratch.folder("tmp");
+  const phri::testing::CommandResult c =
+      phri::testing::run_shell("TMPDIR=" + quote(tmp) + " " + quote(phri::testing::phri_binary()) +
+                               " bench --preset smoke --data " + quote(data) + " --epochs 3");
+  ASSERT_EQ(c.code, 0) << c.out;
+  const nlohmann::json j = nlohmann::json::parse(c.out);
+  EXPECT_EQ(j["train_trajectories"].get<int>(), 8);
+  EXPECT_EQ(j["val_trajectories"].get<int>(), 2);
+  EXPECT_EQ(j["steps_per_epoch"].get<long>(), 19);  // one batch of 8 × (20 − 1) steps
+  ASSERT_EQ(j["epochs"].size(), 3u);
+  for (size_t e = 0; e < 3; ++e) {
+    const nlohmann::json& epoch = j["epochs"][e];
+    EXPECT_EQ(epoch["epoch"].get<int>(), static_cast<int>(e) + 1);
+    EXPECT_GT(epoch["train_seconds"].get<double>(), 0);
+    EXPECT_GT(epoch["outside_seconds"].get<double>(), 0);
+    EXPECT_NEAR(epoch["seconds"].get<double>(),
+                epoch["train_seconds"].get<double>() + epoch["outside_seconds"].get<double>(),
+                1e-6);
+  }
+  const double share = j["outside_share"].get<double>();
+  EXPECT_GT(share, 0);
+  EXPECT_LT(share, 1);
+  // The staged data and the resume state's folder are gone with the run.
+  EXPECT_TRUE(fs::is_empty(tmp)) << tmp;
+
+  for (const std::vector<std::string>& bad : {std::vector<std::string>{"--epochs", "1"},
+                                              {"--epochs", "1001"},
+                                              {"--steps", "50"},
+                                              {"--seconds", "2"},
+                                              {"--preset", "huge"}}) {
+    RunResult refused = run_phri(with({"bench", "--data", data}, bad));
+    EXPECT_EQ(refused.exit_code, 2) << bad[0] << " " << bad[1];
+    EXPECT_NE(refused.output.find(bad[0].substr(2)), std::string::npos) << refused.output;
+  }
+  RunResult no_data = run_phri({"bench", "--epochs", "4"});
+  EXPECT_EQ(no_data.exit_code, 2);
+  EXPECT_NE(no_data.output.find("--data"), std::string::npos) << no_data.output;
+  RunResult missing = run_phri({"bench", "--data", scratch.folder("none") + "/x"});
+  EXPECT_EQ(missing.exit_code, 2) << missing.output;
+}
+
 }  // namespace
 }  // namespace phri

@@ -1,12 +1,15 @@
 // Training throughput of the real step loop (phri bench): train() on random data of a preset's
 // shapes (obs 60, act 3, state 3, one batch of the preset's size), timed after warm-up, against
-// the machine's Eigen GEMM rate at the model's largest layer shape measured in the same run.
+// the machine's Eigen GEMM rate at the model's largest layer shape measured in the same run;
+// and a real job's epochs split into their training steps and the rest (phri bench --data).
 // Not thread-safe (one benchmark at a time per process).
 #pragma once
 
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
+#include "phri/job_data.h"
 #include "phri/status.h"
 #include "phri/train_config.h"
 
@@ -55,5 +58,42 @@ Result<BenchResult> run_bench(const BenchOptions& options);
 
 // The one-line JSON of phri bench.
 nlohmann::json to_json(const BenchResult& result);
+
+// phri bench --data: a real job's epochs on a dataset, each split into its training steps and
+// the rest (validation with its open-loop metrics, then the resume state written).
+struct EpochBenchOptions {
+  std::string preset = "paper";
+  int threads = 1;
+  int epochs = 3;
+  Flags flags;
+  uint64_t seed = 1;
+};
+
+struct EpochSplit {
+  int epoch = 0;               // 1-based
+  double seconds = 0;          // from the end of the epoch before (for epoch 1: the call)
+  double train_seconds = 0;    // from there to the epoch's last optimizer step
+  double outside_seconds = 0;  // from that step until the epoch's resume state was written
+};
+
+struct EpochBenchResult {
+  std::string preset;
+  std::string flags;
+  int threads = 1;
+  int train_trajectories = 0;
+  int val_trajectories = 0;
+  long steps_per_epoch = 0;  // optimizer steps
+  std::vector<EpochSplit> epochs;
+  double outside_share = 0;  // median over epochs 2 … E of outside / seconds
+};
+
+// Trains options.epochs epochs of the job (data, preset, flags, seed) with its resume state in a
+// scratch folder (removed after) and times each epoch from the training hooks. Epoch 1 also
+// holds building the model, so the share leaves it out. InvalidArgument for an unknown preset,
+// threads outside [1, 1024] or epochs outside [2, 1000].
+Result<EpochBenchResult> run_epoch_bench(const JobData& data, const EpochBenchOptions& options);
+
+// The one-line JSON of phri bench --data.
+nlohmann::json to_json(const EpochBenchResult& result);
 
 }  // namespace phri

@@ -5,10 +5,13 @@
 #include <tbb/task_arena.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
+#include <filesystem>
 #include <vector>
 
 #include "phri/job_data.h"
@@ -112,6 +115,52 @@ double current_rss_mb() {
          (1024.0 * 1024.0);
 }
 
+Status check_preset_and_threads(const std::string& preset, int threads) {
+  if (preset != "paper" && preset != "quick" && preset != "smoke") {
+    return Status::InvalidArgument("unknown preset \"" + preset + "\" (expected paper or quick)")
+        .with_field("preset");
+  }
+  if (threads < 1 || threads > 1024) {
+    return Status::InvalidArgument("--threads must be in [1, 1024]").with_field("threads");
+  }
+  return Status::Ok();
+}
+
+// A fresh folder under the folder for temporary files, removed with the object.
+class ScratchFolder {
+ public:
+  static Result<ScratchFolder> create() {
+    Result<std::string> base = temp_folder();
+    if (!base.ok()) return base.status();
+    std::string pattern = (std::filesystem::path(*base) / "phri-bench-XXXXXX").string();
+    if (::mkdtemp(pattern.data()) == nullptr) {
+      return Status::IoError("cannot create a folder in " + *base);
+    }
+    return ScratchFolder(pattern);
+  }
+  ScratchFolder(ScratchFolder&& other) noexcept : path_(std::move(other.path_)) {
+    other.path_.clear();
+  }
+  ScratchFolder(const ScratchFolder&) = delete;
+  ScratchFolder& operator=(const ScratchFolder&) = delete;
+  ScratchFolder& operator=(ScratchFolder&&) = delete;
+  ~ScratchFolder() {
+    std::error_code ec;
+    if (!path_.empty()) std::filesystem::remove_all(path_, ec);
+  }
+  const std::string& path() const { return path_; }
+
+ private:
+  explicit ScratchFolder(std::string path) : path_(std::move(path)) {}
+  std::string path_;
+};
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
 }  // namespace
 
 double flop_per_sample_step(const TrainConfig& c, int obs_dim, int act_dim, bool complex_rc,
@@ -140,14 +189,7 @@ double flop_per_sample_step(const TrainConfig& c, int obs_dim, int act_dim, bool
 }
 
 Result<BenchResult> run_bench(const BenchOptions& options) {
-  if (options.preset != "paper" && options.preset != "quick" && options.preset != "smoke") {
-    return Status::InvalidArgument("unknown preset \"" + options.preset +
-                                   "\" (expected paper or quick)")
-        .with_field("preset");
-  }
-  if (options.threads < 1 || options.threads > 1024) {
-    return Status::InvalidArgument("--threads must be in [1, 1024]").with_field("threads");
-  }
+  if (Status s = check_preset_and_threads(options.preset, options.threads); !s.ok()) return s;
   if (!(options.seconds > 0) || options.seconds > 3600) {
     return Status::InvalidArgument("--seconds must be in (0, 3600]").with_field("seconds");
   }
@@ -237,6 +279,73 @@ nlohmann::json to_json(const BenchResult& r) {
           {"peak_rss_mb", r.peak_rss_mb},
           {"data_rss_mb", r.data_rss_mb},
           {"trajectory_steps", r.trajectory_steps}};
+}
+
+Result<EpochBenchResult> run_epoch_bench(const JobData& data, const EpochBenchOptions& options) {
+  if (Status s = check_preset_and_threads(options.preset, options.threads); !s.ok()) return s;
+  if (options.epochs < 2 || options.epochs > 1000) {
+    return Status::InvalidArgument("--epochs must be in [2, 1000]").with_field("epochs");
+  }
+  Result<TrainConfig> preset = preset_config(options.preset);
+  if (!preset.ok()) return preset.status();
+  TrainConfig config = *preset;
+  config.epochs = options.epochs;
+  Result<ScratchFolder> state = ScratchFolder::create();
+  if (!state.ok()) return state.status();
+
+  EpochBenchResult r;
+  Clock::time_point epoch_start = Clock::now(), last_step = epoch_start;
+  long steps_per_epoch = 0;
+  TrainHooks hooks;
+  hooks.threads = options.threads;
+  hooks.state_dir = state->path();
+  hooks.on_progress = [&](int, long step, long per_epoch, double) {
+    if (step == per_epoch) last_step = Clock::now();
+    steps_per_epoch = per_epoch;
+  };
+  hooks.on_epoch = [&](const EpochRecord& record) {
+    const Clock::time_point end = Clock::now();
+    EpochSplit split;
+    split.epoch = record.epoch;
+    split.seconds = std::chrono::duration<double>(end - epoch_start).count();
+    split.train_seconds = std::chrono::duration<double>(last_step - epoch_start).count();
+    split.outside_seconds = std::chrono::duration<double>(end - last_step).count();
+    r.epochs.push_back(split);
+    epoch_start = end;
+  };
+  Result<TrainOutcome> run = train(data, config, options.flags, options.seed, hooks);
+  if (!run.ok()) return run.status();
+
+  r.preset = options.preset;
+  r.flags = to_string(options.flags);
+  r.threads = options.threads;
+  r.train_trajectories = static_cast<int>(split_indices(data, "train").size());
+  r.val_trajectories = static_cast<int>(split_indices(data, "val").size());
+  r.steps_per_epoch = steps_per_epoch;
+  std::vector<double> shares;
+  for (size_t e = 1; e < r.epochs.size(); ++e) {
+    shares.push_back(r.epochs[e].outside_seconds / r.epochs[e].seconds);
+  }
+  r.outside_share = median(shares);
+  return r;
+}
+
+nlohmann::json to_json(const EpochBenchResult& r) {
+  nlohmann::json epochs = nlohmann::json::array();
+  for (const EpochSplit& e : r.epochs) {
+    epochs.push_back({{"epoch", e.epoch},
+                      {"seconds", e.seconds},
+                      {"train_seconds", e.train_seconds},
+                      {"outside_seconds", e.outside_seconds}});
+  }
+  return {{"preset", r.preset},
+          {"flags", r.flags},
+          {"threads", r.threads},
+          {"train_trajectories", r.train_trajectories},
+          {"val_trajectories", r.val_trajectories},
+          {"steps_per_epoch", r.steps_per_epoch},
+          {"epochs", epochs},
+          {"outside_share", r.outside_share}};
 }
 
 }  // namespace phri
