@@ -5,7 +5,9 @@
 #include <cmath>
 
 #include "engine/periodic_dataset.h"
+#include "phri/batch.h"
 #include "phri/checkpoint.h"
+#include "phri/job_data.h"
 #include "phri/trainer.h"
 
 namespace phri {
@@ -210,6 +212,63 @@ TEST(OpenLoop, TrainerPoolsThePredictionsOfEveryStart) {
   }
   // k = 1 of both kinds is the same one-step prediction.
   EXPECT_EQ(out->test.rollout_obs_mse[0], out->test.dyn_rollout_obs_mse[0]);
+}
+
+// The closed loop of an evaluation is the same, bit for bit, whether open-loop runs branch off
+// it (their feat_a reused for the steps they walked, h^a left at their end) or not, for
+// trajectories of different lengths in one batch.
+TEST(OpenLoop, ClosedLoopTakesTheRunsActionFeaturesUnchanged) {
+  Dataset dataset = testing::periodic_dataset(3, 0, 0, 130, 5);
+  dataset.trajectories[1].obs.conservativeResize(75, Eigen::NoChange);
+  dataset.trajectories[1].act.conservativeResize(75, Eigen::NoChange);
+  Result<JobData> data = stage_dataset(dataset, ::testing::TempDir());
+  ASSERT_TRUE(data.ok()) << data.status().message();
+  ModelShape shape = small_shape();
+  shape.obs_dim = data->obs_dim();
+  shape.act_dim = data->act_dim();
+  const std::vector<int> rows = {0, 1, 2};
+  for (const char* flags : {"+D+A+C", "-D+A-C"}) {
+    // Per step: [ô_{t+1} | μ_π | μ_q | ã_t], row after row.
+    std::vector<MatrixF> outputs[2];
+    int reused = 0;
+    for (int pass = 0; pass < 2; ++pass) {
+      PhriModel<float> model = job_model<float>(shape, *parse_flags(flags), 7);
+      Batch batch;
+      batch.assign(*data, rows.data(), 3);
+      OpenLoopEvaluator open_loop(*data, OpenLoopOptions{});
+      open_loop.begin_batch(rows.data(), 3);
+      model.begin_batch(3);
+      MatrixF obs(3, shape.obs_dim), obs_next(3, shape.obs_dim), act(3, shape.act_dim);
+      for (int t = 0; t < batch.steps(); ++t) {
+        ASSERT_TRUE(batch.read_step(t, obs, obs_next, act).ok());
+        const bool reuse = pass == 1 && open_loop.has_action_features(t);
+        reused += reuse ? 1 : 0;
+        if (reuse) {
+          model.forward_with_action_features(obs, open_loop.action_features(t));
+        } else {
+          model.forward(obs, act, nullptr);
+        }
+        MatrixF out(3, shape.obs_dim + 2 * shape.act_dim + shape.state_dim);
+        out << model.observation_pred(), model.policy_mean(), model.state_mean(),
+            model.action_used();
+        outputs[pass].push_back(out);
+        if (reuse) {
+          model.advance_state();
+        } else {
+          model.advance();
+        }
+        if (pass == 1) {
+          ASSERT_TRUE(open_loop.after_step(model, batch, t, obs_next).ok());
+        }
+      }
+    }
+    // Starts 30, 60 and 90 (the longest row), each reused for the 29 steps after it.
+    EXPECT_EQ(reused, 3 * 29) << flags;
+    ASSERT_EQ(outputs[0].size(), outputs[1].size());
+    for (size_t t = 0; t < outputs[0].size(); ++t) {
+      ASSERT_EQ(outputs[0][t], outputs[1][t]) << flags << " step " << t;
+    }
+  }
 }
 
 TEST(ModelFromCheckpoint, RefusesWhatIsNotAPhriCheckpoint) {

@@ -82,6 +82,14 @@ class OpenLoopEvaluator {
   // were. IoError when the data cannot be read.
   Status after_step(PhriModel<float>& model, const Batch& batch, int t, const MatrixF& obs_next);
 
+  // Whether closed-loop step t of the batch may take feat_a from the last open-loop run
+  // (PhriModel::forward_with_action_features with action_features(t), then advance_state()):
+  // t0 < t < t0 + K for that run's start t0. Runs leave h^a at their end, which the closed loop
+  // would reach at t0 + K − 1 anyway, when the next start comes no earlier (stride ≥ K − 1);
+  // otherwise they set h^a back and this is always false.
+  bool has_action_features(int t) const { return t > features_from_ && t <= features_to_; }
+  const MatrixF& action_features(int t) const { return features_[t - features_from_ - 1]; }
+
   std::vector<double> memory_mse() const { return memory_.mse(); }
   std::vector<double> dynamics_mse() const { return dynamics_.mse(); }
 
@@ -95,6 +103,10 @@ class OpenLoopEvaluator {
   Batch ahead_;
   std::vector<char> rows_;  // rows scored at the current start
   HorizonErrors memory_, dynamics_;
+  // feat_a of the last run's steps t0 + j, j = 1 … K − 1 (features_[j − 1]), valid for
+  // features_from_ < t ≤ features_to_ (t0 and t0 + K − 1; both −1: none).
+  std::vector<MatrixF> features_;
+  int features_from_ = -1, features_to_ = -1;
   // Work space: a_{t0+j}, o_{t0+j+1} for j = 1 … K − 1, saved reservoirs, states.
   std::vector<MatrixF> act_, target_;
   MatrixF obs_scratch_, state_;

@@ -104,6 +104,18 @@ class PhriModel {
   // restore_memory(): an open-loop run branches off a trajectory and returns to it.
   void save_memory(ReservoirState& s, ReservoirState& a) const;
   void restore_memory(const ReservoirState& s, const ReservoirState& a);
+  // forward(obs, ·, nullptr) with feat_a(Re h^a_{t-1}) [B, history_dim] given instead of
+  // computed: an open-loop run from an earlier start computed it at this step already (h^a
+  // reads true actions only, so it is the same). prior_a is skipped, so loss() and backward()
+  // may not follow. Then advance_state() instead of advance(): h^a stays where the run left it.
+  // Evaluation only.
+  void forward_with_action_features(const Matrix<T>& obs,
+                                    const Eigen::Ref<const Matrix<T>>& feat_a);
+  // h^s_t = rc_s(s_t, h^s_{t-1}) alone, with the s_t of the last forward.
+  void advance_state();
+  // h^s alone, saved and set back: an open-loop run that leaves h^a at its end.
+  void save_state_memory(ReservoirState& s) const;
+  void restore_state_memory(const ReservoirState& s);
 
   // Outputs of the last forward, [B, ·] views valid until the next forward.
   Eigen::Ref<const Matrix<T>> state_mean() const;             // μ_q
@@ -113,6 +125,7 @@ class PhriModel {
   Eigen::Ref<const Matrix<T>> action_used() const;            // ã_t or ones, what dyn received
   Eigen::Ref<const Matrix<T>> observation_pred() const;       // Student-t loc of o_{t+1}
   const Matrix<T>& next_state() const { return *dyn_out_; }   // dyn(s_t, ã_t) [B, dim s]
+  Eigen::Ref<const Matrix<T>> action_features() const;        // feat_a [B, history_dim]
 
   // Every trainable tensor, module by module in checkpoint order, with PyTorch names
   // ("feat_s.0.weight", ...). Views into this model.
@@ -135,7 +148,6 @@ class PhriModel {
   void forward_joint();
   void backward_state_branch();
   void backward_action_branch();
-  void advance_state();
   void advance_action();
   void gradients_done(int m) const {
     if (on_gradients_done_) on_gradients_done_(m);

@@ -208,6 +208,17 @@ void PhriModel<T>::forward_joint_with_state(const Matrix<T>& state) {
   forward_joint();
 }
 
+template <typename T>
+void PhriModel<T>::forward_with_action_features(const Matrix<T>& obs,
+                                                const Eigen::Ref<const Matrix<T>>& feat_a) {
+  eigen_assert(obs.rows() == batch_ && feat_a.rows() == batch_ &&
+               feat_a.cols() == shape_.history_dim);
+  noise_ = nullptr;
+  forward_state_branch(obs, nullptr);
+  pol_in_.rightCols(shape_.history_dim) = feat_a;
+  forward_joint();
+}
+
 namespace {
 
 void copy_planes(const ReservoirState& from, ReservoirState& to) {
@@ -229,6 +240,17 @@ void PhriModel<T>::restore_memory(const ReservoirState& s, const ReservoirState&
   eigen_assert(s.batch == batch_ && a.batch == batch_);
   copy_planes(s, hs_);
   copy_planes(a, ha_);
+}
+
+template <typename T>
+void PhriModel<T>::save_state_memory(ReservoirState& s) const {
+  copy_planes(hs_, s);
+}
+
+template <typename T>
+void PhriModel<T>::restore_state_memory(const ReservoirState& s) {
+  eigen_assert(s.batch == batch_);
+  copy_planes(s, hs_);
 }
 
 // --- loss ---------------------------------------------------------------------------------
@@ -363,6 +385,11 @@ Eigen::Ref<const Matrix<T>> PhriModel<T>::policy_mean() const {
 template <typename T>
 Eigen::Ref<const Matrix<T>> PhriModel<T>::action_used() const {
   return dyn_in_.rightCols(shape_.act_dim);
+}
+
+template <typename T>
+Eigen::Ref<const Matrix<T>> PhriModel<T>::action_features() const {
+  return pol_in_.rightCols(shape_.history_dim);
 }
 
 template <typename T>

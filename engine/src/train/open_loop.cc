@@ -88,12 +88,14 @@ OpenLoopEvaluator::OpenLoopEvaluator(const JobData& data, const OpenLoopOptions&
       options_(options),
       memory_(options.horizon),
       dynamics_(options.horizon),
+      features_(options.stride >= options.horizon - 1 ? std::max(0, options.horizon - 1) : 0),
       act_(std::max(0, options.horizon - 1)),
       target_(std::max(0, options.horizon - 1)) {}
 
 void OpenLoopEvaluator::begin_batch(const int* indices, int count) {
   ahead_.assign(data_, indices, count);
   rows_.assign(count, 0);
+  features_from_ = features_to_ = -1;
   obs_scratch_.resize(count, data_.obs_dim());
   for (MatrixF& m : act_) m.resize(count, data_.act_dim());
   for (MatrixF& m : target_) m.resize(count, data_.obs_dim());
@@ -133,18 +135,32 @@ Status OpenLoopEvaluator::after_step(PhriModel<float>& model, const Batch& batch
   // with the dynamics-driven state. The dynamics-driven run reads neither h^s nor the priors,
   // and h^a is the same in both, so the reservoirs advance once per step (the numbers are
   // those of two separate run_open_loop calls).
+  // With stride ≥ K − 1 the run keeps the feat_a of its steps for the closed loop and leaves
+  // h^a at its end (has_action_features).
+  const bool keep = !features_.empty();
   state_ = model.next_state();
-  model.save_memory(saved_s_, saved_a_);
+  if (keep) {
+    model.save_state_memory(saved_s_);
+  } else {
+    model.save_memory(saved_s_, saved_a_);
+  }
   for (size_t j = 1; j <= act_.size(); ++j) {
     const int k = static_cast<int>(j) + 1;
     model.forward_open_loop(act_[j - 1], nullptr);
+    if (keep) features_[j - 1] = model.action_features();
     score(memory_, k, model.observation_pred(), target_[j - 1]);
     model.forward_joint_with_state(state_);
     score(dynamics_, k, model.observation_pred(), target_[j - 1]);
     state_ = model.next_state();
     model.advance();
   }
-  model.restore_memory(saved_s_, saved_a_);
+  if (keep) {
+    model.restore_state_memory(saved_s_);
+    features_from_ = t;
+    features_to_ = t + static_cast<int>(act_.size());
+  } else {
+    model.restore_memory(saved_s_, saved_a_);
+  }
   return Status::Ok();
 }
 

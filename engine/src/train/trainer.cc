@@ -326,7 +326,13 @@ Result<SplitMetrics> TrainingJob::evaluate(const std::vector<int>& indices,
     for (int t = 0; t < batch_.steps(); ++t) {
       Status read = batch_.read_step(t, obs_, obs_next_, act_);
       if (!read.ok()) return read;
-      model_.forward(obs_, act_, nullptr);
+      // Steps an open-loop run walked already take its feat_a (the same numbers, computed once).
+      const bool reuse = open_loop_errors && open_loop.has_action_features(t);
+      if (reuse) {
+        model_.forward_with_action_features(obs_, open_loop.action_features(t));
+      } else {
+        model_.forward(obs_, act_, nullptr);
+      }
       for (int b = 0; b < batch_.size(); ++b) {
         if (!batch_.active(b, t)) continue;
         sums.obs += squared_error(model_.observation_pred(), obs_next_, b);
@@ -336,7 +342,11 @@ Result<SplitMetrics> TrainingJob::evaluate(const std::vector<int>& indices,
         sums.act_count += data_.act_dim();
         if (latents != nullptr) (*latents)[first + b].states.row(t) = model_.state_mean().row(b);
       }
-      model_.advance();
+      if (reuse) {
+        model_.advance_state();
+      } else {
+        model_.advance();
+      }
       if (!open_loop_errors) continue;
       Status s = open_loop.after_step(model_, batch_, t, obs_next_);
       if (!s.ok()) return s;
