@@ -132,8 +132,12 @@ key=$(printf '%s\n' "$dataset_id" "${submit_args[@]}" | sha256sum | cut -c1-32)
 sweep_id=$(phri submit "${submit_args[@]}" --key "reproduce/$name/$key") || die "the sweep was refused"
 [ -n "$sweep_id" ] || die "no sweep was submitted"
 echo "$sweep_id" >"$out/sweep-id"
-# In the background so that a signal to this script stops it at once (the traps above).
-"$binary" wait "$sweep_id" --url "$url" --interval 2 &
+# In the background so that a signal to this script stops it at once (the traps above). A server
+# of its own does not come back once gone; one given by --url may be restarting (phri wait keeps
+# trying for its --reconnect default).
+wait_args=(--interval 2)
+[ -z "$server_pid" ] || wait_args+=(--reconnect 0)
+"$binary" wait "$sweep_id" --url "$url" "${wait_args[@]}" &
 follower_pid=$!
 sweep_status=0
 wait "$follower_pid" || sweep_status=$?

@@ -2,7 +2,8 @@
 // $PHRI_URL or http://127.0.0.1:8080; the token from --token or $PHRI_TOKEN). Each prints text,
 // or the API's JSON with --json, and exits 0 when done; 2 when the server refused the request
 // (its error message and field on stderr), 1 when it could not be reached or failed, and for
-// `wait`, 3 when the sweep finished with failed or cancelled jobs.
+// `wait`, 3 when the sweep finished with failed or cancelled jobs; `wait` rides out a server
+// that gives no answer for up to --reconnect seconds.
 #include <unistd.h>
 
 #include <httplib.h>
@@ -13,6 +14,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -37,6 +39,7 @@ struct Connection {
 struct Answer {
   int code = 0;
   int status = 0;
+  std::string unreachable;  // why no answer came (httplib's error); empty when one did
   std::string body;
   std::string content_type;
   json parsed() const { return json::parse(body, nullptr, false); }
@@ -76,8 +79,10 @@ class Client {
                                            : http_.Delete(full, headers);
     Answer a;
     if (!r) {
-      a.code = fail(kFailed,
-                    "cannot reach the server at " + c_.url + ": " + httplib::to_string(r.error()));
+      a.unreachable = httplib::to_string(r.error());
+      a.code = kFailed;
+      if (report_unreachable_)
+        fail(kFailed, "cannot reach the server at " + c_.url + ": " + a.unreachable);
       return a;
     }
     a.status = r->status;
@@ -86,6 +91,10 @@ class Client {
     if (a.status >= 400) a.code = fail(a.status < 500 ? kRefused : kFailed, error_text(a));
     return a;
   }
+
+  // Whether request() prints "cannot reach the server" (default) or leaves it to the caller.
+  void report_unreachable(bool on) { report_unreachable_ = on; }
+  const std::string& url() const { return c_.url; }
 
   // GET of a JSON document; code != 0 when there is none.
   Answer get(const std::string& path) {
@@ -113,6 +122,7 @@ class Client {
  private:
   Connection c_;
   httplib::Client http_;
+  bool report_unreachable_ = true;
 };
 
 void add_connection(CLI::App* cmd, Connection* c) {
@@ -241,13 +251,50 @@ bool finished(const std::string& state) {
   return state == "succeeded" || state == "failed" || state == "cancelled";
 }
 
-int wait_for_sweep(Client& client, const Connection& c, const std::string& id, double interval,
-                   double timeout) {
+struct WaitOptions {
+  double interval = 2;     // seconds between polls
+  double timeout = 0;      // give up after this many seconds; 0: never
+  double reconnect = 300;  // keep polling this long while the server gives no answer; 0: stop
+};
+
+double seconds_since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+int wait_for_sweep(Client& client, const Connection& c, const std::string& id,
+                   const WaitOptions& o) {
   const bool tty = ::isatty(STDERR_FILENO) == 1;
   const auto start = std::chrono::steady_clock::now();
+  auto say = [tty](const std::string& text) {
+    std::fprintf(stderr, tty ? "\r%s\033[K\n" : "%s\n", text.c_str());
+  };
   std::string last;
+  std::optional<std::chrono::steady_clock::time_point> lost;  // since when no answer came
+  client.report_unreachable(o.reconnect <= 0);
   for (;;) {
     Answer a = client.get("/sweeps/" + id);
+    if (!a.unreachable.empty() && o.reconnect > 0) {
+      if (!lost) {
+        lost = std::chrono::steady_clock::now();
+        say("sweep " + id + ": no answer from the server at " + client.url() + " (" +
+            a.unreachable + "); trying again for up to " + number(o.reconnect) + " s");
+      }
+      if (seconds_since(*lost) >= o.reconnect) {
+        return fail(kFailed, "no answer from the server at " + client.url() + " for " +
+                                 number(o.reconnect) + " s (" + a.unreachable + ")");
+      }
+      if (o.timeout > 0 && seconds_since(start) >= o.timeout) {
+        return fail(kFailed, "sweep " + id + ": no answer from the server, and " +
+                                 number(o.timeout) + " s have passed");
+      }
+      std::this_thread::sleep_for(std::chrono::duration<double>(o.interval));
+      continue;
+    }
+    if (lost && a.unreachable.empty()) {
+      say("sweep " + id + ": the server answers again");
+      lost.reset();
+      last.clear();
+    }
     if (a.code != 0) return a.code;
     const json s = a.parsed();
     const json& n = s["counts"];
@@ -272,14 +319,12 @@ int wait_for_sweep(Client& client, const Connection& c, const std::string& id, d
       if (c.json_output) std::printf("%s\n", s.dump().c_str());
       return state == "succeeded" ? 0 : kUnfinished;
     }
-    const double waited =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    if (timeout > 0 && waited >= timeout) {
+    if (o.timeout > 0 && seconds_since(start) >= o.timeout) {
       if (tty) std::fprintf(stderr, "\n");
       return fail(kFailed,
-                  "sweep " + id + " is still " + state + " after " + number(timeout) + " s");
+                  "sweep " + id + " is still " + state + " after " + number(o.timeout) + " s");
     }
-    std::this_thread::sleep_for(std::chrono::duration<double>(interval));
+    std::this_thread::sleep_for(std::chrono::duration<double>(o.interval));
   }
 }
 
@@ -299,7 +344,7 @@ int run_submit(Client& client, const SubmitArgs& a) {
     std::fprintf(stderr, "sweep %s: %zu jobs (%s preset)\n", id.c_str(), sweep["jobs"].size(),
                  sweep.value("preset", std::string()).c_str());
   }
-  return a.wait ? wait_for_sweep(client, a.c, id, 2, 0) : 0;
+  return a.wait ? wait_for_sweep(client, a.c, id, WaitOptions{}) : 0;
 }
 
 // --- list, show, table, cancel, download --------------------------------------------------
@@ -449,23 +494,26 @@ void register_client(CLI::App& app, int* exit_code) {
     if (a.code == 0) std::printf("%s\n", a.parsed().dump(2).c_str());
   });
 
-  auto wait = std::make_shared<std::tuple<Connection, std::string, double, double>>();
-  std::get<2>(*wait) = 2;
+  auto wait = std::make_shared<std::tuple<Connection, std::string, WaitOptions>>();
   cmd = app.add_subcommand("wait",
                            "Wait for a sweep to finish, printing its progress; exit 3 when a job "
                            "failed or was cancelled");
   add_connection(cmd, &std::get<0>(*wait));
   cmd->add_option("sweep", std::get<1>(*wait), "Sweep id")->required();
-  cmd->add_option("--interval", std::get<2>(*wait), "Seconds between polls")
+  WaitOptions& o = std::get<2>(*wait);
+  cmd->add_option("--interval", o.interval, "Seconds between polls")
       ->check(CLI::Range(0.1, 3600.0))
       ->capture_default_str();
-  cmd->add_option("--timeout", std::get<3>(*wait),
-                  "Give up after this many seconds (exit 1); 0: never")
+  cmd->add_option("--timeout", o.timeout, "Give up after this many seconds (exit 1); 0: never")
       ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--reconnect", o.reconnect,
+                  "While the server gives no answer (down, restarting, stopped), keep trying "
+                  "this many seconds before giving up (exit 1); 0: give up at once")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   cmd->callback([wait, exit_code] {
     Client client(std::get<0>(*wait));
-    *exit_code = wait_for_sweep(client, std::get<0>(*wait), std::get<1>(*wait), std::get<2>(*wait),
-                                std::get<3>(*wait));
+    *exit_code = wait_for_sweep(client, std::get<0>(*wait), std::get<1>(*wait), std::get<2>(*wait));
   });
 
   auto table = std::make_shared<std::tuple<Connection, std::string, bool>>();

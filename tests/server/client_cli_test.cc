@@ -4,10 +4,12 @@
 #include <sys/wait.h>
 
 #include <array>
+#include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "server_harness.h"
@@ -119,6 +121,42 @@ TEST_F(ClientCli, RefusalsAndFailuresHaveExitCodesAndMessages) {
   CliRun cancel = phri("cancel job " + std::to_string(jobs[0]["id"].get<int64_t>()));
   EXPECT_EQ(cancel.code, 2);
   EXPECT_NE(cancel.err.find("409"), std::string::npos) << cancel.err;
+}
+
+// `phri wait` keeps polling while the server gives no answer: stopped, then started again on
+// the same port, it finds the sweep there; with --reconnect 0, or past --reconnect, it gives up.
+TEST_F(ClientCli, WaitRidesOutAServerRestart) {
+  const std::string id = std::to_string(dataset());
+  CliRun submitted =
+      phri("submit --dataset " + id + " --preset smoke --conditions +D+A+C --seeds 1 --wait");
+  ASSERT_EQ(submitted.code, 0) << submitted.err;
+  const std::string sweep = submitted.out.substr(0, submitted.out.find('\n'));
+  const int port = server_->port();
+  ASSERT_EQ(server_->terminate(), 0) << server_->log();
+
+  CliRun at_once = phri("wait " + sweep + " --interval 0.1 --reconnect 0");
+  EXPECT_EQ(at_once.code, 1);
+  EXPECT_NE(at_once.err.find("cannot reach the server"), std::string::npos) << at_once.err;
+  CliRun gave_up = phri("wait " + sweep + " --interval 0.1 --reconnect 0.5");
+  EXPECT_EQ(gave_up.code, 1);
+  EXPECT_NE(gave_up.err.find("trying again for up to 0.5 s"), std::string::npos) << gave_up.err;
+  EXPECT_NE(gave_up.err.find("no answer from the server at " + url_ + " for 0.5 s"),
+            std::string::npos)
+      << gave_up.err;
+
+  CliRun waited;
+  std::thread follower(
+      [&] { waited = phri("wait " + sweep + " --interval 0.1 --reconnect 120 --timeout 240"); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  server_->set_port(port);
+  const bool restarted = server_->start();
+  follower.join();
+  ASSERT_TRUE(restarted) << server_->log();
+  ASSERT_EQ(waited.code, 0) << waited.err;
+  EXPECT_NE(waited.err.find("sweep " + sweep + ": no answer from the server"), std::string::npos)
+      << waited.err;
+  EXPECT_NE(waited.err.find("the server answers again"), std::string::npos) << waited.err;
+  EXPECT_NE(waited.err.find("succeeded, 1/1 jobs done"), std::string::npos) << waited.err;
 }
 
 TEST_F(ClientCli, GridSweepFromFlagsAndItsTableWithAColumnPerGridKey) {

@@ -66,8 +66,9 @@ class ServerProcess {
     log_path_ =
         data_dir_.parent_path() / (data_dir_.filename().string() + "-server-" +
                                    std::to_string(id_) + "-" + std::to_string(++starts_) + ".log");
-    std::vector<std::string> args = {phri_binary(), "serve",  "--port",
-                                     "0",           "--data", data_dir_.string()};
+    std::vector<std::string> args = {phri_binary(), "serve",
+                                     "--port",      std::to_string(port_request_),
+                                     "--data",      data_dir_.string()};
     args.insert(args.end(), extra_.begin(), extra_.end());
     pid_ = ::fork();
     if (pid_ == 0) {
@@ -103,6 +104,10 @@ class ServerProcess {
     }
     return false;
   }
+
+  // The port the next start() listens on (default 0: any free port), e.g. port() of the start
+  // before, so that clients of a restarted server find it again.
+  void set_port(int port) { port_request_ = port; }
 
   // The process's exit code after it ended by itself (-1 when still running or killed).
   int wait_exit(double timeout_s = 30) {
@@ -204,6 +209,7 @@ class ServerProcess {
   pid_t pid_ = -1;
   int port_ = 0;
   int starts_ = 0;
+  int port_request_ = 0;
   int id_ = 0;
   int exit_status_ = 0;
 };
