@@ -87,7 +87,10 @@ class OpenLoopEvaluator {
   // t0 < t < t0 + K for that run's start t0. Runs leave h^a at their end, which the closed loop
   // would reach at t0 + K − 1 anyway, when the next start comes no earlier (stride ≥ K − 1);
   // otherwise they set h^a back and this is always false.
-  bool has_action_features(int t) const { return t > features_from_ && t <= features_to_; }
+  bool has_action_features(int t) const {
+    return features_from_ >= 0 && t > features_from_ &&
+           t - features_from_ <= static_cast<int>(features_.size());
+  }
   const MatrixF& action_features(int t) const { return features_[t - features_from_ - 1]; }
 
   std::vector<double> memory_mse() const { return memory_.mse(); }
@@ -103,10 +106,10 @@ class OpenLoopEvaluator {
   Batch ahead_;
   std::vector<char> rows_;  // rows scored at the current start
   HorizonErrors memory_, dynamics_;
-  // feat_a of the last run's steps t0 + j, j = 1 … K − 1 (features_[j − 1]), valid for
-  // features_from_ < t ≤ features_to_ (t0 and t0 + K − 1; both −1: none).
+  // feat_a of the last run's steps t0 + j, j = 1 … K − 1 (features_[j − 1]); features_from_
+  // is that run's t0 (−1: none yet in this batch).
   std::vector<MatrixF> features_;
-  int features_from_ = -1, features_to_ = -1;
+  int features_from_ = -1;
   // Work space: a_{t0+j}, o_{t0+j+1} for j = 1 … K − 1, saved reservoirs, states.
   std::vector<MatrixF> act_, target_;
   MatrixF obs_scratch_, state_;

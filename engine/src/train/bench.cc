@@ -5,7 +5,6 @@
 #include <tbb/task_arena.h>
 #include <unistd.h>
 
-#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -14,10 +13,12 @@
 #include <filesystem>
 #include <vector>
 
+#include "phri/file_io.h"
 #include "phri/job_data.h"
 #include "phri/phri_model.h"
 #include "phri/reservoir.h"
 #include "phri/rng.h"
+#include "phri/sweep_table.h"
 #include "phri/tensor.h"
 #include "phri/trainer.h"
 
@@ -145,8 +146,7 @@ class ScratchFolder {
   ScratchFolder& operator=(const ScratchFolder&) = delete;
   ScratchFolder& operator=(ScratchFolder&&) = delete;
   ~ScratchFolder() {
-    std::error_code ec;
-    if (!path_.empty()) std::filesystem::remove_all(path_, ec);
+    if (!path_.empty()) remove_all(path_);
   }
   const std::string& path() const { return path_; }
 
@@ -154,12 +154,6 @@ class ScratchFolder {
   explicit ScratchFolder(std::string path) : path_(std::move(path)) {}
   std::string path_;
 };
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 }  // namespace
 
@@ -326,7 +320,7 @@ Result<EpochBenchResult> run_epoch_bench(const JobData& data, const EpochBenchOp
   for (size_t e = 1; e < r.epochs.size(); ++e) {
     shares.push_back(r.epochs[e].outside_seconds / r.epochs[e].seconds);
   }
-  r.outside_share = median(shares);
+  r.outside_share = summarize(shares).median;
   return r;
 }
 

@@ -95,7 +95,7 @@ OpenLoopEvaluator::OpenLoopEvaluator(const JobData& data, const OpenLoopOptions&
 void OpenLoopEvaluator::begin_batch(const int* indices, int count) {
   ahead_.assign(data_, indices, count);
   rows_.assign(count, 0);
-  features_from_ = features_to_ = -1;
+  features_from_ = -1;
   obs_scratch_.resize(count, data_.obs_dim());
   for (MatrixF& m : act_) m.resize(count, data_.act_dim());
   for (MatrixF& m : target_) m.resize(count, data_.obs_dim());
@@ -157,7 +157,6 @@ Status OpenLoopEvaluator::after_step(PhriModel<float>& model, const Batch& batch
   if (keep) {
     model.restore_state_memory(saved_s_);
     features_from_ = t;
-    features_to_ = t + static_cast<int>(act_.size());
   } else {
     model.restore_memory(saved_s_, saved_a_);
   }
