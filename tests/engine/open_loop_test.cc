@@ -245,6 +245,8 @@ TEST(OpenLoop, ClosedLoopTakesTheRunsActionFeaturesUnchanged) {
         reused += reuse ? 1 : 0;
         if (reuse) {
           model.forward_with_action_features(obs, open_loop.action_features(t));
+        } else if (pass == 1) {
+          model.forward_means(obs, act);  // as the evaluation
         } else {
           model.forward(obs, act, nullptr);
         }

@@ -187,6 +187,33 @@ TEST(PhriModel, ReservoirsAdvanceWithTheSampledStateAndTrueAction) {
   EXPECT_GT(hs.h().cwiseAbs().maxCoeff(), 0.0f);
 }
 
+TEST(PhriModel, ForwardMeansGivesEvaluationsOutputsWithoutThePriors) {
+  const ModelShape shape = tiny_shape();
+  const Index batch = 3;
+  for (const char* flags : {"+D+A+C", "-D-A-C"}) {
+    PhriModel<float> full = make_model<float>(shape, *parse_flags(flags), 6);
+    PhriModel<float> means = make_model<float>(shape, *parse_flags(flags), 6);
+    full.begin_batch(batch);
+    means.begin_batch(batch);
+    Rng rng(2);
+    for (int t = 0; t < 5; ++t) {
+      StepData<float> d = random_step<float>(shape, batch, rng);
+      full.forward(d.obs, d.act, nullptr);
+      means.forward_means(d.obs, d.act);
+      EXPECT_EQ(MatrixF(full.observation_pred()), MatrixF(means.observation_pred())) << flags;
+      EXPECT_EQ(MatrixF(full.state_mean()), MatrixF(means.state_mean())) << flags;
+      EXPECT_EQ(MatrixF(full.policy_mean()), MatrixF(means.policy_mean())) << flags;
+      EXPECT_EQ(MatrixF(full.action_used()), MatrixF(means.action_used())) << flags;
+      EXPECT_EQ(full.next_state(), means.next_state()) << flags;
+      EXPECT_EQ(MatrixF(full.action_features()), MatrixF(means.action_features())) << flags;
+      full.advance();
+      means.advance();
+      EXPECT_EQ(full.rc_s_state().h(), means.rc_s_state().h()) << flags;
+      EXPECT_EQ(full.rc_a_state().h(), means.rc_a_state().h()) << flags;
+    }
+  }
+}
+
 TEST(PhriModel, ParallelStepIsBitIdenticalToSerial) {
   const ModelShape shape = tiny_shape();
   const Index batch = 5;

@@ -73,6 +73,9 @@ class PhriModel {
   // and ã_t = μ_π + σ_π⊙ε_a (training); without, the means (evaluation). −D feeds the ones
   // vector to dyn instead of ã_t. noise must stay alive until backward().
   void forward(const Matrix<T>& obs, const Matrix<T>& act, const StepNoise<T>* noise);
+  // forward(obs, act, nullptr) without prior_s and prior_a, which only loss() reads: the same
+  // outputs for evaluation; loss() and backward() may not follow.
+  void forward_means(const Matrix<T>& obs, const Matrix<T>& act);
   // L_t = Σ_b w_b·[−ln StudentT(o_{t+1}) + β1·KL(q‖prior_s) + β2·KL(π‖prior_a) − β3·ln π(a_t)]
   // for the last forward (β3 only with +A), in double; w [B] are the rows' shares of the batch
   // mean (1/B each, 0 for rows without the step). Prepares the head gradients for backward().
@@ -92,7 +95,7 @@ class PhriModel {
 
   // The network at step t without reading o_t (open-loop prediction, evaluation only): s_t is
   // the mean of prior_s(feat_s(h^s_{t-1})) when state is null (memory-driven), else *state
-  // [B, dim s] (dynamics-driven); the rest is forward(·, act, nullptr). state_mean() is not
+  // [B, dim s] (dynamics-driven); the rest is forward_means(·, act). state_mean() is not
   // defined after it; loss() and backward() may not follow it.
   void forward_open_loop(const Matrix<T>& act, const Matrix<T>* state);
   // Right after forward_open_loop(act, nullptr) at the same step: policy, dyn and dec again
@@ -104,11 +107,10 @@ class PhriModel {
   // restore_memory(): an open-loop run branches off a trajectory and returns to it.
   void save_memory(ReservoirState& s, ReservoirState& a) const;
   void restore_memory(const ReservoirState& s, const ReservoirState& a);
-  // forward(obs, ·, nullptr) with feat_a(Re h^a_{t-1}) [B, history_dim] given instead of
+  // forward_means(obs, ·) with feat_a(Re h^a_{t-1}) [B, history_dim] given instead of
   // computed: an open-loop run from an earlier start computed it at this step already (h^a
-  // reads true actions only, so it is the same). prior_a is skipped, so loss() and backward()
-  // may not follow. Then advance_state() instead of advance(): h^a stays where the run left it.
-  // Evaluation only.
+  // reads true actions only, so it is the same). Then advance_state() instead of advance(): h^a
+  // stays where the run left it. Evaluation only.
   void forward_with_action_features(const Matrix<T>& obs,
                                     const Eigen::Ref<const Matrix<T>>& feat_a);
   // h^s_t = rc_s(s_t, h^s_{t-1}) alone, with the s_t of the last forward.
@@ -143,8 +145,9 @@ class PhriModel {
 
  private:
   static Eigen::Ref<const Matrix<T>> history(const ReservoirState& state, Matrix<T>& copy);
-  void forward_state_branch(const Matrix<T>& obs, const StepNoise<T>* noise);
-  void forward_action_branch();
+  // prior: also run prior_s / prior_a (what loss() needs); otherwise their outputs are null.
+  void forward_state_branch(const Matrix<T>& obs, const StepNoise<T>* noise, bool prior);
+  void forward_action_branch(bool prior);
   void forward_joint();
   void backward_state_branch();
   void backward_action_branch();

@@ -120,12 +120,13 @@ Eigen::Ref<const Matrix<T>> PhriModel<T>::history(const ReservoirState& state, M
   }
 }
 
-// feat_s(Re h^s_{t-1}) → prior_s, and enc_s([o_t, feat_s]) → s_t = μ_q (+ σ_q⊙ε).
+// feat_s(Re h^s_{t-1}) → prior_s (when asked), and enc_s([o_t, feat_s]) → s_t = μ_q (+ σ_q⊙ε).
 template <typename T>
-void PhriModel<T>::forward_state_branch(const Matrix<T>& obs, const StepNoise<T>* noise) {
+void PhriModel<T>::forward_state_branch(const Matrix<T>& obs, const StepNoise<T>* noise,
+                                        bool prior) {
   const int o = shape_.obs_dim, s = shape_.state_dim, f = shape_.history_dim;
   const Matrix<T>& feat = feat_s_.forward_transposed(history(hs_, re_s_));
-  prior_s_out_ = &prior_s_.forward(feat);
+  prior_s_out_ = prior ? &prior_s_.forward(feat) : nullptr;
   enc_in_.leftCols(o) = obs;
   enc_in_.rightCols(f) = feat;
   enc_out_ = &enc_s_.forward(enc_in_);
@@ -139,12 +140,12 @@ void PhriModel<T>::forward_state_branch(const Matrix<T>& obs, const StepNoise<T>
   rc_in_s_ = state.template cast<float>();
 }
 
-// feat_a(Re h^a_{t-1}) → prior_a.
+// feat_a(Re h^a_{t-1}) → prior_a (when asked).
 template <typename T>
-void PhriModel<T>::forward_action_branch() {
+void PhriModel<T>::forward_action_branch(bool prior) {
   const int f = shape_.history_dim;
   const Matrix<T>& feat = feat_a_.forward_transposed(history(ha_, re_a_));
-  prior_a_out_ = &prior_a_.forward(feat);
+  prior_a_out_ = prior ? &prior_a_.forward(feat) : nullptr;
   pol_in_.rightCols(f) = feat;
 }
 
@@ -171,7 +172,19 @@ void PhriModel<T>::forward(const Matrix<T>& obs, const Matrix<T>& act, const Ste
   noise_ = noise;
   rc_in_a_ = act.template cast<float>();
   run_both(
-      parallel_, [&] { forward_state_branch(obs, noise); }, [&] { forward_action_branch(); });
+      parallel_, [&] { forward_state_branch(obs, noise, true); },
+      [&] { forward_action_branch(true); });
+  forward_joint();
+}
+
+template <typename T>
+void PhriModel<T>::forward_means(const Matrix<T>& obs, const Matrix<T>& act) {
+  eigen_assert(obs.rows() == batch_ && act.rows() == batch_);
+  noise_ = nullptr;
+  rc_in_a_ = act.template cast<float>();
+  run_both(
+      parallel_, [&] { forward_state_branch(obs, nullptr, false); },
+      [&] { forward_action_branch(false); });
   forward_joint();
 }
 
@@ -195,7 +208,7 @@ void PhriModel<T>::forward_open_loop(const Matrix<T>& act, const Matrix<T>* stat
         dyn_in_.leftCols(s) = used;
         rc_in_s_ = used.template cast<float>();
       },
-      [&] { forward_action_branch(); });
+      [&] { forward_action_branch(false); });
   forward_joint();
 }
 
@@ -214,7 +227,7 @@ void PhriModel<T>::forward_with_action_features(const Matrix<T>& obs,
   eigen_assert(obs.rows() == batch_ && feat_a.rows() == batch_ &&
                feat_a.cols() == shape_.history_dim);
   noise_ = nullptr;
-  forward_state_branch(obs, nullptr);
+  forward_state_branch(obs, nullptr, false);
   pol_in_.rightCols(shape_.history_dim) = feat_a;
   forward_joint();
 }
@@ -258,6 +271,7 @@ void PhriModel<T>::restore_state_memory(const ReservoirState& s) {
 template <typename T>
 double PhriModel<T>::loss(const Matrix<T>& obs_next, const Matrix<T>& act,
                           const Vector<T>& row_weight, double beta1, double beta2, double beta3) {
+  eigen_assert(prior_s_out_ != nullptr && prior_a_out_ != nullptr);  // after forward() only
   const bool aux = flags_.auxiliary;
   // eq. (loss_total), term by term, each with its gradient at the heads.
   normal_kl<T>(*enc_out_, *prior_s_out_, kl_s_);

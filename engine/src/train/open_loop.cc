@@ -69,7 +69,7 @@ Result<MatrixF> predict_open_loop(PhriModel<float>& model, const MatrixF& obs, c
   for (int t = 0; t <= t0; ++t) {
     o = obs.row(t);
     a = act.row(t);
-    model.forward(o, a, nullptr);
+    model.forward_means(o, a);
     model.advance();
   }
   pred.row(0) = model.observation_pred().row(0);

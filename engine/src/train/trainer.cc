@@ -331,7 +331,7 @@ Result<SplitMetrics> TrainingJob::evaluate(const std::vector<int>& indices,
       if (reuse) {
         model_.forward_with_action_features(obs_, open_loop.action_features(t));
       } else {
-        model_.forward(obs_, act_, nullptr);
+        model_.forward_means(obs_, act_);
       }
       for (int b = 0; b < batch_.size(); ++b) {
         if (!batch_.active(b, t)) continue;
