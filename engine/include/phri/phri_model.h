@@ -145,6 +145,9 @@ class PhriModel {
 
  private:
   static Eigen::Ref<const Matrix<T>> history(const ReservoirState& state, Matrix<T>& copy);
+  // forward() (priors) or forward_means() (no priors).
+  void forward_step(const Matrix<T>& obs, const Matrix<T>& act, const StepNoise<T>* noise,
+                    bool priors);
   // prior: also run prior_s / prior_a (what loss() needs); otherwise their outputs are null.
   void forward_state_branch(const Matrix<T>& obs, const StepNoise<T>* noise, bool prior);
   void forward_action_branch(bool prior);

@@ -167,25 +167,25 @@ void PhriModel<T>::forward_joint() {
 }
 
 template <typename T>
-void PhriModel<T>::forward(const Matrix<T>& obs, const Matrix<T>& act, const StepNoise<T>* noise) {
+void PhriModel<T>::forward_step(const Matrix<T>& obs, const Matrix<T>& act,
+                                const StepNoise<T>* noise, bool priors) {
   eigen_assert(obs.rows() == batch_ && act.rows() == batch_);
   noise_ = noise;
   rc_in_a_ = act.template cast<float>();
   run_both(
-      parallel_, [&] { forward_state_branch(obs, noise, true); },
-      [&] { forward_action_branch(true); });
+      parallel_, [&] { forward_state_branch(obs, noise, priors); },
+      [&] { forward_action_branch(priors); });
   forward_joint();
 }
 
 template <typename T>
+void PhriModel<T>::forward(const Matrix<T>& obs, const Matrix<T>& act, const StepNoise<T>* noise) {
+  forward_step(obs, act, noise, true);
+}
+
+template <typename T>
 void PhriModel<T>::forward_means(const Matrix<T>& obs, const Matrix<T>& act) {
-  eigen_assert(obs.rows() == batch_ && act.rows() == batch_);
-  noise_ = nullptr;
-  rc_in_a_ = act.template cast<float>();
-  run_both(
-      parallel_, [&] { forward_state_branch(obs, nullptr, false); },
-      [&] { forward_action_branch(false); });
-  forward_joint();
+  forward_step(obs, act, nullptr, false);
 }
 
 template <typename T>
