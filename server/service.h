@@ -1,4 +1,4 @@
-// One phri server process (README.md#api-apiv1): the store in <data>/phri.db, the dataset library,
+// One phri server process (docs/api.md): the store in <data>/phri.db, the dataset library,
 // the executor and the HTTP API, put together, started and stopped in the right order. Listening
 // beyond loopback needs a token. Thread-safe: stop() may be called from any thread (e.g. a
 // signal watcher) while run() serves.

@@ -50,6 +50,10 @@ if(PHRI_PYTHON3)
   add_test(NAME include_layers
            COMMAND ${PHRI_PYTHON3} ${PROJECT_SOURCE_DIR}/scripts/check-layers.py ${PROJECT_SOURCE_DIR})
   set_tests_properties(include_layers PROPERTIES LABELS server)
+  # Every relative link and backticked repository path of README.md and docs/ exists.
+  add_test(NAME doc_links
+           COMMAND ${PHRI_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_links.py ${PROJECT_SOURCE_DIR})
+  set_tests_properties(doc_links PROPERTIES LABELS server)
 endif()
 
 # scripts/reproduce.sh end to end on the smoke preset (about 35 s on two cores).

@@ -1,4 +1,4 @@
-// A small client of the phri REST API (README "API"): JSON in and out, the bearer token from
+// A small client of the phri REST API (docs/api.md): JSON in and out, the bearer token from
 // $PHRI_TOKEN on mutating requests, and API errors turned into exceptions that say what failed.
 
 export class ApiError extends Error {}
@@ -39,7 +39,7 @@ export function apiClient(baseUrl, token = process.env.PHRI_TOKEN || '') {
     root,
     get: (path) => request('GET', path),
     post: (path, body, headers) => request('POST', path, body, headers),
-    // Every item of a paged list (README: limit at most 500, {"items", "total"}).
+    // Every item of a paged list (docs/api.md: limit at most 500, {"items", "total"}).
     async list(path) {
       const items = [];
       const sep = path.includes('?') ? '&' : '?';

@@ -1,4 +1,4 @@
-// The report's tables and their numbers, built from API answers (README "API").
+// The report's tables and their numbers, built from API answers (docs/api.md).
 
 export const REFERENCE = '+D+A+C';
 const NAMES = { '-D-A-C': '-D-A-C (conventional)', '+D+A+C': '+D+A+C (proposed)' };

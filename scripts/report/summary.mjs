@@ -1,6 +1,6 @@
 // summary.json: what a report shows, as data, so that its statistics can be recomputed from its
 // per-seed values (scripts/report/check-summary.mjs) without the server. Everything comes from
-// the API answers the report was drawn from (README "API").
+// the API answers the report was drawn from (docs/api.md).
 //
 // {
 //   "format": "phri-report-summary/1", "generated_at",

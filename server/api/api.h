@@ -1,4 +1,4 @@
-// The REST API (README.md#api-apiv1, README's API table) over the store, the dataset library and
+// The REST API (docs/api.md) over the store, the dataset library and
 // the executor: routes, validation and JSON shapes. Handlers validate and translate; the science is
 // the engine's and the SQL the store's. Also GET /metrics and the dashboard's static files.
 //

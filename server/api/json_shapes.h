@@ -1,4 +1,4 @@
-// The JSON shapes of the API's resources (README's API table): datasets, sweeps and jobs, with
+// The JSON shapes of the API's resources (docs/api.md): datasets, sweeps and jobs, with
 // times as ISO 8601 UTC strings (metrics and epochs use the engine's to_json). Pure functions.
 #pragma once
 

@@ -1,4 +1,4 @@
-// phri serve: the experiment server (README.md#api-apiv1) in the foreground. SIGINT or SIGTERM
+// phri serve: the experiment server (docs/api.md) in the foreground. SIGINT or SIGTERM
 // stops it cleanly: no new requests, running jobs back to the queue (they resume at the next
 // start), the database flushed.
 #include <signal.h>

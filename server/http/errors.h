@@ -1,4 +1,4 @@
-// The API's error answers (README.md#api-apiv1): {"error": {"code", "message", "field"}} with a 4xx
+// The API's error answers (docs/api.md): {"error": {"code", "message", "field"}} with a 4xx
 // status for anything the client got wrong, 5xx only for faults of the server itself. Plain values;
 // safe to copy between threads.
 #pragma once

@@ -1,4 +1,4 @@
-// The local job executor (README.md#api-apiv1): N slots of a TBB arena train queued jobs
+// The local job executor (docs/api.md): N slots of a TBB arena train queued jobs
 // concurrently, first in, first out by sweep then job. Progress and every epoch's metrics reach the
 // store as they come. Each job keeps a folder <data>/jobs/<id>/ with its resume state and its
 // checkpoint, so that a job stopped by a crash or a shutdown resumes from its last finished epoch

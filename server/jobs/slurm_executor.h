@@ -1,4 +1,4 @@
-// The Slurm executor (README.md#api-apiv1, scale-out): every queued job becomes one Slurm job
+// The Slurm executor (docs/cluster.md): every queued job becomes one Slurm job
 // (sbatch) that runs `phri worker` on a compute node; the worker fetches the job and its dataset
 // over the API, trains, and reports every epoch, its resume state and the result back
 // (api/worker.cc). Each submission carries a fresh secret (a worker lease) that the worker's

@@ -1,4 +1,4 @@
-// Schema migrations (README.md#api-apiv1): files migrations/NNNN_name.sql, applied in version
+// Schema migrations (docs/api.md): files migrations/NNNN_name.sql, applied in version
 // order, each in its own transaction, and recorded in the table schema_migrations, so that a data
 // folder made by an older phri upgrades in place at start. Not thread-safe: run before the store is
 // shared.

@@ -1,4 +1,4 @@
-// The REST client for /api/v1 (README's API table). Every call resolves to the parsed JSON
+// The REST client for /api/v1 (docs/api.md). Every call resolves to the parsed JSON
 // body or rejects with an ApiError carrying the server's {code, message, field}.
 
 const BASE = "api/v1";
@@ -70,7 +70,7 @@ export const post = (path, body, headers) => request("POST", path, { body, heade
 export const patch = (path, body) => request("PATCH", path, { body });
 export const del = (path) => request("DELETE", path);
 
-// All items of a paged list (README: limit max 500), following offset until total is reached.
+// All items of a paged list (docs/api.md: limit max 500), following offset until total is reached.
 export async function getAll(path, query = {}) {
   const items = [];
   for (;;) {
