@@ -61,6 +61,14 @@ pkg_check_modules(FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
 pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
 pkg_check_modules(LIBARCHIVE REQUIRED IMPORTED_TARGET libarchive)
 find_package(Threads REQUIRED)
+# oneDNN (Debian's libdnnl-dev) for the engine's matrix products. Found directly rather than
+# through its CMake package, which asks for OpenCL headers that its CPU use never needs; its
+# OpenMP runtime (libgomp) is linked too, since the engine sets that runtime's thread count.
+find_path(DNNL_INCLUDE_DIR oneapi/dnnl/dnnl.hpp REQUIRED)
+find_library(DNNL_LIBRARY dnnl REQUIRED)
+find_library(GOMP_LIBRARY NAMES gomp libgomp.so.1 REQUIRED)
+add_library(phri_dnnl INTERFACE)
+target_link_libraries(phri_dnnl INTERFACE ${DNNL_LIBRARY} ${GOMP_LIBRARY})
 
 enable_testing()
 include(GoogleTest)

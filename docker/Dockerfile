@@ -21,10 +21,11 @@ RUN scripts/setup.sh \
  && cp -r web/index.html web/style.css web/favicon.svg web/js web/vendor /out/web/
 
 FROM debian:12-slim AS runtime
-# The shared libraries build/phri links (ldd): TBB, FFTW (single), SQLite, libarchive, httplib.
+# The shared libraries build/phri links (ldd): TBB, oneDNN (with libgomp), FFTW (single), SQLite,
+# libarchive, httplib.
 RUN apt-get update -qq \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
-      libtbb12 libfftw3-single3 libsqlite3-0 libarchive13 libcpp-httplib0.11 \
+      libtbb12 libdnnl2 libgomp1 libfftw3-single3 libsqlite3-0 libarchive13 libcpp-httplib0.11 \
       curl ca-certificates \
  && rm -rf /var/lib/apt/lists/* \
  && useradd --create-home --uid 10001 --user-group phri \

@@ -5,7 +5,7 @@ add_library(phri_engine STATIC ${PHRI_ENGINE_SOURCES})
 target_include_directories(phri_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(phri_engine
   PUBLIC Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json
-  PRIVATE PkgConfig::FFTW3F Boost::boost Threads::Threads)
+  PRIVATE PkgConfig::FFTW3F Boost::boost Threads::Threads phri_dnnl)
 # Eigen's GEMM packs its operands on the stack up to this size, on the heap above: 512 KiB
 # covers the paper-size layers ([44, 1000]·[1000, 100]), so a training step allocates nothing.
 target_compile_definitions(phri_engine PUBLIC EIGEN_STACK_ALLOCATION_LIMIT=524288)

@@ -132,13 +132,14 @@ done
 
 # --- a real job's epochs: the training steps against the rest -------------------------------
 # phri bench --data on the default simulated dataset (the server's, 11/3/3 per condition ×
-# 900 steps): each epoch split at its last optimizer step; alone, then two at once.
+# 900 steps): each epoch split at its last optimizer step; alone, then two at once. Six epochs:
+# epochs 2-4 validate without the open loop, 5 (the default cadence) and 6 (the last) with it.
 log "phri simulate: the default dataset, for the per-epoch split"
 "$phri" simulate --out "$work/epoch_data" --seed 1 --quiet >/dev/null
 for r in $(seq 1 "$rounds"); do
-  log "round $r/$rounds: phri bench --data (paper, 4 epochs) alone, then 2 at once"
+  log "round $r/$rounds: phri bench --data (paper, 6 epochs) alone, then 2 at once"
   alone_and_pair epochs "$r" "$phri" bench --preset paper --threads 1 --data "$work/epoch_data" \
-    --epochs 4
+    --epochs 6
 done
 
 # --- peak RSS against trajectory length -----------------------------------------------------

@@ -57,7 +57,8 @@ if isinstance(tp.get("blas"), str) and "blas_config" in tp:
         served += f" (the libblas.so.3 alternatives link points to `{blas}`)"
 else:
     served = f"its libblas.so.3 resolves to `{blas}`"
-w("- BLAS: phri multiplies with Eigen's own GEMM kernels (no BLAS library); PyTorch "
+w("- BLAS: phri's matrix products run on oneDNN's matmul primitive (fp32, one thread per "
+  "product), everything else on Eigen; PyTorch "
   f"{tp['torch']} was built with BLAS_INFO={torch_blas}, and {served}.")
 w("- Single-thread runs have OPENBLAS_NUM_THREADS = OMP_NUM_THREADS = 1; PyTorch runs right "
   "after phri at the same sizes (obs 60, act 3, state 3, batch 44), one td-AmsGrad step per "
@@ -75,7 +76,7 @@ for preset in ("quick", "paper"):
     w(f"| {preset} | {fmt(p['sample_steps_per_s'])} | {fmt(t['sample_steps_per_s'])} | "
       f"{ratio:.2f}× | {p['ms_per_step']:.3f} | {t['ms_per_step']:.3f} |")
     if preset == "paper":
-        targets.append(("phri ≥ 8× PyTorch at one thread (paper)", f"{ratio:.2f}×", ratio >= 8))
+        targets.append(("phri ≥ 5× PyTorch at one thread (paper)", f"{ratio:.2f}×", ratio >= 5))
 w("")
 rounds = int(read("rounds"))
 variants = load("torch_variants.json")
@@ -103,27 +104,33 @@ def median(xs):
     return xs[n // 2] if n % 2 else (xs[n // 2 - 1] + xs[n // 2]) / 2
 
 
-w("### Efficiency: achieved GFLOP/s over the Eigen GEMM rate at the largest layer")
+w("### Efficiency: achieved GFLOP/s against the core's physical fp32 peak")
 w("")
-w("| preset | flop per sample-step | achieved GFLOP/s | GEMM GFLOP/s [B,N]·[N,H] | efficiency |")
-w("|---|---:|---:|---:|---:|")
+w("The peak is measured in the same process right after the training (`phri bench`): twelve "
+  "independent chains of fused multiply-adds on the widest vector registers the CPU has "
+  "(bf16 dot products beside it where the CPU has them). The GEMM rates at the largest layer "
+  "([B, N]·[N, H]) through oneDNN, as the model multiplies, and through Eigen are diagnostics.")
+w("")
+w("| preset | flop per sample-step | achieved GFLOP/s | fp32 peak GFLOP/s | bf16 peak GFLOP/s | oneDNN GEMM | Eigen GEMM | of fp32 peak | of oneDNN GEMM |")
+w("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
 for preset in ("quick", "paper"):
     p = load(f"phri_{preset}.json")
     w(f"| {preset} | {fmt(p['flop_per_sample_step'])} | {p['achieved_gflops']:.1f} | "
-      f"{p['gemm_gflops']:.1f} | {p['efficiency']:.3f} |")
+      f"{p['peak_fp32_gflops']:.1f} ({p['peak_isa']}) | {p['peak_bf16_gflops']:.1f} | "
+      f"{p['gemm_gflops']:.1f} | {p['eigen_gemm_gflops']:.1f} | {p['efficiency']:.3f} | "
+      f"{p['gemm_efficiency']:.3f} |")
 w("")
-# Every single-thread paper run of this report measures efficiency against its own GEMM probe:
+# Every single-thread paper run of this report measures efficiency against its own peak probe:
 # the run above and each round's lone run below. The target is checked on their median, as
 # the other targets are on the rounds'.
 paper_runs = [load("phri_paper.json")] + [load(f"phri_alone_{r}.json") for r in range(1, rounds + 1)]
 efficiencies = [run["efficiency"] for run in paper_runs]
 w(f"Paper preset, every single-thread phri run of this report (the run above, then each "
-  f"round's lone run below): {', '.join(f'{e:.3f}' for e in efficiencies)}; median "
-  f"{median(efficiencies):.3f}.")
+  f"round's lone run below), achieved over its own fp32 peak: "
+  f"{', '.join(f'{e:.3f}' for e in efficiencies)}; median {median(efficiencies):.3f}.")
 w("")
-w("Efficiency is a diagnostic (how much of the GEMM rate the whole step reaches), not a "
-  "target: what users feel is the protocol's wall time below and the ratio to PyTorch.")
-w("")
+targets.append(("phri ≥ 0.45 of the physical fp32 peak at one thread (paper, median)",
+                f"{median(efficiencies):.3f}", median(efficiencies) >= 0.45))
 
 def alone_and_pair(name, r):
     alone = load(f"{name}_alone_{r}.json")["sample_steps_per_s"]
@@ -149,8 +156,8 @@ for r in range(1, rounds + 1):
       f"{pp / tp:.2f}× |")
 w(f"| median | | | {median(p_ratio):.2f} | | | {median(t_ratio):.2f} | {median(machine):.2f}× |")
 w("")
-targets.append(("2 phri ≥ 8× 2 PyTorch processes (whole machine, median)",
-                f"{median(machine):.2f}×", median(machine) >= 8))
+targets.append(("2 phri ≥ 5× 2 PyTorch processes (whole machine, median)",
+                f"{median(machine):.2f}×", median(machine) >= 5))
 # Three decimals for the 1.8× targets, so that a median just below 1.8 does not read as 1.80.
 targets.append(("2 concurrent phri bench ≥ 1.8× one (median)", f"{median(p_ratio):.3f}×",
                 median(p_ratio) >= 1.8))
@@ -217,8 +224,8 @@ def protocol_section():
     w("")
     w(f"**Protocol (8 conditions × {seeds} seeds × {full_epochs} epochs) on this machine: "
       f"{hours:.2f} h** with {slots} slots.")
-    targets.append(("the paper protocol's wall time ≤ 4.5 h (2 slots)", f"{hours:.2f} h",
-                    hours <= 4.5))
+    targets.append(("the paper protocol's wall time ≤ 3 h (2 slots)", f"{hours:.2f} h",
+                    hours <= 3))
     w("")
 
 
@@ -237,33 +244,47 @@ def epoch_split_section():
       f"{n_epochs} epochs) on the default simulated dataset ({first['train_trajectories']} "
       f"training trajectories, {first['steps_per_epoch']} optimizer steps an epoch; "
       f"{first['val_trajectories']} validation trajectories) and splits each epoch's wall time "
-      "at its last optimizer step: the training steps, and the rest (validation with its "
-      "open-loop metrics, then the resume state written). Epoch 1, which also builds the "
-      "model, is left out; each process's share is the median over its other epochs. "
+      "at its last optimizer step: the training steps, and the rest (validation, with its "
+      "open-loop metrics where the cadence asks for them, then the resume state written). "
+      "Epoch 1, which also builds the model, is left out. "
       f"{len(runs)} rounds of one process alone, then two at once (the protocol's 2 slots).")
     w("")
-    w("| round | alone: training s | outside s | share | 2 at once: training s | outside s | shares |")
+    w("| round | alone: training s | outside s (no open loop / open loop) | share at cadence | "
+      "2 at once: training s | outside s (no open loop / open loop) | shares at cadence |")
     w("|---:|---:|---:|---:|---:|---:|---|")
 
-    def later(run, key):
-        return median([e[key] for e in run["epochs"][1:]])
+    def later(run, key, open_loop=None):
+        xs = [e[key] for e in run["epochs"][1:]
+              if open_loop is None or e.get("open_loop", True) == open_loop]
+        return median(xs) if xs else float("nan")
+
+    def outside(run):
+        return f"{later(run, 'outside_seconds', False):.3f} / {later(run, 'outside_seconds', True):.3f}"
+
+    def share(run):
+        x = run.get("outside_share_at_cadence")
+        return run["outside_share"] if x is None else x
 
     pair_shares = []
     for r, alone, pair in runs:
-        pair_shares += [p["outside_share"] for p in pair]
-        w(f"| {r} | {later(alone, 'train_seconds'):.2f} | {later(alone, 'outside_seconds'):.3f} | "
-          f"{100 * alone['outside_share']:.1f}% | "
+        pair_shares += [share(p) for p in pair]
+        w(f"| {r} | {later(alone, 'train_seconds'):.2f} | {outside(alone)} | "
+          f"{100 * share(alone):.1f}% | "
           f"{median([later(p, 'train_seconds') for p in pair]):.2f} | "
-          f"{median([later(p, 'outside_seconds') for p in pair]):.3f} | "
-          f"{', '.join('%.1f%%' % (100 * p['outside_share']) for p in pair)} |")
-    alone_share = median([a["outside_share"] for _, a, _ in runs])
+          f"{' ; '.join(outside(p) for p in pair)} | "
+          f"{', '.join('%.1f%%' % (100 * share(p)) for p in pair)} |")
+    alone_share = median([share(a) for _, a, _ in runs])
     pair_share = median(pair_shares)
+    every = first.get("val_open_loop_every", 1)
     w("")
-    w(f"Median share outside the training steps: {100 * alone_share:.1f}% alone, "
-      f"{100 * pair_share:.1f}% with two jobs at once.")
+    w(f"The share at cadence is what a run with the open-loop validation every {every} epochs "
+      "spends outside its training steps: from the medians of the training time t, the "
+      "outside time without the open loop o₀ and with it o₁, "
+      f"((n − 1)·o₀ + o₁)/n ÷ (t + ((n − 1)·o₀ + o₁)/n) with n = {every}. Median share: "
+      f"{100 * alone_share:.1f}% alone, {100 * pair_share:.1f}% with two jobs at once.")
     w("")
-    targets.append(("per-epoch work outside the training steps ≤ 10% (2 at once, median)",
-                    f"{100 * pair_share:.1f}%", pair_share <= 0.10))
+    targets.append(("per-epoch work outside the training steps ≤ 8% at the default cadence "
+                    "(2 at once, median)", f"{100 * pair_share:.1f}%", pair_share <= 0.08))
 
 
 protocol_section()

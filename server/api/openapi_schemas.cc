@@ -109,7 +109,8 @@ json schemas() {
                         {"opt_decay", number()},
                         {"rc_radius", number()},
                         {"rc_leak", number()},
-                        {"rc_phase", number()}});
+                        {"rc_phase", number()},
+                        {"val_open_loop_every", integer()}});
   config["additionalProperties"] = false;
   json condition = {{"type", "string"}, {"pattern", "^[+-]D[+-]A[+-]C$"}, {"example", "+D+A+C"}};
   json metrics =

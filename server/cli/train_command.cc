@@ -173,10 +173,7 @@ void register_train(CLI::App& app, int* exit_code) {
   cmd->add_option("--seed", args->seed, "Job seed: every number follows from it")
       ->capture_default_str();
   cmd->add_option("--preset", args->preset, "paper | quick | smoke")->capture_default_str();
-  cmd->add_option("--set", args->sets,
-                  "Config override key=value (epochs, batch, lr, n_rc, hidden, history_dim, "
-                  "state_dim, beta1..3, optimizer, opt_beta1, opt_beta2, opt_eps, opt_k_dof, "
-                  "opt_decay)");
+  cmd->add_option("--set", args->sets, "Config override key=value (" + config_key_names() + ")");
   cmd->add_option("--out", args->out, "Output folder (created)")->required();
   cmd->add_flag("--resume", args->resume, "Continue from the resume state in --out");
   cmd->add_option("--threads", args->threads, "Worker threads (results do not depend on it)")

@@ -44,10 +44,12 @@ TEST(TrainConfig, PresetsFollowSpec) {
 
 TEST(TrainConfig, OverridesSetEveryKey) {
   TrainConfig c;
-  for (const char* a : {"epochs=3", "batch=7", "lr=0.002", "n_rc=30", "hidden=12", "history_dim=5",
-                        "state_dim=6", "beta1=0.5", "beta2=0", "beta3=2.5", "optimizer=adam",
-                        "opt_beta1=0.5", "opt_beta2=0.9", "opt_eps=1e-6", "opt_k_dof=2",
-                        "opt_decay=1", "rc_radius=0.5", "rc_leak=0.3", "rc_phase=0.25"}) {
+  for (const char* a :
+       {"epochs=3",      "batch=7",       "lr=0.002",       "n_rc=30",
+        "hidden=12",     "history_dim=5", "state_dim=6",    "beta1=0.5",
+        "beta2=0",       "beta3=2.5",     "optimizer=adam", "opt_beta1=0.5",
+        "opt_beta2=0.9", "opt_eps=1e-6",  "opt_k_dof=2",    "opt_decay=1",
+        "rc_radius=0.5", "rc_leak=0.3",   "rc_phase=0.25",  "val_open_loop_every=3"}) {
     Status s = apply_override(c, a);
     EXPECT_TRUE(s.ok()) << a << ": " << s.message();
   }
@@ -70,9 +72,10 @@ TEST(TrainConfig, OverridesSetEveryKey) {
   EXPECT_DOUBLE_EQ(c.rc_radius, 0.5);
   EXPECT_DOUBLE_EQ(c.rc_leak, 0.3);
   EXPECT_DOUBLE_EQ(c.rc_phase, 0.25);
+  EXPECT_EQ(c.val_open_loop_every, 3);
 
   nlohmann::json j = to_json(c);
-  EXPECT_EQ(j.size(), 19u);
+  EXPECT_EQ(j.size(), 20u);
   EXPECT_EQ(j["batch"], 7);
   EXPECT_EQ(j["state_dim"], 6);
   EXPECT_EQ(j["optimizer"], "adam");

@@ -6,8 +6,8 @@
 #include <atomic>
 #include <cstdio>
 
-#include "engine/allocation_counter.h"
 #include "engine/periodic_dataset.h"
+#include "engine/step_allocations.h"
 #include "phri/trainer.h"
 
 namespace phri {
@@ -48,22 +48,21 @@ TEST(TrainerSlow, WithDAndATheActionIsLearned) {
 }
 
 #ifdef PHRI_COUNT_ALLOCATIONS
-// The paper's sizes (N = 1000, H = 100, batch 44, obs 60): the step loop allocates nothing after
-// its first step, with one thread and with two.
-TEST(TrainerSlow, PaperSizeStepLoopAllocatesNothing) {
+// The paper's sizes (N = 1000, H = 100, batch 44, obs 60): after its first step the step loop
+// takes the same few blocks at every step (those of oneDNN's primitive execution), with one
+// thread and with two.
+TEST(TrainerSlow, PaperSizeStepLoopAllocatesTheSameSmallCountAtEveryStep) {
   const Dataset d = testing::periodic_dataset(44, 0, 0, 25, 22, 60, 3);
   TrainConfig c = *preset_config("paper");
   c.epochs = 1;
   for (int threads : {1, 2}) {
-    long after_first = 0, allocations = -1;
-    TrainHooks hooks;
-    hooks.threads = threads;
-    hooks.on_progress = [&](int, long step, long, double) {
-      if (step == 1) after_first = g_allocations.load();
-      allocations = g_allocations.load() - after_first;
-    };
-    ASSERT_TRUE(train(d, c, Flags{}, 1, hooks).ok());
-    EXPECT_EQ(allocations, 0) << threads << " threads";
+    SCOPED_TRACE(threads);
+    const std::vector<long> per_step = testing::step_allocations(d, c, threads);
+    ASSERT_EQ(per_step.size(), 23u);
+    for (size_t i = 0; i < per_step.size(); ++i) {
+      EXPECT_EQ(per_step[i], per_step[0]) << "step " << i + 2;
+    }
+    EXPECT_LE(per_step[0], testing::kStepAllocationBound);
   }
 }
 #endif

@@ -2,12 +2,14 @@
 
 #include <gtest/gtest.h>
 
+#include <vector>
+
 #include <atomic>
 #include <cstdlib>
 #include <filesystem>
 
-#include "engine/allocation_counter.h"
 #include "engine/periodic_dataset.h"
+#include "engine/step_allocations.h"
 #include "phri/checkpoint.h"
 #include "phri/resume_state.h"
 #include "scratch_dir.h"
@@ -100,6 +102,47 @@ TEST(Trainer, RunsEpochsAndReportsEverySplit) {
   EXPECT_TRUE(j["test"].contains("policy_mse"));
   const std::string csv = latent_csv(*out);
   EXPECT_EQ(csv.substr(0, csv.find('\n')), "trajectory,split,arm,motion,speed,step,s0,s1,s2");
+}
+
+TEST(Trainer, OpenLoopValidationFollowsItsCadenceAndChangesNothingTrained) {
+  const Dataset d = periodic_dataset(6, 2, 2, 70, 4);  // validation starts at t0 = 0 and 30
+  TrainConfig every = tiny_config(5), sparse = tiny_config(5);
+  every.val_open_loop_every = 1;
+  sparse.val_open_loop_every = 2;
+  const testing::ScratchDir scratch("trainer-cadence");
+  TrainHooks a, b;
+  a.checkpoint_path = scratch.file("every.safetensors");
+  b.checkpoint_path = scratch.file("sparse.safetensors");
+  Result<TrainOutcome> full = train(d, every, Flags{}, 2, a);
+  Result<TrainOutcome> thin = train(d, sparse, Flags{}, 2, b);
+  ASSERT_TRUE(full.ok() && thin.ok());
+  ASSERT_EQ(thin->epochs.size(), 5u);
+  for (size_t e = 0; e < 5; ++e) {
+    SCOPED_TRACE(e + 1);
+    const SplitMetrics& f = full->epochs[e].val;
+    const SplitMetrics& t = thin->epochs[e].val;
+    EXPECT_EQ(thin->epochs[e].loss, full->epochs[e].loss);
+    EXPECT_EQ(t.obs_mse, f.obs_mse);
+    EXPECT_EQ(t.action_mse, f.action_mse);
+    EXPECT_EQ(t.policy_mse, f.policy_mse);
+    ASSERT_FALSE(f.rollout_obs_mse.empty());
+    const bool measured = (e + 1) % 2 == 0 || e + 1 == 5;  // epochs 2, 4 and the last
+    if (measured) {
+      EXPECT_EQ(t.rollout_obs_mse, f.rollout_obs_mse);
+      EXPECT_EQ(t.dyn_rollout_obs_mse, f.dyn_rollout_obs_mse);
+    } else {
+      EXPECT_TRUE(t.rollout_obs_mse.empty());
+      EXPECT_TRUE(t.dyn_rollout_obs_mse.empty());
+    }
+  }
+  expect_same_metrics(thin->test, full->test);
+  Result<SafetensorsFile> ca = read_safetensors(a.checkpoint_path);
+  Result<SafetensorsFile> cb = read_safetensors(b.checkpoint_path);
+  ASSERT_TRUE(ca.ok() && cb.ok());
+  ASSERT_EQ(ca->tensors.size(), cb->tensors.size());
+  for (size_t i = 0; i < ca->tensors.size(); ++i) {
+    EXPECT_EQ(ca->tensors[i].bytes, cb->tensors[i].bytes) << ca->tensors[i].name;
+  }
 }
 
 TEST(Trainer, SameResultWithOneAndTwoThreads) {
@@ -228,28 +271,20 @@ TEST(Trainer, RaggedTrajectoriesTrain) {
 }
 
 #ifdef PHRI_COUNT_ALLOCATIONS
-TEST(Trainer, StepLoopAllocatesNothingAfterItsFirstStep) {
+// The step loop's own buffers are sized at the first step; after it, the only heap blocks a
+// step takes are those of oneDNN's primitive execution (testing::kStepAllocationBound), the same
+// number at every step. (Before the products moved to oneDNN this was zero; the test now pins
+// that nothing grows or is resized.)
+TEST(Trainer, StepLoopAllocatesTheSameSmallCountAtEveryStepAfterItsFirst) {
   const Dataset d = periodic_dataset(8, 1, 1, 15, 9);
   for (int threads : {1, 2}) {
     SCOPED_TRACE(threads);
-    long after_first = -1, allocations = 0, checked = 0;
-    TrainHooks hooks;
-    hooks.threads = threads;
-    hooks.on_progress = [&](int epoch, long step, long, double) {
-      if (epoch != 1) return;
-      const long now = g_allocations.load();
-      if (step == 1) {
-        after_first = now;
-      } else {
-        allocations = now - after_first;
-        ++checked;
-      }
-    };
-    Result<TrainOutcome> out = train(d, tiny_config(1), Flags{}, 1, hooks);
-    ASSERT_TRUE(out.ok());
-    EXPECT_GT(g_allocations.load(), after_first);  // the counter sees what the job allocates
-    EXPECT_EQ(checked, 2 * 14 - 1);                // across both batches of the epoch
-    EXPECT_EQ(allocations, 0);
+    const std::vector<long> per_step = testing::step_allocations(d, tiny_config(1), threads);
+    ASSERT_EQ(per_step.size(), 2u * 14 - 1);  // across both batches of the epoch
+    for (size_t i = 0; i < per_step.size(); ++i) {
+      EXPECT_EQ(per_step[i], per_step[0]) << "step " << i + 2;
+    }
+    EXPECT_LE(per_step[0], testing::kStepAllocationBound);
   }
 }
 #endif

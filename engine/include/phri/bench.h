@@ -1,6 +1,7 @@
 // Training throughput of the real step loop (phri bench): train() on random data of a preset's
 // shapes (obs 60, act 3, state 3, one batch of the preset's size), timed after warm-up, against
-// the machine's Eigen GEMM rate at the model's largest layer shape measured in the same run;
+// the core's physical fp32 peak (phri/cpu_peak.h) measured in the same run, with the GEMM rate
+// at the model's largest layer shape (oneDNN, as the model multiplies, and Eigen) beside it;
 // and a real job's epochs split into their training steps and the rest (phri bench --data).
 // Not thread-safe (one benchmark at a time per process).
 #pragma once
@@ -38,8 +39,13 @@ struct BenchResult {
   double cpu_ms_per_step = 0;       // CPU time of the process per step (all its threads)
   double flop_per_sample_step = 0;  // from the layer shapes, see flop_per_sample_step()
   double achieved_gflops = 0;       // flop_per_sample_step × sample_steps_per_s
-  double gemm_gflops = 0;           // Eigen GEMM [B, N]·[N, H], `threads` at once
-  double efficiency = 0;            // achieved / gemm
+  double gemm_gflops = 0;           // the model's GEMM (oneDNN) [B, N]·[N, H], `threads` at once
+  double eigen_gemm_gflops = 0;     // the same product through Eigen
+  double gemm_efficiency = 0;       // achieved / gemm (a diagnostic)
+  std::string peak_isa;             // the registers of the fp32 peak probe
+  double peak_fp32_gflops = 0;      // FMA chains, `threads` at once
+  double peak_bf16_gflops = 0;      // bf16 dot chains; 0 where the CPU has none
+  double efficiency = 0;            // achieved / peak_fp32
   double peak_rss_mb = 0;           // of the process
   double data_rss_mb = 0;           // resident before training (the data is staged on disk)
   int trajectory_steps = 0;         // T of the random trajectories
@@ -74,6 +80,7 @@ struct EpochSplit {
   double seconds = 0;          // from the end of the epoch before (for epoch 1: the call)
   double train_seconds = 0;    // from there to the epoch's last optimizer step
   double outside_seconds = 0;  // from that step until the epoch's resume state was written
+  bool open_loop = false;      // the epoch's validation measured the open-loop errors
 };
 
 struct EpochBenchResult {
@@ -85,6 +92,12 @@ struct EpochBenchResult {
   long steps_per_epoch = 0;  // optimizer steps
   std::vector<EpochSplit> epochs;
   double outside_share = 0;  // median over epochs 2 … E of outside / seconds
+  // The share over a run at the config's cadence (one open-loop validation every n =
+  // val_open_loop_every epochs): from the medians over epochs 2 … E of the training time t,
+  // the outside time without the open loop o₀ and with it o₁,
+  // ((n − 1)·o₀ + o₁) / n ÷ (t + ((n − 1)·o₀ + o₁) / n). NaN unless both kinds were measured.
+  int val_open_loop_every = 1;
+  double outside_share_at_cadence = 0;
 };
 
 // Trains options.epochs epochs of the job (data, preset, flags, seed) with its resume state in a

@@ -1,11 +1,13 @@
 // Fully connected layer y = x·Wᵀ + b over batch-major rows (PyTorch nn.Linear: weight [out, in],
 // bias [out]). forward and backward side by side; gradients accumulate (+=) until zero_grad().
+// The float layer's three products run on oneDNN (phri/matmul.h), the double one's on Eigen.
 // Not thread-safe: forward caches a view of its input for backward.
 #pragma once
 
 #include <string>
 #include <vector>
 
+#include "phri/matmul.h"
 #include "phri/parameter.h"
 #include "phri/rng.h"
 #include "phri/tensor.h"
@@ -62,6 +64,10 @@ class Linear {
   template <typename X>
   const Matrix<T>& affine(const X& x);
   Index batch_rows() const { return x_transposed_ ? x_cols_ : x_rows_; }
+  // The last forward's input as the [B, in] operand of a product.
+  MatrixView input_view() const;
+  // dx = dy·W (add: dx += dy·W).
+  void input_gradient(const Eigen::Ref<const Matrix<T>>& dy, Eigen::Ref<Matrix<T>> dx, bool add);
 
   Matrix<T> weight_, weight_grad_;  // [out, in]
   Vector<T> bias_, bias_grad_;      // [out]
@@ -69,6 +75,8 @@ class Linear {
   const T* x_data_ = nullptr;       // view of the last forward's input
   Index x_rows_ = 0, x_cols_ = 0, x_stride_ = 0;
   bool x_transposed_ = false;
+  // The float layer's products (forward, weight gradient, input gradient), one plan cache each.
+  Matmul forward_mm_, weight_grad_mm_, input_grad_mm_;
 };
 
 }  // namespace phri

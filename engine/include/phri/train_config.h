@@ -33,6 +33,9 @@ struct TrainConfig {
   double rc_leak = 1.0;
   double rc_phase = 1.0;
   int state_dim = 3;  // dim s, the paper's 3; 1..32
+  // The validation's open-loop errors every this many epochs and at the last one; its one-step
+  // metrics every epoch (docs/metrics.md#validation-cadence). 1: every epoch.
+  int val_open_loop_every = 5;
 };
 
 // "paper", "quick" or "smoke"; any other name is an InvalidArgument naming the field "preset".
@@ -48,6 +51,8 @@ Status apply_json(TrainConfig& config, const nlohmann::json& overrides);
 // Checks every key's range as apply_override does (for configs built in code).
 // InvalidArgument naming the first bad key.
 Status validate_config(const TrainConfig& config);
+// The config keys' names, comma-separated, in the key table's order (for help texts).
+std::string config_key_names();
 // All config keys of docs/model.md#training with their values.
 nlohmann::json to_json(const TrainConfig& config);
 

@@ -1,6 +1,7 @@
 #include "phri/linear.h"
 
 #include <cmath>
+#include <type_traits>
 
 namespace phri {
 
@@ -26,12 +27,27 @@ void Linear<T>::keep_input(const Eigen::Ref<const Matrix<T>>& x, bool transposed
 }
 
 template <typename T>
+MatrixView Linear<T>::input_view() const {
+  if constexpr (std::is_same_v<T, float>) {
+    const MatrixView stored{x_data_, x_rows_, x_cols_, x_stride_, 1};
+    return x_transposed_ ? stored.transposed() : stored;
+  } else {
+    return {};
+  }
+}
+
+template <typename T>
 template <typename X>
 const Matrix<T>& Linear<T>::affine(const X& x) {
   eigen_assert(x.cols() == in_dim());
   y_.resize(x.rows(), out_dim());
-  y_.rowwise() = bias_.transpose();
-  y_.noalias() += x * weight_.transpose();
+  if constexpr (std::is_same_v<T, float>) {
+    forward_mm_.compute(input_view(), view_of(weight_).transposed(), y_.data(), y_.cols(), false,
+                        bias_.data());
+  } else {
+    y_.rowwise() = bias_.transpose();
+    y_.noalias() += x * weight_.transpose();
+  }
   return y_;
 }
 
@@ -41,8 +57,6 @@ const Matrix<T>& Linear<T>::forward(const Eigen::Ref<const Matrix<T>>& x) {
   return affine(x);
 }
 
-// Eigen packs either operand into the same blocks whatever its storage order, and the blocking
-// depends on the shapes alone: the product runs the same kernels on the same values.
 template <typename T>
 const Matrix<T>& Linear<T>::forward_transposed(const Eigen::Ref<const Matrix<T>>& xt) {
   keep_input(xt, true);
@@ -52,7 +66,10 @@ const Matrix<T>& Linear<T>::forward_transposed(const Eigen::Ref<const Matrix<T>>
 template <typename T>
 void Linear<T>::backward(const Eigen::Ref<const Matrix<T>>& dy) {
   eigen_assert(dy.rows() == batch_rows() && dy.cols() == out_dim());
-  if (x_transposed_) {
+  if constexpr (std::is_same_v<T, float>) {
+    weight_grad_mm_.compute(view_of(dy).transposed(), input_view(), weight_grad_.data(),
+                            weight_grad_.cols(), true);
+  } else if (x_transposed_) {
     weight_grad_.noalias() += dy.transpose() * input().transpose();
   } else {
     weight_grad_.noalias() += dy.transpose() * input();
@@ -61,15 +78,28 @@ void Linear<T>::backward(const Eigen::Ref<const Matrix<T>>& dy) {
 }
 
 template <typename T>
+void Linear<T>::input_gradient(const Eigen::Ref<const Matrix<T>>& dy, Eigen::Ref<Matrix<T>> dx,
+                               bool add) {
+  eigen_assert(dx.rows() == dy.rows() && dx.cols() == in_dim());
+  if constexpr (std::is_same_v<T, float>) {
+    input_grad_mm_.compute(view_of(dy), view_of(weight_), dx.data(), dx.outerStride(), add);
+  } else if (add) {
+    dx.noalias() += dy * weight_;
+  } else {
+    dx.noalias() = dy * weight_;
+  }
+}
+
+template <typename T>
 void Linear<T>::backward(const Eigen::Ref<const Matrix<T>>& dy, Eigen::Ref<Matrix<T>> dx) {
   backward(dy);
-  dx.noalias() = dy * weight_;
+  input_gradient(dy, dx, false);
 }
 
 template <typename T>
 void Linear<T>::backward_add(const Eigen::Ref<const Matrix<T>>& dy, Eigen::Ref<Matrix<T>> dx) {
   backward(dy);
-  dx.noalias() += dy * weight_;
+  input_gradient(dy, dx, true);
 }
 
 template <typename T>

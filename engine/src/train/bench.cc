@@ -7,14 +7,17 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
 #include <filesystem>
 #include <vector>
 
+#include "phri/cpu_peak.h"
 #include "phri/file_io.h"
 #include "phri/job_data.h"
+#include "phri/matmul.h"
 #include "phri/phri_model.h"
 #include "phri/reservoir.h"
 #include "phri/rng.h"
@@ -68,8 +71,9 @@ Result<JobData> random_job_data(int batch, int steps, uint64_t seed) {
   return w->finish();
 }
 
-// Aggregate rate of `threads` independent GEMMs [B, N]·[N, H] running at once.
-double measure_gemm_gflops(int batch, int n, int hidden, int threads) {
+// Aggregate rate of `threads` independent GEMMs [B, N]·[N, H] running at once, through the
+// model's own product (oneDNN) or Eigen's.
+double measure_gemm_gflops(int batch, int n, int hidden, int threads, bool eigen) {
   std::vector<MatrixF> a(threads), b(threads), c(threads);
   Rng rng(99);
   for (int k = 0; k < threads; ++k) {
@@ -86,9 +90,16 @@ double measure_gemm_gflops(int batch, int n, int hidden, int threads) {
   arena.execute([&] {
     tbb::parallel_for(0, threads, [&](int k) {
       long reps = 0;
+      Matmul product;
       const auto mine = Clock::now();
       do {
-        for (int r = 0; r < 20; ++r) c[k].noalias() = a[k] * b[k];
+        for (int r = 0; r < 20; ++r) {
+          if (eigen) {
+            c[k].noalias() = a[k] * b[k];
+          } else {
+            product.compute(view_of(a[k]), view_of(b[k]), c[k].data(), c[k].cols(), false);
+          }
+        }
         reps += 20;
       } while (seconds_since(mine) < 0.5);
       total += reps;
@@ -154,6 +165,20 @@ class ScratchFolder {
   explicit ScratchFolder(std::string path) : path_(std::move(path)) {}
   std::string path_;
 };
+
+// EpochBenchResult::outside_share_at_cadence from epochs 2 … E.
+double share_at_cadence(const std::vector<EpochSplit>& epochs, int every) {
+  std::vector<double> train, without, with;
+  for (size_t e = 1; e < epochs.size(); ++e) {
+    train.push_back(epochs[e].train_seconds);
+    (epochs[e].open_loop ? with : without).push_back(epochs[e].outside_seconds);
+  }
+  if (with.empty() || (every > 1 && without.empty())) return std::nan("");
+  const double n = every;
+  const double o0 = without.empty() ? 0 : summarize(without).median;
+  const double outside = ((n - 1) * o0 + summarize(with).median) / n;
+  return outside / (summarize(train).median + outside);
+}
 
 }  // namespace
 
@@ -246,8 +271,16 @@ Result<BenchResult> run_bench(const BenchOptions& options) {
                            static_cast<double>(rc_s.w_in().size() + rc_a.w_in().size()),
                            static_cast<double>(rc_s.w_rc().size() + rc_a.w_rc().size()));
   r.achieved_gflops = r.flop_per_sample_step * r.sample_steps_per_s / 1e9;
-  r.gemm_gflops = measure_gemm_gflops(config.batch, config.n_rc, config.hidden, options.threads);
-  r.efficiency = r.achieved_gflops / r.gemm_gflops;
+  r.gemm_gflops =
+      measure_gemm_gflops(config.batch, config.n_rc, config.hidden, options.threads, false);
+  r.eigen_gemm_gflops =
+      measure_gemm_gflops(config.batch, config.n_rc, config.hidden, options.threads, true);
+  r.gemm_efficiency = r.achieved_gflops / r.gemm_gflops;
+  const CpuPeak peak = measure_cpu_peak(options.threads, 0.5);
+  r.peak_isa = peak.fp32_isa;
+  r.peak_fp32_gflops = peak.fp32_gflops;
+  r.peak_bf16_gflops = peak.bf16_gflops;
+  r.efficiency = r.achieved_gflops / r.peak_fp32_gflops;
   r.peak_rss_mb = peak_rss_mb();
   r.data_rss_mb = data_rss_mb;
   r.trajectory_steps = options.steps;
@@ -269,6 +302,11 @@ nlohmann::json to_json(const BenchResult& r) {
           {"flop_per_sample_step", r.flop_per_sample_step},
           {"achieved_gflops", r.achieved_gflops},
           {"gemm_gflops", r.gemm_gflops},
+          {"eigen_gemm_gflops", r.eigen_gemm_gflops},
+          {"gemm_efficiency", r.gemm_efficiency},
+          {"peak_isa", r.peak_isa},
+          {"peak_fp32_gflops", r.peak_fp32_gflops},
+          {"peak_bf16_gflops", r.peak_bf16_gflops},
           {"efficiency", r.efficiency},
           {"peak_rss_mb", r.peak_rss_mb},
           {"data_rss_mb", r.data_rss_mb},
@@ -304,6 +342,7 @@ Result<EpochBenchResult> run_epoch_bench(const JobData& data, const EpochBenchOp
     split.seconds = std::chrono::duration<double>(end - epoch_start).count();
     split.train_seconds = std::chrono::duration<double>(last_step - epoch_start).count();
     split.outside_seconds = std::chrono::duration<double>(end - last_step).count();
+    split.open_loop = !record.val.rollout_obs_mse.empty();
     r.epochs.push_back(split);
     epoch_start = end;
   };
@@ -321,6 +360,8 @@ Result<EpochBenchResult> run_epoch_bench(const JobData& data, const EpochBenchOp
     shares.push_back(r.epochs[e].outside_seconds / r.epochs[e].seconds);
   }
   r.outside_share = summarize(shares).median;
+  r.val_open_loop_every = config.val_open_loop_every;
+  r.outside_share_at_cadence = share_at_cadence(r.epochs, config.val_open_loop_every);
   return r;
 }
 
@@ -330,7 +371,8 @@ nlohmann::json to_json(const EpochBenchResult& r) {
     epochs.push_back({{"epoch", e.epoch},
                       {"seconds", e.seconds},
                       {"train_seconds", e.train_seconds},
-                      {"outside_seconds", e.outside_seconds}});
+                      {"outside_seconds", e.outside_seconds},
+                      {"open_loop", e.open_loop}});
   }
   return {{"preset", r.preset},
           {"flags", r.flags},
@@ -339,7 +381,9 @@ nlohmann::json to_json(const EpochBenchResult& r) {
           {"val_trajectories", r.val_trajectories},
           {"steps_per_epoch", r.steps_per_epoch},
           {"epochs", epochs},
-          {"outside_share", r.outside_share}};
+          {"outside_share", r.outside_share},
+          {"val_open_loop_every", r.val_open_loop_every},
+          {"outside_share_at_cadence", r.outside_share_at_cadence}};
 }
 
 }  // namespace phri

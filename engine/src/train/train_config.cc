@@ -64,6 +64,9 @@ const std::vector<KeySpec>& key_specs() {
       {"history_dim", true, int_key(&C::history_dim, "history_dim", 1, 4096),
        getter(&C::history_dim)},
       {"state_dim", true, int_key(&C::state_dim, "state_dim", 1, 32), getter(&C::state_dim)},
+      {"val_open_loop_every", true,
+       int_key(&C::val_open_loop_every, "val_open_loop_every", 1, 100000),
+       getter(&C::val_open_loop_every)},
       {"beta1", false,
        real_key(&C::beta1, "beta1", Bound::kClosed, 0, Bound::kNone, 0, "a finite number >= 0"),
        getter(&C::beta1)},
@@ -110,15 +113,6 @@ const KeySpec* find_key(const std::string& name) {
   return nullptr;
 }
 
-std::string known_keys() {
-  std::string out;
-  for (const KeySpec& spec : key_specs()) {
-    if (!out.empty()) out += ", ";
-    out += spec.name;
-  }
-  return out;
-}
-
 Status set_optimizer(TrainConfig& config, const std::string& name) {
   if (name != "td-amsgrad" && name != "adam") {
     return Status::InvalidArgument("optimizer must be \"td-amsgrad\" or \"adam\", not \"" + name +
@@ -146,6 +140,15 @@ bool parse_number(const std::string& text, bool integer, double& out) {
 }
 
 }  // namespace
+
+std::string config_key_names() {
+  std::string out;
+  for (const KeySpec& spec : key_specs()) {
+    if (!out.empty()) out += ", ";
+    out += spec.name;
+  }
+  return out;
+}
 
 Result<TrainConfig> preset_config(const std::string& name) {
   TrainConfig config;  // the paper's values (docs/model.md#training)
@@ -182,8 +185,8 @@ Status apply_override(TrainConfig& config, const std::string& assignment) {
   const std::string value = assignment.substr(eq + 1);
   const KeySpec* spec = find_key(key);
   if (spec == nullptr) {
-    return Status::InvalidArgument("unknown config key \"" + key + "\" (known: " + known_keys() +
-                                   ")")
+    return Status::InvalidArgument("unknown config key \"" + key +
+                                   "\" (known: " + config_key_names() + ")")
         .with_field(key);
   }
   if (spec->set_number == nullptr) return set_optimizer(config, value).with_field(key);
@@ -206,7 +209,7 @@ Status apply_json(TrainConfig& config, const nlohmann::json& overrides) {
     const KeySpec* spec = find_key(it.key());
     if (spec == nullptr) {
       return Status::InvalidArgument("unknown config key \"" + it.key() +
-                                     "\" (known: " + known_keys() + ")")
+                                     "\" (known: " + config_key_names() + ")")
           .with_field(field);
     }
     const nlohmann::json& v = it.value();

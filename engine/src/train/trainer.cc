@@ -155,6 +155,8 @@ class TrainingJob {
 nlohmann::json TrainingJob::identity() const {
   nlohmann::json config = to_json(config_);
   config.erase("epochs");  // a job may be resumed to train for more epochs
+  // The validation's cadence changes what is measured, never what is trained.
+  config.erase("val_open_loop_every");
   // Once, at the top level, as before state_dim was a config key: states saved then still match.
   config.erase("state_dim");
   // The reservoir knobs only when they differ from the defaults, so that states saved before
@@ -292,7 +294,8 @@ Status TrainingJob::train_epoch(int epoch, EpochRecord& record) {
   }
   record.epoch = epoch;
   record.loss = step > 0 ? loss_sum / static_cast<double>(step) : kNaN;
-  Result<SplitMetrics> val = evaluate(split_indices(data_, "val"), nullptr);
+  const bool open_loop = epoch % config_.val_open_loop_every == 0 || epoch == config_.epochs;
+  Result<SplitMetrics> val = evaluate(split_indices(data_, "val"), nullptr, open_loop);
   if (!val.ok()) return val.status();
   record.val = *val;
   record.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -1,0 +1,37 @@
+// Heap blocks taken by each optimizer step of a job's first epoch after its first step (the
+// step loop sizes its buffers there), counted by allocation_counter.h. Include in one file of
+// an executable only, as that header.
+#pragma once
+
+#include <vector>
+
+#include "engine/allocation_counter.h"
+#include "phri/trainer.h"
+
+#ifdef PHRI_COUNT_ALLOCATIONS
+namespace phri::testing {
+
+// Allocations per step for steps 2 … of epoch 1 (the job must succeed; at most 4096 steps).
+inline std::vector<long> step_allocations(const Dataset& d, const TrainConfig& c, int threads) {
+  std::vector<long> per_step;
+  per_step.reserve(4096);  // so that counting allocates nothing itself
+  long last = -1;
+  TrainHooks hooks;
+  hooks.threads = threads;
+  hooks.on_progress = [&](int epoch, long step, long, double) {
+    if (epoch != 1) return;
+    const long now = g_allocations.load();
+    if (step > 1 && per_step.size() < per_step.capacity()) per_step.push_back(now - last);
+    last = now;
+  };
+  if (!train(d, c, Flags{}, 1, hooks).ok()) return {};
+  return per_step;
+}
+
+// The bound on one step's allocations: since the products moved to oneDNN, its primitive
+// execution takes a few blocks for its argument list per product (phri/matmul.h): 24 Linear
+// layers, at most three products each a step, at most 8 blocks each.
+inline constexpr long kStepAllocationBound = 24 * 3 * 8;
+
+}  // namespace phri::testing
+#endif
