@@ -9,6 +9,49 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
+# The git commit phri is built from (PHRI_COMMIT), recorded in every job's provenance
+# (docs/api.md#job-provenance): `git rev-parse --short HEAD` when CMake configures, with "-dirty"
+# when tracked files then differ from it, "unknown" outside a git checkout. A new commit or
+# checkout makes the next build configure again; edits alone do not, so "-dirty" is as of the
+# last configure.
+set(PHRI_COMMIT "unknown")
+find_package(Git QUIET)
+if(GIT_FOUND)
+  execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --short HEAD
+                  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} RESULT_VARIABLE git_failed
+                  OUTPUT_VARIABLE git_commit OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+  if(NOT git_failed AND git_commit)
+    set(PHRI_COMMIT ${git_commit})
+    execute_process(COMMAND ${GIT_EXECUTABLE} diff --quiet HEAD --
+                    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} RESULT_VARIABLE git_dirty ERROR_QUIET)
+    if(git_dirty EQUAL 1)
+      string(APPEND PHRI_COMMIT "-dirty")
+    endif()
+    # HEAD and the branch it names: a commit or a checkout changes one of them.
+    execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --git-path HEAD --symbolic-full-name HEAD
+                    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                    OUTPUT_VARIABLE git_head OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+    string(REPLACE "\n" ";" git_head "${git_head}")
+    list(GET git_head 0 git_head_file)
+    set(git_watch ${git_head_file})
+    list(LENGTH git_head git_head_parts)
+    if(git_head_parts GREATER 1)
+      list(GET git_head 1 git_ref)
+      execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --git-path ${git_ref}
+                      WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                      OUTPUT_VARIABLE git_ref_file OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+      list(APPEND git_watch ${git_ref_file})
+    endif()
+    foreach(f ${git_watch})
+      get_filename_component(f ${f} ABSOLUTE BASE_DIR ${PROJECT_SOURCE_DIR})
+      if(EXISTS ${f})
+        set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${f})
+      endif()
+    endforeach()
+  endif()
+endif()
+message(STATUS "phri commit: ${PHRI_COMMIT}")
+
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
   set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})

@@ -9,6 +9,9 @@ target_compile_definitions(phri_server PUBLIC PHRI_VERSION="${PROJECT_VERSION}")
 # clone elsewhere recompiles one file, not every file that includes the server's headers.
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/cli/serve_command.cc
   PROPERTIES COMPILE_DEFINITIONS PHRI_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The commit likewise (it changes with every commit): only the file that reports it.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/jobs/provenance.cc
+  PROPERTIES COMPILE_DEFINITIONS PHRI_COMMIT="${PHRI_COMMIT}")
 target_link_libraries(phri_server
   PUBLIC phri_engine CLI11::CLI11 PkgConfig::SQLITE3 PkgConfig::LIBARCHIVE PkgConfig::HTTPLIB
   Threads::Threads)

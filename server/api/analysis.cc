@@ -214,8 +214,15 @@ json Api::table_baselines(const SweepRecord& sweep) {
   return out;
 }
 
-Result<json> Api::table_json(const SweepRecord& sweep) {
-  Result<std::vector<JobRecord>> jobs = store_.sweep_jobs(sweep.id);
+Result<std::vector<JobRecord>> Api::sweep_results(int64_t sweep_id, CheckpointChoice which) {
+  Result<std::vector<JobRecord>> jobs = store_.sweep_jobs(sweep_id);
+  if (!jobs.ok() || which == CheckpointChoice::kLast) return jobs;
+  for (JobRecord& j : *jobs) j.test = j.best_test;
+  return jobs;
+}
+
+Result<json> Api::table_json(const SweepRecord& sweep, CheckpointChoice which) {
+  Result<std::vector<JobRecord>> jobs = sweep_results(sweep.id, which);
   if (!jobs.ok()) return jobs.status();
   std::vector<std::string> names;
   for (const auto& [name, value] : named_metrics(SplitMetrics{})) names.push_back(name);
@@ -260,10 +267,12 @@ Result<json> Api::table_json(const SweepRecord& sweep) {
 }
 
 void Api::sweep_table(const httplib::Request& req, httplib::Response& res, const Params& p) {
-  if (Refusal r = check_query(req, {})) return write_error(res, *r);
+  if (Refusal r = check_query(req, {"checkpoint"})) return write_error(res, *r);
+  CheckpointChoice which;
+  if (Refusal r = checkpoint_choice(req, &which)) return write_error(res, *r);
   SweepRecord sweep;
   if (Refusal r = find_sweep(store_, p, &sweep)) return write_error(res, *r);
-  Result<json> table = table_json(sweep);
+  Result<json> table = table_json(sweep, which);
   if (!table.ok()) return write_error(res, ApiError::from(table.status()));
   write_json(res, 200, *table);
 }

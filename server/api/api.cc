@@ -207,6 +207,8 @@ const std::vector<Api::Route>& Api::routes() {
       {"POST", "/api/v1/worker/jobs/{id}/progress", &Api::worker_progress, Access::kLeaseToken},
       {"PUT", "/api/v1/worker/jobs/{id}/checkpoint", nullptr, Access::kLeaseToken, Body::kUpload,
        &Api::worker_put_checkpoint},
+      {"PUT", "/api/v1/worker/jobs/{id}/best-checkpoint", nullptr, Access::kLeaseToken,
+       Body::kUpload, &Api::worker_put_best_checkpoint},
       {"POST", "/api/v1/worker/jobs/{id}/finish", &Api::worker_finish, Access::kLeaseToken,
        Body::kUpload},
       {"POST", "/api/v1/worker/jobs/{id}/fail", &Api::worker_fail, Access::kLeaseToken},

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "api/request_fields.h"
 #include "data/dataset_library.h"
 #include "http/errors.h"
 #include "http/httplib.h"
@@ -85,8 +86,13 @@ class Api {
   // (DatasetLibrary::damage; the dataset is read to tell, unless its index is at hand); nothing
   // for any other body, which create_sweep then checks.
   Refusal damaged_dataset(const httplib::Request& req);
-  // The sweep table's JSON (GET /sweeps/{id}/table), for the table, its CSV and compare.
-  Result<nlohmann::json> table_json(const SweepRecord& sweep);
+  // The sweep table's JSON (GET /sweeps/{id}/table), for the table, its CSV and compare, from
+  // the chosen checkpoint's test metrics.
+  Result<nlohmann::json> table_json(const SweepRecord& sweep,
+                                    CheckpointChoice which = CheckpointChoice::kLast);
+  // The sweep's jobs with `test` holding the chosen checkpoint's test metrics (for best, none
+  // where a job has no best epoch recorded).
+  Result<std::vector<JobRecord>> sweep_results(int64_t sweep_id, CheckpointChoice which);
   // The table's baselines (persistence, linear, rank_k, zero, ones on the test split) at the
   // sweep's state_dim, with a rank_k row per other state_dim of its grid; null when unscored.
   nlohmann::json table_baselines(const SweepRecord& sweep);
@@ -155,6 +161,13 @@ class Api {
   void worker_progress(const httplib::Request&, httplib::Response&, const Params&);
   void worker_put_checkpoint(const httplib::Request&, httplib::Response&, const Params&,
                              const httplib::ContentReader& body);
+  void worker_put_best_checkpoint(const httplib::Request&, httplib::Response&, const Params&,
+                                  const httplib::ContentReader& body);
+  // The checkpoint upload of a running job's worker into path_of(data_dir, id) + ".partial",
+  // checked to be a safetensors file.
+  void put_worker_checkpoint(const httplib::Request&, httplib::Response&, const Params&,
+                             const httplib::ContentReader& body,
+                             std::string (*path_of)(const std::string&, int64_t));
   void worker_finish(const httplib::Request&, httplib::Response&, const Params&);
   void worker_fail(const httplib::Request&, httplib::Response&, const Params&);
   // --- the rest (api/system.cc)

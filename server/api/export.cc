@@ -3,6 +3,8 @@
 // sweeps' tables side by side (GET /compare?sweeps=…).
 #include <charconv>
 #include <cmath>
+#include <iterator>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -53,6 +55,25 @@ void add_grid_cells(const std::vector<std::string>& keys, const json& point,
   }
 }
 
+// jobs.csv's provenance columns, after `seconds`.
+const char* const kProvenanceColumns[] = {
+    "provenance_version", "provenance_commit", "executor",          "host", "threads",
+    "cpu_seconds",        "peak_rss_mb",       "train_wall_seconds"};
+
+// The cells of a job's provenance under kProvenanceColumns (empty without one).
+void add_provenance_cells(const std::optional<JobProvenance>& p, std::vector<std::string>* cells) {
+  if (!p) {
+    cells->insert(cells->end(), std::size(kProvenanceColumns), "");
+    return;
+  }
+  for (const std::string& c :
+       {cell(json(p->version)), cell(json(p->commit)), cell(json(p->executor)), cell(json(p->host)),
+        std::to_string(p->threads), cell(p->cpu_seconds), cell(p->peak_rss_mb),
+        cell(p->train_wall_seconds)}) {
+    cells->push_back(c);
+  }
+}
+
 void write_csv(httplib::Response& res, const std::string& body, const std::string& filename) {
   res.set_header("Content-Disposition", "attachment; filename=\"" + filename + "\"");
   res.status = 200;
@@ -79,10 +100,12 @@ Refusal find_sweep(Store& store, const std::string& text, SweepRecord* out,
 }  // namespace
 
 void Api::sweep_table_csv(const httplib::Request& req, httplib::Response& res, const Params& p) {
-  if (Refusal r = check_query(req, {})) return write_error(res, *r);
+  if (Refusal r = check_query(req, {"checkpoint"})) return write_error(res, *r);
+  CheckpointChoice which;
+  if (Refusal r = checkpoint_choice(req, &which)) return write_error(res, *r);
   SweepRecord sweep;
   if (Refusal r = find_sweep(store_, p[0], &sweep)) return write_error(res, *r);
-  Result<json> table = table_json(sweep);
+  Result<json> table = table_json(sweep, which);
   if (!table.ok()) return write_error(res, ApiError::from(table.status()));
   const std::vector<std::string> keys = grid_keys(sweep);
   std::vector<std::string> head = {"condition"};
@@ -125,6 +148,7 @@ void Api::sweep_jobs_csv(const httplib::Request& req, httplib::Response& res, co
   head.push_back("state");
   for (const auto& [name, value] : named_metrics(SplitMetrics{})) head.push_back("test_" + name);
   head.push_back("seconds");
+  head.insert(head.end(), std::begin(kProvenanceColumns), std::end(kProvenanceColumns));
   std::string csv = line(head);
   for (const JobRecord& j : *jobs) {
     std::vector<std::string> cells = {std::to_string(j.id), cell(json(j.condition)),
@@ -135,6 +159,7 @@ void Api::sweep_jobs_csv(const httplib::Request& req, httplib::Response& res, co
       cells.push_back(j.test ? cell(value) : "");
     }
     cells.push_back(j.started_at && j.finished_at ? cell(*j.finished_at - *j.started_at) : "");
+    add_provenance_cells(j.provenance, &cells);
     csv += line(cells);
   }
   write_csv(res, csv, "sweep-" + std::to_string(sweep.id) + "-jobs.csv");
@@ -170,6 +195,7 @@ void Api::sweep_metrics_csv(const httplib::Request& req, httplib::Response& res,
     if (it == by_id.end()) continue;
     for (const EpochRecord& e : je.epochs) {
       row(*it->second, e.epoch, "train", "loss", e.loss);
+      row(*it->second, e.epoch, "val", "loss", e.val_loss);
       for (const auto& [name, value] : named_metrics(e.val))
         row(*it->second, e.epoch, "val", name, value);
     }

@@ -172,7 +172,9 @@ void Api::job_metrics(const httplib::Request& req, httplib::Response& res, const
               {"seed", job.seed},
               {"state", to_string(job.state)},
               {"epochs", list},
-              {"test", job.test ? to_json(*job.test) : json(nullptr)}});
+              {"test", job.test ? to_json(*job.test) : json(nullptr)},
+              {"best_epoch", job.best_epoch > 0 ? json(job.best_epoch) : json(nullptr)},
+              {"best_test", job.best_test ? to_json(*job.best_test) : json(nullptr)}});
 }
 
 void Api::job_metrics_csv(const httplib::Request& req, httplib::Response& res, const Params& p) {
@@ -185,14 +187,14 @@ void Api::job_metrics_csv(const httplib::Request& req, httplib::Response& res, c
   for (const char* name : {"rollout_obs_mse", "dyn_rollout_obs_mse"}) {
     for (int k : kReportedHorizons) csv += ",val_" + std::string(name) + "_k" + std::to_string(k);
   }
-  csv += "\n";
+  csv += ",val_loss\n";
   for (const EpochRecord& e : *epochs) {
     csv += std::to_string(e.epoch) + "," + number(e.loss) + "," + number(e.val.obs_mse) + "," +
            number(e.val.action_mse) + "," + number(e.val.policy_mse) + "," + number(e.seconds);
     for (const std::vector<double>* curve : {&e.val.rollout_obs_mse, &e.val.dyn_rollout_obs_mse}) {
       for (int k : kReportedHorizons) csv += "," + number(at_horizon(*curve, k));
     }
-    csv += "\n";
+    csv += "," + number(e.val_loss) + "\n";
   }
   res.set_header("Content-Disposition",
                  "attachment; filename=\"job-" + std::to_string(job.id) + "-metrics.csv\"");
@@ -278,29 +280,45 @@ void Api::job_latent_meta_tsv(const httplib::Request& req, httplib::Response& re
 }
 
 void Api::job_checkpoint(const httplib::Request& req, httplib::Response& res, const Params& p) {
-  if (Refusal r = check_query(req, {})) return write_error(res, *r);
+  if (Refusal r = check_query(req, {"checkpoint"})) return write_error(res, *r);
+  CheckpointChoice which;
+  if (Refusal r = checkpoint_choice(req, &which)) return write_error(res, *r);
   JobRecord job;
   if (Refusal r = find_job(store_, p, &job)) return write_error(res, *r);
   if (job.state != JobState::kSucceeded) return write_error(res, not_ready(job, "checkpoint"));
   if (Refusal r = checkpoint_refusal(options_.data_dir, job)) return write_error(res, *r);
-  const std::string path = checkpoint_path(options_.data_dir, job.id);
+  const bool best = which == CheckpointChoice::kBest;
+  const std::string path = best ? best_checkpoint_path(options_.data_dir, job.id)
+                                : checkpoint_path(options_.data_dir, job.id);
   std::error_code ec;
   const auto size = fs::file_size(path, ec);
+  if (ec && best) {
+    return write_error(
+        res, ApiError::gone("missing_file", "job " + std::to_string(job.id) +
+                                                " has no best epoch's checkpoint (it was trained "
+                                                "before they were kept)"));
+  }
   if (ec) {
     return write_error(
         res, ApiError::gone("missing_file", "job " + std::to_string(job.id) +
                                                 "'s checkpoint is gone: " + ec.message()));
   }
-  const std::string etag = "\"" + job.checkpoint_etag + "\"";
+  std::string digest = job.checkpoint_etag;
+  if (best) {
+    Result<std::string> d = file_digest(path);
+    if (!d.ok()) return write_error(res, ApiError::from(d.status()));
+    digest = *d;
+  }
+  const std::string etag = "\"" + digest + "\"";
   res.set_header("ETag", etag);
   res.set_header("Cache-Control", "no-cache");
   if (req.get_header_value("If-None-Match") == etag) {
     res.status = 304;
     return;
   }
-  res.set_header("Content-Disposition", "attachment; filename=\"phri-job-" +
-                                            std::to_string(job.id) + "-seed" +
-                                            std::to_string(job.seed) + ".safetensors\"");
+  res.set_header("Content-Disposition",
+                 "attachment; filename=\"phri-job-" + std::to_string(job.id) + "-seed" +
+                     std::to_string(job.seed) + (best ? "-best" : "") + ".safetensors\"");
   Status sent = write_file_body(res, path, static_cast<size_t>(size), "application/octet-stream");
   if (!sent.ok()) return write_error(res, ApiError::from(sent));
 }

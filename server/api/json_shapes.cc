@@ -4,6 +4,8 @@
 #include <cstdio>
 #include <ctime>
 
+#include "jobs/provenance.h"
+
 namespace phri::server {
 
 using nlohmann::json;
@@ -108,10 +110,13 @@ json to_json(const JobRecord& j) {
           {"attempts", j.attempts},
           {"config", j.config},
           {"test", j.test ? to_json(*j.test) : json(nullptr)},
+          {"best_epoch", j.best_epoch > 0 ? json(j.best_epoch) : json(nullptr)},
+          {"best_test", j.best_test ? to_json(*j.best_test) : json(nullptr)},
           {"checkpoint", j.state == JobState::kSucceeded && !j.checkpoint_etag.empty()},
           {"created_at", iso_time(j.created_at)},
           {"started_at", iso_time(j.started_at)},
-          {"finished_at", iso_time(j.finished_at)}};
+          {"finished_at", iso_time(j.finished_at)},
+          {"provenance", j.provenance ? to_json(*j.provenance) : json(nullptr)}};
 }
 
 }  // namespace phri::server

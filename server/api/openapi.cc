@@ -172,9 +172,12 @@ std::map<std::string, Operation> operations() {
       "Deleted",
       json_body(object({{"deleted", object({{"sweep", integer()}, {"jobs", integer()}})}})),
       {401, 404, 409}};
+  const json checkpoint = query_param(
+      "checkpoint", {{"type", "string"}, {"enum", {"last", "best"}}, {"default", "last"}},
+      "test metrics of the last epoch's model or of the best validation epoch's");
   ops["GET /api/v1/sweeps/{id}/table"] = {
       "Table exp_test over the succeeded jobs (docs/statistics.md)",
-      json::array({id}),
+      json::array({id, checkpoint}),
       nullptr,
       200,
       "OK",
@@ -189,7 +192,7 @@ std::map<std::string, Operation> operations() {
   ops["GET /api/v1/sweeps/{id}/table.csv"] = {
       "The table as CSV: a row per condition and grid point (a column per grid key), per metric "
       "mean, median, std, p and HL shift",
-      json::array({id}),
+      json::array({id, checkpoint}),
       nullptr,
       200,
       "OK",
@@ -225,7 +228,7 @@ std::map<std::string, Operation> operations() {
       {400, 404}};
   ops["GET /api/v1/sweeps/{id}/open-loop"] = {
       "Test open-loop error against the horizon per condition, mean ± std over seeds",
-      json::array({id}),
+      json::array({id, checkpoint}),
       nullptr,
       200,
       "OK",
@@ -313,8 +316,9 @@ std::map<std::string, Operation> operations() {
       {{"text/tab-separated-values", {{"schema", string()}}}},
       {400, 404, 409}};
   ops["GET /api/v1/jobs/{id}/checkpoint"] = {
-      "The safetensors checkpoint (docs/formats.md#model-checkpoint), with ETag",
-      json::array({id}),
+      "The safetensors checkpoint (docs/formats.md#model-checkpoint) of the last epoch or the "
+      "best validation epoch, with ETag",
+      json::array({id, checkpoint}),
       nullptr,
       200,
       "OK",
@@ -461,21 +465,31 @@ std::map<std::string, Operation> operations() {
       "Stored",
       nullptr,
       worker_errors};
+  ops["PUT /api/v1/worker/jobs/{id}/best-checkpoint"] = {
+      "Worker: the best epoch's checkpoint (safetensors, checked before it is kept), before the "
+      "result",
+      json::array({id}),
+      binary,
+      204,
+      "Stored",
+      nullptr,
+      worker_errors};
   ops["POST /api/v1/worker/jobs/{id}/finish"] = {
-      "Worker: test metrics and latents; the job succeeds (a repeat answers the same)",
+      "Worker: test metrics, latents and provenance; the job succeeds (a repeat answers the same)",
       json::array({id}),
       report,
       200,
       "OK",
       json_body(ref("Job")),
       worker_errors};
-  ops["POST /api/v1/worker/jobs/{id}/fail"] = {"Worker: the job failed, with the reason",
-                                               json::array({id}),
-                                               json_body({{"type", "object"}}),
-                                               200,
-                                               "OK",
-                                               json_body(ref("Job")),
-                                               worker_errors};
+  ops["POST /api/v1/worker/jobs/{id}/fail"] = {
+      "Worker: the job failed, with the reason and its provenance",
+      json::array({id}),
+      json_body({{"type", "object"}}),
+      200,
+      "OK",
+      json_body(ref("Job")),
+      worker_errors};
   ops["GET /metrics"] = {"Prometheus metrics (text format 0.0.4)", none, nullptr, 200, "OK",
                          {{"text/plain", {{"schema", string()}}}}, {}};
   return ops;

@@ -90,6 +90,42 @@ json stat() {
   return object({{"mean", number()}, {"median", number()}, {"std", number()}});
 }
 
+namespace {
+
+// What trained a job and what its training cost (docs/api.md#job-provenance).
+json provenance() {
+  const auto described = [](json schema, const char* description) {
+    schema["description"] = description;
+    return schema;
+  };
+  json p = object(
+      {{"version", described(string(), "phri's version")},
+       {"commit", described(string(),
+                            "the git commit phri was built from, as CMake found it when it "
+                            "configured the build; -dirty: tracked files differed; unknown: not "
+                            "built from a git checkout")},
+       {"executor", {{"type", "string"}, {"enum", {"local", "slurm"}}}},
+       {"host", described(string(), "the host name of the machine that trained the job")},
+       {"threads", described({{"type", "integer"}, {"minimum", 1}}, "training threads")},
+       {"cpu_seconds",
+        described(number(),
+                  "CPU time of the training: the training thread's (local) or the whole "
+                  "worker process's (slurm)")},
+       {"peak_rss_mb", described(number(),
+                                 "peak resident set (MiB) of the process that trained it: the "
+                                 "server's, shared by its concurrent jobs (local), or the "
+                                 "worker's (slurm)")},
+       {"train_wall_seconds", described(number(), "wall time of the training")}},
+      {"version", "commit", "executor", "host", "threads", "cpu_seconds", "peak_rss_mb",
+       "train_wall_seconds"});
+  p["description"] =
+      "recorded when the job succeeded or failed (its last attempt's training); null before "
+      "and for jobs that finished before phri recorded it";
+  return p;
+}
+
+}  // namespace
+
 json schemas() {
   json config = object({{"epochs", integer()},
                         {"batch", integer()},
@@ -239,17 +275,24 @@ json schemas() {
                      {"attempts", integer()},
                      {"config", ref("Config")},
                      {"test", nullable(ref("SplitMetrics"))},
+                     {"best_epoch", nullable(integer())},
+                     {"best_test", nullable(ref("SplitMetrics"))},
                      {"checkpoint", {{"type", "boolean"}}},
                      {"created_at", string()},
                      {"started_at", nullable(string())},
-                     {"finished_at", nullable(string())}});
+                     {"finished_at", nullable(string())},
+                     {"provenance", nullable(ref("Provenance"))}});
+  s["Provenance"] = provenance();
   s["Epoch"] = object({{"epoch", integer()},
                        {"loss", number()},
+                       {"val_loss", nullable(number())},
                        {"val", ref("SplitMetrics")},
                        {"seconds", number()}});
   s["Metrics"] = object({{"job_id", integer()},
                          {"epochs", array_of(ref("Epoch"))},
-                         {"test", nullable(ref("SplitMetrics"))}});
+                         {"test", nullable(ref("SplitMetrics"))},
+                         {"best_epoch", nullable(integer())},
+                         {"best_test", nullable(ref("SplitMetrics"))}});
   s["Latent"] =
       object({{"job_id", integer()},
               {"state_dim", integer()},

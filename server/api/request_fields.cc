@@ -168,6 +168,16 @@ Refusal check_query(const httplib::Request& req, std::initializer_list<const cha
   return std::nullopt;
 }
 
+Refusal checkpoint_choice(const httplib::Request& req, CheckpointChoice* out) {
+  const std::string text = req.has_param("checkpoint") ? req.get_param_value("checkpoint") : "last";
+  if (text != "last" && text != "best") {
+    return ApiError::bad_request(
+        "invalid_argument", "checkpoint must be last or best, not \"" + text + "\"", "checkpoint");
+  }
+  *out = text == "best" ? CheckpointChoice::kBest : CheckpointChoice::kLast;
+  return std::nullopt;
+}
+
 Refusal query_integer(const httplib::Request& req, const char* name, int64_t def, int64_t lo,
                       int64_t hi, int64_t* out) {
   if (!req.has_param(name)) {

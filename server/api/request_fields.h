@@ -53,6 +53,11 @@ class JsonFields {
 
 // unknown_field for a query parameter not in allowed.
 Refusal check_query(const httplib::Request& req, std::initializer_list<const char*> allowed);
+// Which of a job's checkpoints test metrics come from: the last epoch's (the paper's protocol)
+// or the epoch with the lowest validation objective (docs/metrics.md#validation-objective).
+enum class CheckpointChoice { kLast, kBest };
+// The "checkpoint" query parameter: "last" (also when absent) or "best"; 400 naming it otherwise.
+Refusal checkpoint_choice(const httplib::Request& req, CheckpointChoice* out);
 // A query parameter as an integer in [lo, hi]; def when absent.
 Refusal query_integer(const httplib::Request& req, const char* name, int64_t def, int64_t lo,
                       int64_t hi, int64_t* out);

@@ -304,11 +304,13 @@ void Api::cancel_sweep(const httplib::Request& req, httplib::Response& res, cons
 
 void Api::sweep_open_loop(const httplib::Request& req, httplib::Response& res, const Params& p) {
   int64_t id = 0;
-  if (Refusal r = check_query(req, {})) return write_error(res, *r);
+  if (Refusal r = check_query(req, {"checkpoint"})) return write_error(res, *r);
+  CheckpointChoice which;
+  if (Refusal r = checkpoint_choice(req, &which)) return write_error(res, *r);
   if (Refusal r = path_id(p[0], "sweep", &id)) return write_error(res, *r);
   Result<SweepRecord> w = store_.sweep(id);
   if (!w.ok()) return write_error(res, ApiError::from(w.status()));
-  Result<std::vector<JobRecord>> jobs = store_.sweep_jobs(id);
+  Result<std::vector<JobRecord>> jobs = sweep_results(id, which);
   if (!jobs.ok()) return write_error(res, ApiError::from(jobs.status()));
   json out = open_loop_curves(sweep_series(*w), *jobs);
   out["sweep_id"] = id;

@@ -2,8 +2,10 @@
 // reports. Every request carries the job's lease token (not the server's token). Reports are
 // idempotent: an epoch sent twice replaces itself, the state and the checkpoint are replaced
 // whole (streamed to a file as they arrive, never held in memory), and a finish repeated after
-// success answers as the first one did.
+// success answers as the first one did. A finish or a failure may carry the job's "provenance"
+// (jobs/provenance.h), measured on the worker's machine and kept with the job.
 #include <filesystem>
+#include <optional>
 
 #include "api/api.h"
 #include "api/json_shapes.h"
@@ -12,6 +14,7 @@
 #include "http/upload.h"
 #include "jobs/job_files.h"
 #include "jobs/job_outcome.h"
+#include "jobs/provenance.h"
 #include "jobs/worker_protocol.h"
 #include "phri/checkpoint.h"
 #include "phri/file_io.h"
@@ -51,6 +54,20 @@ Refusal put_checked_file(const httplib::ContentReader& body, size_t max_bytes,
   }
   s = rename_durable(upload, path);
   if (!s.ok()) return ApiError::from(s);
+  return std::nullopt;
+}
+
+// Takes a report's "provenance" out of body into *out (left as it is when there is none or it
+// is null: a worker from before provenance sends none); invalid_argument naming its field.
+Refusal take_provenance(json* body, std::optional<JobProvenance>* out) {
+  auto it = body->find("provenance");
+  if (it == body->end()) return std::nullopt;
+  if (!it->is_null()) {
+    Result<JobProvenance> p = provenance_from_json(*it, "provenance");
+    if (!p.ok()) return ApiError::from(p.status());
+    *out = std::move(*p);
+  }
+  body->erase(it);
   return std::nullopt;
 }
 
@@ -193,6 +210,17 @@ void Api::worker_progress(const httplib::Request& req, httplib::Response& res, c
 
 void Api::worker_put_checkpoint(const httplib::Request& req, httplib::Response& res,
                                 const Params& p, const httplib::ContentReader& body) {
+  put_worker_checkpoint(req, res, p, body, checkpoint_path);
+}
+
+void Api::worker_put_best_checkpoint(const httplib::Request& req, httplib::Response& res,
+                                     const Params& p, const httplib::ContentReader& body) {
+  put_worker_checkpoint(req, res, p, body, best_checkpoint_path);
+}
+
+void Api::put_worker_checkpoint(const httplib::Request& req, httplib::Response& res,
+                                const Params& p, const httplib::ContentReader& body,
+                                std::string (*path_of)(const std::string&, int64_t)) {
   JobRecord job;
   if (Refusal r = running_worker_job(req, p, &job)) {
     discard_body(body);
@@ -200,7 +228,7 @@ void Api::worker_put_checkpoint(const httplib::Request& req, httplib::Response& 
   }
   Refusal r = put_checked_file(
       body, options_.max_upload_bytes, datasets_.temp_path("checkpoint-upload"),
-      checkpoint_path(options_.data_dir, job.id) + ".partial", res, [](const std::string& path) {
+      path_of(options_.data_dir, job.id) + ".partial", res, [](const std::string& path) {
         Result<SafetensorsFile> file = read_safetensors(path);
         return file.ok() ? Status::Ok() : file.status();
       });
@@ -217,6 +245,8 @@ void Api::worker_finish(const httplib::Request& req, httplib::Response& res, con
   if (job.state != JobState::kRunning) return write_error(res, not_running(job));
   json body;
   if (Refusal r = parse_json_object(req.body, &body)) return write_error(res, *r);
+  std::optional<JobProvenance> provenance;
+  if (Refusal r = take_provenance(&body, &provenance)) return write_error(res, *r);
   Result<TrainOutcome> outcome = result_from_json(body);
   if (!outcome.ok()) return write_error(res, ApiError::from(outcome.status()));
   Result<std::vector<EpochRecord>> epochs = store_.epochs(job.id);
@@ -228,7 +258,8 @@ void Api::worker_finish(const httplib::Request& req, httplib::Response& res, con
                                                    ": send the checkpoint before the result",
                                                "checkpoint"));
   }
-  Status s = keep_succeeded(store_, options_.data_dir, job.id, *outcome, unix_now());
+  Status s = provenance ? store_.record_provenance(job.id, *provenance) : Status::Ok();
+  if (s.ok()) s = keep_succeeded(store_, options_.data_dir, job.id, *outcome, unix_now());
   if (!s.ok()) return write_error(res, ApiError::from(s));
   executor_.notify();
   Result<JobRecord> after = store_.job(job.id);
@@ -242,6 +273,8 @@ void Api::worker_fail(const httplib::Request& req, httplib::Response& res, const
   if (Refusal r = worker_job(req, p, &job)) return write_error(res, *r);
   json body;
   if (Refusal r = parse_json_object(req.body, &body)) return write_error(res, *r);
+  std::optional<JobProvenance> provenance;
+  if (Refusal r = take_provenance(&body, &provenance)) return write_error(res, *r);
   JsonFields fields(body);
   std::string error;
   if (Refusal r = fields.string("error", 1, 4000, &error, /*required=*/true)) {
@@ -250,7 +283,8 @@ void Api::worker_fail(const httplib::Request& req, httplib::Response& res, const
   if (Refusal r = fields.finish()) return write_error(res, *r);
   if (job.state == JobState::kFailed) return write_json(res, 200, to_json(job));
   if (job.state != JobState::kRunning) return write_error(res, not_running(job));
-  Status s = store_.finish_failed(job.id, error, unix_now());
+  Status s = provenance ? store_.record_provenance(job.id, *provenance) : Status::Ok();
+  if (s.ok()) s = store_.finish_failed(job.id, error, unix_now());
   if (!s.ok()) return write_error(res, ApiError::from(s));
   executor_.notify();
   Result<JobRecord> after = store_.job(job.id);

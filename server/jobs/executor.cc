@@ -7,10 +7,12 @@
 #include <chrono>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 
 #include "analysis/latent_separability.h"
 #include "jobs/job_files.h"
 #include "jobs/job_outcome.h"
+#include "jobs/provenance.h"
 #include "phri/file_io.h"
 #include "phri/resume_state.h"
 #include "phri/train_config.h"
@@ -25,6 +27,8 @@ using Clock = std::chrono::steady_clock;
 
 // Training yields the CPU to the HTTP threads (nice 10 weighs about a tenth of nice 0).
 constexpr int kTrainingNice = 10;
+// A job trains on its slot's thread alone, so that thread's CPU time is all the job's.
+constexpr int kTrainingThreads = 1;
 // How often a running job writes its progress and throughput.
 constexpr auto kProgressPeriod = std::chrono::milliseconds(500);
 
@@ -37,6 +41,15 @@ void lower_thread_priority() {
 
 void log_job(int64_t id, const std::string& what) {
   std::cerr << "phri: job " << id << " " << what << "\n";
+}
+
+// A job that succeeded or failed keeps what trained it; one stopped (cancelled, or to resume at
+// the next start) does not.
+void keep_provenance(Store& store, int64_t job_id, const Result<TrainOutcome>& outcome,
+                     const JobProvenance& provenance) {
+  if (!outcome.ok() && outcome.status().code() == Status::Code::kCancelled) return;
+  Status s = store.record_provenance(job_id, provenance);
+  if (!s.ok()) log_job(job_id, "cannot record its provenance: " + s.message());
 }
 
 // How often the end of a job is tried again when the store cannot record it (a full disk),
@@ -142,6 +155,7 @@ void Executor::run(const JobRecord& job, const std::shared_ptr<Running>& running
   log_job(job.id, "started (" + job.condition + ", seed " + std::to_string(job.seed) +
                       (job.attempts > 1 ? ", resuming" : "") + ")");
   Result<TrainOutcome> outcome = Status::Internal("not run");
+  std::optional<TrainingMeter> meter;  // from the start of train()
   try {
     Result<std::shared_ptr<const JobData>> dataset = datasets_.load_job_data(job.dataset_id);
     Result<TrainConfig> config = job_config(job.config);
@@ -168,7 +182,8 @@ void Executor::run(const JobRecord& job, const std::shared_ptr<Running>& running
         discard_unusable_resume_state(store_, job.id, hooks.state_dir);
         hooks.resume = true;
         hooks.checkpoint_path = checkpoint_path(options_.data_dir, job.id) + ".partial";
-        hooks.threads = 1;
+        hooks.best_checkpoint_path = best_checkpoint_path(options_.data_dir, job.id) + ".partial";
+        hooks.threads = kTrainingThreads;
         hooks.on_progress = [&](int epoch, long step, long steps_per_epoch, double) {
           if (steps_per_epoch > 0) unreported += per_epoch / static_cast<double>(steps_per_epoch);
           const Clock::time_point now = Clock::now();
@@ -185,12 +200,16 @@ void Executor::run(const JobRecord& job, const std::shared_ptr<Running>& running
           Status r = store_.record_epoch(job.id, record, job_progress(record.epoch, epochs));
           if (!r.ok()) log_job(job.id, "cannot record epoch: " + r.message());
         };
+        meter.emplace(CpuClock::kThread);
         outcome = train(**dataset, *config, *flags, job.seed, hooks);
       }
     }
   } catch (const std::exception& e) {
     outcome = Status::Internal(std::string("training stopped: ") + e.what());
   }
+  // A job that failed before its training began has the binary and host, and zero cost.
+  keep_provenance(store_, job.id, outcome,
+                  meter ? meter->stop("local", kTrainingThreads) : this_binary("local"));
   settle(job.id, outcome, *running);
 }
 

@@ -16,6 +16,10 @@ std::string checkpoint_path(const std::string& data_dir, int64_t job_id) {
   return (fs::path(job_folder(data_dir, job_id)) / "model.safetensors").string();
 }
 
+std::string best_checkpoint_path(const std::string& data_dir, int64_t job_id) {
+  return (fs::path(job_folder(data_dir, job_id)) / "best.safetensors").string();
+}
+
 std::string resume_state_dir(const std::string& data_dir, int64_t job_id) {
   return (fs::path(job_folder(data_dir, job_id)) / "state").string();
 }

@@ -38,9 +38,10 @@ double job_progress(double epochs_done, int epochs) {
 
 Result<std::string> keep_checkpoint(const std::string& data_dir, int64_t job_id) {
   const std::string path = checkpoint_path(data_dir, job_id);
-  std::error_code ec;
-  if (std::filesystem::exists(path + ".partial", ec)) {
-    Status s = rename_durable(path + ".partial", path);
+  for (const std::string& kept : {best_checkpoint_path(data_dir, job_id), path}) {
+    std::error_code ec;
+    if (!std::filesystem::exists(kept + ".partial", ec)) continue;
+    Status s = rename_durable(kept + ".partial", kept);
     if (!s.ok()) return s;
   }
   return file_digest(path);

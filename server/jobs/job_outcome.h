@@ -27,8 +27,9 @@ double epochs_trained(int epoch, long step, long steps_per_epoch);
 // for a job that has succeeded.
 double job_progress(double epochs_done, int epochs);
 
-// Moves the checkpoint written at "<checkpoint_path>.partial" into place (when there is one)
-// and returns its digest, the ETag.
+// Moves the checkpoints written at "<checkpoint_path>.partial" and
+// "<best_checkpoint_path>.partial" into place (each when there is one) and returns the last
+// checkpoint's digest, the ETag.
 Result<std::string> keep_checkpoint(const std::string& data_dir, int64_t job_id);
 
 // keep_checkpoint, then the job stored as succeeded with the ETag and its latents'

@@ -3,6 +3,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <charconv>
@@ -11,11 +12,13 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <thread>
 
 #include "data/archive_import.h"
 #include "http/httplib.h"
 #include "jobs/job_outcome.h"
+#include "jobs/provenance.h"
 #include "jobs/worker_protocol.h"
 #include "phri/file_io.h"
 #include "phri/job_data.h"
@@ -167,6 +170,9 @@ class Worker {
     if (!start.ok()) return start.status();
     if (start->status != 200) return refusal("starting the job", *start);
     json job = json::parse(start->body);
+    // What a failure before training reports; the training's measure replaces it.
+    provenance_ = this_binary("slurm");
+    provenance_->threads = std::max(1, options_.threads);
     std::cerr << "phri worker: job " << options_.job_id << " ("
               << job["condition"].get<std::string>() << ", seed " << job["seed"] << ") on "
               << host() << "\n";
@@ -183,8 +189,11 @@ class Worker {
 
     const std::string checkpoint = (fs::path(work) / "model.safetensors").string();
     check_interrupted();
+    // This process trains this job alone: its CPU time, every thread's, is the job's.
+    const TrainingMeter meter(CpuClock::kProcess);
     Result<TrainOutcome> outcome = train_reporting(
         *dataset, *config, *flags, job["seed"].get<uint64_t>(), state_dir, checkpoint);
+    provenance_ = meter.stop("slurm", std::max(1, options_.threads));
     if (!outcome.ok() && outcome.status().code() == Status::Code::kCancelled) {
       std::cerr << "phri worker: stopped: " << stop_reason_ << "\n";
       return report_error_;
@@ -265,6 +274,7 @@ class Worker {
     hooks.state_dir = state_dir;
     hooks.resume = true;
     hooks.checkpoint_path = checkpoint;
+    hooks.best_checkpoint_path = best_beside(checkpoint);
     hooks.threads = options_.threads;
     hooks.on_progress = [&](int epoch, long step, long steps_per_epoch, double) {
       check_interrupted();
@@ -292,13 +302,30 @@ class Worker {
     return train(dataset, config, flags, seed, hooks);
   }
 
-  Status report_result(const TrainOutcome& outcome, const std::string& checkpoint) {
-    Result<std::string> bytes = read_file(checkpoint);
+  // The best epoch's checkpoint, written beside the last one.
+  static std::string best_beside(const std::string& checkpoint) {
+    return (fs::path(checkpoint).parent_path() / "best.safetensors").string();
+  }
+
+  // Sends one checkpoint file to the route (relative to the job's worker routes).
+  Status send_checkpoint(const std::string& path, const std::string& route, const char* what) {
+    Result<std::string> bytes = read_file(path);
     if (!bytes.ok()) return report_failure(bytes.status());
-    Result<Answer> put = session_.call("PUT", "/checkpoint", *bytes, "application/octet-stream");
+    Result<Answer> put = session_.call("PUT", route, *bytes, "application/octet-stream");
     if (!put.ok()) return put.status();
-    if (put->status != 204) return refusal("sending the checkpoint", *put);
-    Result<Answer> done = session_.call("POST", "/finish", result_json(outcome).dump());
+    if (put->status != 204) return refusal(what, *put);
+    return Status::Ok();
+  }
+
+  Status report_result(const TrainOutcome& outcome, const std::string& checkpoint) {
+    Status sent = send_checkpoint(checkpoint, "/checkpoint", "sending the checkpoint");
+    if (!sent.ok()) return sent;
+    sent = send_checkpoint(best_beside(checkpoint), "/best-checkpoint",
+                           "sending the best epoch's checkpoint");
+    if (!sent.ok()) return sent;
+    json result = result_json(outcome);
+    if (provenance_) result["provenance"] = to_json(*provenance_);
+    Result<Answer> done = session_.call("POST", "/finish", result.dump());
     if (!done.ok()) return done.status();
     if (done->status != 200) return refusal("sending the result", *done);
     std::cerr << "phri worker: job " << options_.job_id << " succeeded\n";
@@ -307,7 +334,8 @@ class Worker {
 
   // Tells the server the job failed, then returns the failure.
   Status report_failure(const Status& failure) {
-    const json body = {{"error", failure.message()}};
+    json body = {{"error", failure.message()}};
+    if (provenance_) body["provenance"] = to_json(*provenance_);
     Result<Answer> a = session_.call("POST", "/fail", body.dump());
     if (!a.ok())
       std::cerr << "phri worker: cannot report the failure: " << a.status().message() << "\n";
@@ -320,6 +348,7 @@ class Worker {
   std::atomic<bool> stop_{false};
   std::string stop_reason_;
   Status report_error_;
+  std::optional<JobProvenance> provenance_;  // once the job has started
 };
 
 // False once process pid has ended (a zombie, ended but not yet reaped, counts as ended); true

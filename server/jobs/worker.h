@@ -2,8 +2,9 @@
 // back over the API: fetches the job, its dataset and any resume state; trains with the same
 // engine, config and seed as the local executor (so the numbers are the same); sends every
 // epoch's record and resume state as it is written, progress every few seconds, then the
-// checkpoint and the result. Stops when the server says the job was cancelled, or when told to
-// from outside (a signal: scancel, a time limit). Requests that fail for the network or the
+// checkpoint and the result, or the failure, with the job's provenance measured here
+// (jobs/provenance.h). Stops when the server says the job was cancelled, or when told to from
+// outside (a signal: scancel, a time limit). Requests that fail for the network or the
 // server's own fault are retried with back-off for retry_seconds. The work folder is removed
 // whichever way the job ends; one left by a worker killed outright (SIGKILL) is removed by the
 // job's next worker that starts on the same machine.

@@ -81,19 +81,40 @@ json result_json(const TrainOutcome& outcome) {
                        {"labels", l.labels},
                        {"states", std::move(rows)}});
   }
-  return {{"test", to_json(outcome.test)}, {"latents", std::move(latents)}};
+  return {{"test", to_json(outcome.test)},
+          {"best_epoch", outcome.best_epoch},
+          {"best_test", to_json(outcome.best_test)},
+          {"latents", std::move(latents)}};
 }
 
 Result<TrainOutcome> result_from_json(const json& j) {
   if (!j.is_object()) return invalid("body", "must be an object");
   for (const auto& [k, v] : j.items()) {
-    if (k != "test" && k != "latents") return invalid(k, "is not a known field");
+    if (k != "test" && k != "latents" && k != "best_epoch" && k != "best_test") {
+      return invalid(k, "is not a known field");
+    }
   }
   if (!j.contains("test")) return invalid("test", "is missing");
   TrainOutcome out;
   Result<SplitMetrics> test = split_metrics_from_json(j["test"]);
   if (!test.ok()) return invalid("test", test.status().message());
   out.test = *test;
+  // The best epoch and its test metrics come together or not at all (a result without them
+  // keeps none).
+  if (j.contains("best_epoch") != j.contains("best_test")) {
+    return invalid(j.contains("best_epoch") ? "best_test" : "best_epoch",
+                   "is missing (best_epoch and best_test come together)");
+  }
+  if (j.contains("best_epoch")) {
+    if (!j["best_epoch"].is_number_integer() || j["best_epoch"].get<int64_t>() < 1 ||
+        j["best_epoch"].get<int64_t>() > 100000) {
+      return invalid("best_epoch", "must be an integer in [1, 100000]");
+    }
+    Result<SplitMetrics> best = split_metrics_from_json(j["best_test"]);
+    if (!best.ok()) return invalid("best_test", best.status().message());
+    out.best_epoch = j["best_epoch"].get<int>();
+    out.best_test = *best;
+  }
   if (!j.contains("latents") || !j["latents"].is_array()) {
     return invalid("latents", "must be an array");
   }

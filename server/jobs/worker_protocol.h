@@ -16,9 +16,11 @@ nlohmann::json epoch_report_json(const EpochRecord& record, double progress);
 // range.
 Result<EpochRecord> epoch_report_from_json(const nlohmann::json& j, double* progress);
 
-// {"test": <split metrics>, "latents": [{"trajectory", "split", "labels", "states": [[…], …]}]}
+// {"test": <split metrics>, "best_epoch": n, "best_test": <split metrics>,
+//  "latents": [{"trajectory", "split", "labels", "states": [[…], …]}]}
 nlohmann::json result_json(const TrainOutcome& outcome);
-// The test metrics and latents (epochs stay empty). InvalidArgument naming the field.
+// The test metrics, the best epoch's (optional, both or neither) and latents (epochs stay
+// empty). InvalidArgument naming the field.
 Result<TrainOutcome> result_from_json(const nlohmann::json& j);
 
 }  // namespace phri::server

@@ -190,7 +190,16 @@ Status Store::finish_succeeded(int64_t job_id, const TrainOutcome& outcome,
   {
     Stmt st(writer_,
             "INSERT OR REPLACE INTO test_results(job_id, obs_mse, action_mse, policy_mse, "
-            "open_loop) VALUES (?, ?, ?, ?, ?)");
+            "open_loop, best_epoch, best_obs_mse, best_action_mse, best_policy_mse, "
+            "best_open_loop) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+    // A best epoch of 0 (a result without one): the best columns stay NULL.
+    if (outcome.best_epoch > 0) {
+      st.bind(6, outcome.best_epoch)
+          .bind(7, outcome.best_test.obs_mse)
+          .bind(8, outcome.best_test.action_mse)
+          .bind(9, outcome.best_test.policy_mse)
+          .bind(10, open_loop_text(outcome.best_test));
+    }
     Status s = st.bind(1, job_id)
                    .bind(2, outcome.test.obs_mse)
                    .bind(3, outcome.test.action_mse)

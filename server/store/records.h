@@ -1,6 +1,6 @@
 // What the store holds and returns: datasets, sweeps and their jobs with the counts derived
-// from them, worker leases, paging, per-epoch records, and a job's latent separability with the
-// JSON the store keeps of it. Plain values; the functions are pure.
+// from them and their provenance, worker leases, paging, per-epoch records, and a job's latent
+// separability with the JSON the store keeps of it. Plain values; the functions are pure.
 #pragma once
 
 #include <cstdint>
@@ -62,6 +62,19 @@ struct SweepRecord {
   std::optional<double> finished_at;  // last job end, once every job is final
 };
 
+// What trained a job that succeeded or failed, and what its training cost
+// (migrations/0010_job_provenance.sql, docs/api.md#job-provenance).
+struct JobProvenance {
+  std::string version;     // phri's version
+  std::string commit;      // the git commit phri was built from, "-dirty" or "unknown"
+  std::string executor;    // "local" or "slurm"
+  std::string host;        // the host name of the machine that trained it
+  int threads = 1;         // training threads
+  double cpu_seconds = 0;  // CPU time of the training (what is counted: docs/api.md)
+  double peak_rss_mb = 0;  // peak resident set of the process that trained it, MiB
+  double train_wall_seconds = 0;
+};
+
 struct JobRecord {
   int64_t id = 0;
   int64_t sweep_id = 0;
@@ -80,7 +93,12 @@ struct JobRecord {
   double created_at = 0;
   std::optional<double> started_at, finished_at;
   std::string checkpoint_etag;
-  std::optional<SplitMetrics> test;
+  std::optional<SplitMetrics> test;       // of the last epoch's model
+  int best_epoch = 0;                     // the lowest validation objective's; 0: not recorded
+  std::optional<SplitMetrics> best_test;  // of that epoch's model
+  // Recorded when it succeeded or failed; nullopt before that and for jobs finished before
+  // provenance was recorded.
+  std::optional<JobProvenance> provenance;
 };
 
 // A creating request's Idempotency-Key and a hash of what it asked for (both empty: none).

@@ -20,7 +20,7 @@ Result<std::vector<EpochRecord>> Store::epochs(int64_t job_id) {
   if (!r.ok()) return r.status();
   Stmt st((*r)->db(),
           "SELECT epoch, loss, val_obs_mse, val_action_mse, val_policy_mse, seconds, "
-          "val_open_loop FROM epochs WHERE job_id = ? ORDER BY epoch");
+          "val_open_loop, val_loss FROM epochs WHERE job_id = ? ORDER BY epoch");
   if (!st.prepared()) return st.error();
   st.bind(1, job_id);
   std::vector<EpochRecord> out;
@@ -32,6 +32,7 @@ Result<std::vector<EpochRecord>> Store::epochs(int64_t job_id) {
     e.val = split_metrics(st.metric(2), st.metric(3), st.metric(4));
     read_open_loop(st, 6, e.val);
     e.seconds = st.f64(5);
+    e.val_loss = st.metric(7);
     out.push_back(e);
   }
   if (rc != SQLITE_DONE) return st.error();

@@ -10,9 +10,36 @@ using nlohmann::json;
 const char* const kJobSelect = R"SQL(
 SELECT j.id, j.sweep_id, w.dataset_id, j.condition, j.seed, j.state, j.progress, j.epoch,
   j.error, j.attempts, w.config, j.created_at, j.started_at, j.finished_at, j.checkpoint_etag,
-  t.obs_mse, t.action_mse, t.policy_mse, t.job_id, t.open_loop, j.name, j.notes, j.tags, j.grid
+  t.obs_mse, t.action_mse, t.policy_mse, t.job_id, t.open_loop, j.name, j.notes, j.tags, j.grid,
+  t.best_epoch, t.best_obs_mse, t.best_action_mse, t.best_policy_mse, t.best_open_loop,
+  p.version, p.git_commit, p.executor, p.host, p.threads, p.cpu_seconds, p.peak_rss_mb,
+  p.train_wall_seconds
 FROM jobs j JOIN sweeps w ON w.id = j.sweep_id LEFT JOIN test_results t ON t.job_id = j.id
+  LEFT JOIN job_provenance p ON p.job_id = j.id
 )SQL";
+
+namespace {
+
+// The first of kJobSelect's job_provenance columns.
+constexpr int kProvenanceColumn = 29;
+
+// The provenance in kJobSelect's columns from kProvenanceColumn on; nullopt without a row.
+std::optional<JobProvenance> provenance_row(const Stmt& st) {
+  const int c = kProvenanceColumn;
+  if (st.is_null(c)) return std::nullopt;
+  JobProvenance p;
+  p.version = st.text(c);
+  p.commit = st.text(c + 1);
+  p.executor = st.text(c + 2);
+  p.host = st.text(c + 3);
+  p.threads = st.i32(c + 4);
+  p.cpu_seconds = st.f64(c + 5);
+  p.peak_rss_mb = st.f64(c + 6);
+  p.train_wall_seconds = st.f64(c + 7);
+  return p;
+}
+
+}  // namespace
 
 SplitMetrics split_metrics(double obs, double action, double policy) {
   SplitMetrics m;
@@ -76,6 +103,12 @@ Result<JobRecord> job_row(const Stmt& st) {
     j.test = split_metrics(st.metric(15), st.metric(16), st.metric(17));
     read_open_loop(st, 19, *j.test);
   }
+  if (!st.is_null(24)) {
+    j.best_epoch = st.i32(24);
+    j.best_test = split_metrics(st.metric(25), st.metric(26), st.metric(27));
+    read_open_loop(st, 28, *j.best_test);
+  }
+  j.provenance = provenance_row(st);
   return j;
 }
 
@@ -95,7 +128,7 @@ Result<std::vector<JobRecord>> job_rows(Stmt& st) {
 Status insert_epoch(sqlite3* db, int64_t job_id, const EpochRecord& e) {
   Stmt st(db,
           "INSERT OR REPLACE INTO epochs(job_id, epoch, loss, val_obs_mse, val_action_mse, "
-          "val_policy_mse, seconds, val_open_loop) VALUES (?, ?, ?, ?, ?, ?, ?, ?)");
+          "val_policy_mse, seconds, val_open_loop, val_loss) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)");
   st.bind(1, job_id)
       .bind(2, e.epoch)
       .bind(3, e.loss)
@@ -103,14 +136,16 @@ Status insert_epoch(sqlite3* db, int64_t job_id, const EpochRecord& e) {
       .bind(5, e.val.action_mse)
       .bind(6, e.val.policy_mse)
       .bind(7, e.seconds)
-      .bind(8, open_loop_text(e.val));
+      .bind(8, open_loop_text(e.val))
+      .bind(9, e.val_loss);
   return st.run();
 }
 
 Status delete_results(sqlite3* db, int64_t job_id) {
   for (const char* sql :
        {"DELETE FROM epochs WHERE job_id = ?", "DELETE FROM latents WHERE job_id = ?",
-        "DELETE FROM test_results WHERE job_id = ?", "DELETE FROM separability WHERE job_id = ?"}) {
+        "DELETE FROM test_results WHERE job_id = ?", "DELETE FROM separability WHERE job_id = ?",
+        "DELETE FROM job_provenance WHERE job_id = ?"}) {
     Stmt st(db, sql);
     Status s = st.bind(1, job_id).run();
     if (!s.ok()) return s;

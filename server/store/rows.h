@@ -18,8 +18,8 @@
 namespace phri::server::sql {
 
 // A job with its sweep's dataset, its config (the sweep's with the job's grid point over it), its
-// name, notes, tags and grid point, and its test results (job_row's columns); a query adds its
-// WHERE and ORDER BY.
+// name, notes, tags and grid point, its test results and its provenance (job_row's columns); a
+// query adds its WHERE and ORDER BY.
 extern const char* const kJobSelect;
 Result<JobRecord> job_row(const Stmt& st);
 // Every row a job query gives.
@@ -34,7 +34,7 @@ void read_open_loop(const Stmt& st, int column, SplitMetrics& m);
 
 // Stores (replacing) one epoch's record.
 Status insert_epoch(sqlite3* db, int64_t job_id, const EpochRecord& e);
-// Drops a job's epochs, latents, test results and separability.
+// Drops a job's epochs, latents, test results, separability and provenance.
 Status delete_results(sqlite3* db, int64_t job_id);
 // Sets the name, notes and tags (those given) of row id of table (sweeps or jobs); NotFound
 // naming field id ("no <noun> <id>") when there is no such row. The caller holds the write lock.

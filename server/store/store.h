@@ -6,7 +6,8 @@
 // Status saying why not; NotFound names the field "id".
 //
 // One file per table: store/datasets.cc, sweeps.cc, jobs.cc (with the job lifecycle),
-// leases.cc and results.cc; store/store.cc opens the database and keeps the connections.
+// leases.cc, results.cc and provenance.cc; store/store.cc opens the database and keeps the
+// connections.
 #pragma once
 
 #include <sqlite3.h>
@@ -172,6 +173,9 @@ class Store {
   Status record_separability(int64_t job_id, const LatentSeparability& separability);
   // The separability of the sweep's jobs that have one, by job id.
   Result<std::map<int64_t, LatentSeparability>> sweep_separability(int64_t sweep_id);
+  // Stores (replacing) a job's provenance; it is read back with the job (JobRecord::provenance)
+  // and dropped with its results. NotFound for an unknown job.
+  Status record_provenance(int64_t job_id, const JobProvenance& provenance);
 
  private:
   // A read connection from the pool, given back to it when the Reader goes.

@@ -276,6 +276,16 @@ describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
     const { header, tensors } = readSafetensors(readFileSync(file));
     assert.equal(header.__metadata__?.format, "phri-checkpoint/1");
     assert.ok(tensors.length > 0, "tensors in the checkpoint");
+    // The best validation epoch, and its checkpoint beside the last one's.
+    const id = decodeURIComponent(page.url().match(/#\/jobs\/([^/?]+)/)[1]);
+    const job = (await api("GET", `/jobs/${encodeURIComponent(id)}`)).json;
+    assert.ok(Number.isInteger(job.best_epoch), "a best epoch");
+    assert.match(await page.locator("#job-best-epoch").textContent(), new RegExp(`^${job.best_epoch} \\(test obs MSE`));
+    const bestHref = await page.locator('a.download[data-kind="checkpoint?checkpoint=best"]').getAttribute("href");
+    const best = await fetch(`${BASE}/${bestHref}`);
+    assert.equal(best.status, 200);
+    assert.equal(readSafetensors(Buffer.from(await best.arrayBuffer())).header.__metadata__?.epoch,
+                 String(job.best_epoch));
     await shot("job");
   });
 
@@ -456,6 +466,13 @@ describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
     const jobId = await page.locator("#job-grid a.job-cell").first().getAttribute("data-job-id");
     await page.goto(`${BASE}/#/jobs/${encodeURIComponent(jobId)}`);
     await page.waitForSelector("main[data-finished=true]");
+    // What trained it, as the API has it.
+    const trained = (await api("GET", `/jobs/${encodeURIComponent(jobId)}`)).json.provenance;
+    assert.equal(trained?.executor, "local", "a finished job's provenance");
+    const shownProvenance = await page.locator("#job-provenance").textContent();
+    for (const part of [trained.commit, trained.host, trained.version]) {
+      assert.ok(shownProvenance.includes(part), `"${part}" in "${shownProvenance}"`);
+    }
     await page.locator("#job-meta-edit").click();
     const jobForm = page.locator("#job-meta-form");
     await jobForm.getByLabel("Tags", { exact: true }).fill("seed-0 reference");
@@ -668,6 +685,27 @@ describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
     await page.locator("#sweeps-newer").click();
     await page.waitForFunction((w) => document.getElementById("sweeps-page")?.textContent === w,
                                `sweeps ${lastStart - 49}–${lastStart} of ${total}`);
+  });
+
+  it("switches the table between the last and the best validation epoch's checkpoints", async () => {
+    await page.goto(`${BASE}/#/sweeps/${encodeURIComponent(state.sweepId)}`);
+    await page.waitForSelector("main[data-finished=true]");
+    await page.locator("#sweep-table tbody tr").first().waitFor();
+    const before = await page.locator("#sweep-table").textContent();
+    // The table drawn from the last epochs' checkpoints is marked; the best one replaces it.
+    await page.$eval("#sweep-table", (t) => { t.dataset.drawn = "last"; });
+    const fetched = page.waitForResponse((r) => r.url().includes("/table?checkpoint=best") && r.status() === 200);
+    await page.locator("#sweep-checkpoint").selectOption("best");
+    const answer = await (await fetched).json();
+    await page.waitForFunction(() => document.querySelector("#sweep-table") &&
+                                     document.querySelector("#sweep-table").dataset.drawn !== "last");
+    assert.equal(await page.locator("#sweep-table tbody tr").count(), answer.rows.length);
+    const href = await page.locator('#sweep-downloads a.download[data-kind="table.csv"]').getAttribute("href");
+    assert.match(href, /table\.csv\?checkpoint=best$/);
+    await page.locator("#sweep-checkpoint").selectOption("last");
+    await page.waitForFunction((b) => document.querySelector("#sweep-table")?.textContent === b, before);
+    assert.doesNotMatch(await page.locator('#sweep-downloads a.download[data-kind="table.csv"]').getAttribute("href"),
+                        /checkpoint/);
   });
 
   it("links the sweep's CSV files: table, jobs and metrics", async (t) => {

@@ -3,6 +3,9 @@
 // an executable only, as that header.
 #pragma once
 
+#include <gtest/gtest.h>
+
+#include <algorithm>
 #include <vector>
 
 #include "engine/allocation_counter.h"
@@ -26,6 +29,25 @@ inline std::vector<long> step_allocations(const Dataset& d, const TrainConfig& c
   };
   if (!train(d, c, Flags{}, 1, hooks).ok()) return {};
   return per_step;
+}
+
+// Checks that after its first step no step allocates more than the lowest count plus a thread's
+// one-time blocks: a thread that runs its first product (with two threads, the TBB worker's
+// first task may come at any step) takes a block of the OpenMP runtime once; beyond those,
+// every step takes the same count, so nothing grows or is resized.
+inline ::testing::AssertionResult steady_allocations(const std::vector<long>& per_step,
+                                                     int threads) {
+  if (per_step.empty()) return ::testing::AssertionFailure() << "no step counted";
+  long lowest = per_step[0], excess = 0;
+  for (long n : per_step) lowest = std::min(lowest, n);
+  for (long n : per_step) excess += n - lowest;
+  if (excess > threads) {
+    auto failure = ::testing::AssertionFailure() << "steps above the lowest count " << lowest
+                                                 << " by " << excess << " blocks in all:";
+    for (long n : per_step) failure << ' ' << n;
+    return failure;
+  }
+  return ::testing::AssertionSuccess();
 }
 
 // The bound on one step's allocations: since the products moved to oneDNN, its primitive

@@ -49,8 +49,8 @@ TEST(TrainerSlow, WithDAndATheActionIsLearned) {
 
 #ifdef PHRI_COUNT_ALLOCATIONS
 // The paper's sizes (N = 1000, H = 100, batch 44, obs 60): after its first step the step loop
-// takes the same few blocks at every step (those of oneDNN's primitive execution), with one
-// thread and with two.
+// takes the same few blocks at every step (those of oneDNN's primitive execution, but for a
+// thread's one-time blocks: testing::steady_allocations), with one thread and with two.
 TEST(TrainerSlow, PaperSizeStepLoopAllocatesTheSameSmallCountAtEveryStep) {
   const Dataset d = testing::periodic_dataset(44, 0, 0, 25, 22, 60, 3);
   TrainConfig c = *preset_config("paper");
@@ -59,9 +59,7 @@ TEST(TrainerSlow, PaperSizeStepLoopAllocatesTheSameSmallCountAtEveryStep) {
     SCOPED_TRACE(threads);
     const std::vector<long> per_step = testing::step_allocations(d, c, threads);
     ASSERT_EQ(per_step.size(), 23u);
-    for (size_t i = 0; i < per_step.size(); ++i) {
-      EXPECT_EQ(per_step[i], per_step[0]) << "step " << i + 2;
-    }
+    EXPECT_TRUE(testing::steady_allocations(per_step, threads));
     EXPECT_LE(per_step[0], testing::kStepAllocationBound);
   }
 }

@@ -38,14 +38,29 @@ void expect_same_metrics(const SplitMetrics& a, const SplitMetrics& b) {
   EXPECT_EQ(a.dyn_rollout_obs_mse, b.dyn_rollout_obs_mse);
 }
 
+// The two safetensors files hold the same tensors, byte for byte.
+void expect_same_tensors(const std::string& a, const std::string& b) {
+  Result<SafetensorsFile> fa = read_safetensors(a);
+  Result<SafetensorsFile> fb = read_safetensors(b);
+  ASSERT_TRUE(fa.ok() && fb.ok());
+  ASSERT_EQ(fa->tensors.size(), fb->tensors.size());
+  for (size_t i = 0; i < fa->tensors.size(); ++i) {
+    EXPECT_EQ(fa->tensors[i].name, fb->tensors[i].name);
+    EXPECT_EQ(fa->tensors[i].bytes, fb->tensors[i].bytes) << fa->tensors[i].name;
+  }
+}
+
 void expect_same_outcome(const TrainOutcome& a, const TrainOutcome& b) {
   ASSERT_EQ(a.epochs.size(), b.epochs.size());
   for (size_t e = 0; e < a.epochs.size(); ++e) {
     EXPECT_EQ(a.epochs[e].epoch, b.epochs[e].epoch);
     EXPECT_EQ(a.epochs[e].loss, b.epochs[e].loss) << "epoch " << e + 1;
+    EXPECT_EQ(a.epochs[e].val_loss, b.epochs[e].val_loss) << "epoch " << e + 1;
     expect_same_metrics(a.epochs[e].val, b.epochs[e].val);
   }
   expect_same_metrics(a.test, b.test);
+  EXPECT_EQ(a.best_epoch, b.best_epoch);
+  expect_same_metrics(a.best_test, b.best_test);
   ASSERT_EQ(a.latents.size(), b.latents.size());
   for (size_t i = 0; i < a.latents.size(); ++i) EXPECT_EQ(a.latents[i].states, b.latents[i].states);
 }
@@ -136,13 +151,66 @@ TEST(Trainer, OpenLoopValidationFollowsItsCadenceAndChangesNothingTrained) {
     }
   }
   expect_same_metrics(thin->test, full->test);
-  Result<SafetensorsFile> ca = read_safetensors(a.checkpoint_path);
-  Result<SafetensorsFile> cb = read_safetensors(b.checkpoint_path);
-  ASSERT_TRUE(ca.ok() && cb.ok());
-  ASSERT_EQ(ca->tensors.size(), cb->tensors.size());
-  for (size_t i = 0; i < ca->tensors.size(); ++i) {
-    EXPECT_EQ(ca->tensors[i].bytes, cb->tensors[i].bytes) << ca->tensors[i].name;
-  }
+  expect_same_tensors(a.checkpoint_path, b.checkpoint_path);
+}
+
+// The best-validation checkpoint: the epoch with the lowest objective, its model's test metrics
+// and tensors, the same as a job stopped at that epoch. (Seed and rate chosen so that the best
+// epoch is not the last: the validation objective rises after epoch 2 here.)
+TEST(Trainer, KeepsTheBestValidationEpochsModelBesideTheLast) {
+  const Dataset d = periodic_dataset(4, 2, 2, 40, 5);
+  TrainConfig config = tiny_config(5);
+  config.lr = 3e-2;
+  const testing::ScratchDir scratch("trainer-best");
+  TrainHooks hooks;
+  hooks.checkpoint_path = scratch.file("last.safetensors");
+  hooks.best_checkpoint_path = scratch.file("best.safetensors");
+  Result<TrainOutcome> out = train(d, config, Flags{}, 4, hooks);
+  ASSERT_TRUE(out.ok()) << out.status().message();
+  for (const EpochRecord& r : out->epochs) EXPECT_TRUE(std::isfinite(r.val_loss)) << r.epoch;
+  EXPECT_EQ(out->best_epoch, best_epoch(out->epochs));
+  ASSERT_LT(out->best_epoch, 5) << "the case needs a best epoch before the last";
+  Result<SafetensorsFile> best = read_safetensors(hooks.best_checkpoint_path);
+  Result<SafetensorsFile> last = read_safetensors(hooks.checkpoint_path);
+  ASSERT_TRUE(best.ok() && last.ok());
+  EXPECT_EQ(best->metadata.at("epoch"), std::to_string(out->best_epoch));
+  EXPECT_EQ(last->metadata.at("epoch"), "5");
+
+  // The same job stopped at the best epoch: its last checkpoint and test metrics are the best's.
+  config.epochs = out->best_epoch;
+  TrainHooks stopped;
+  stopped.checkpoint_path = scratch.file("stopped.safetensors");
+  Result<TrainOutcome> early = train(d, config, Flags{}, 4, stopped);
+  ASSERT_TRUE(early.ok());
+  expect_same_tensors(stopped.checkpoint_path, hooks.best_checkpoint_path);
+  expect_same_metrics(early->test, out->best_test);
+  EXPECT_EQ(early->best_epoch, out->best_epoch);
+}
+
+TEST(Trainer, BestEpochIsTheLowestFiniteObjectiveAndTheEarliestOfEqualOnes) {
+  const double nan = std::nan("");
+  auto records = [](std::vector<double> losses) {
+    std::vector<EpochRecord> out;
+    for (size_t i = 0; i < losses.size(); ++i) {
+      EpochRecord r;
+      r.epoch = static_cast<int>(i) + 1;
+      r.val_loss = losses[i];
+      out.push_back(r);
+    }
+    return out;
+  };
+  EXPECT_EQ(best_epoch(records({3, 1, 2, 1})), 2);
+  EXPECT_EQ(best_epoch(records({nan, 5, nan, 4})), 4);
+  EXPECT_EQ(best_epoch(records({nan, nan})), 0);
+  EXPECT_EQ(best_epoch({}), 0);
+  // An epoch record without val_loss (written before it existed) reads as NaN.
+  Result<EpochRecord> old = epoch_record_from_json(
+      {{"epoch", 1},
+       {"loss", 2.0},
+       {"seconds", 1.0},
+       {"val", {{"obs_mse", 1.0}, {"action_mse", 1.0}, {"policy_mse", 1.0}}}});
+  ASSERT_TRUE(old.ok());
+  EXPECT_TRUE(std::isnan(old->val_loss));
 }
 
 TEST(Trainer, SameResultWithOneAndTwoThreads) {
@@ -273,17 +341,16 @@ TEST(Trainer, RaggedTrajectoriesTrain) {
 #ifdef PHRI_COUNT_ALLOCATIONS
 // The step loop's own buffers are sized at the first step; after it, the only heap blocks a
 // step takes are those of oneDNN's primitive execution (testing::kStepAllocationBound), the same
-// number at every step. (Before the products moved to oneDNN this was zero; the test now pins
-// that nothing grows or is resized.)
+// number at every step but for a thread's one-time blocks (testing::steady_allocations).
+// (Before the products moved to oneDNN this was zero; the test now pins that nothing grows or
+// is resized.)
 TEST(Trainer, StepLoopAllocatesTheSameSmallCountAtEveryStepAfterItsFirst) {
   const Dataset d = periodic_dataset(8, 1, 1, 15, 9);
   for (int threads : {1, 2}) {
     SCOPED_TRACE(threads);
     const std::vector<long> per_step = testing::step_allocations(d, tiny_config(1), threads);
     ASSERT_EQ(per_step.size(), 2u * 14 - 1);  // across both batches of the epoch
-    for (size_t i = 0; i < per_step.size(); ++i) {
-      EXPECT_EQ(per_step[i], per_step[0]) << "step " << i + 2;
-    }
+    EXPECT_TRUE(testing::steady_allocations(per_step, threads));
     EXPECT_LE(per_step[0], testing::kStepAllocationBound);
   }
 }

@@ -386,19 +386,36 @@ TEST_F(ApiTest, SmokeSweepRunsToTheEndAndItsResultsDownload) {
   EXPECT_EQ(j["epochs"], 1);
   EXPECT_TRUE(j["error"].is_null());
   EXPECT_TRUE(j["test"]["obs_mse"].is_number());
+  // One epoch: the best validation epoch is the last, with the same test metrics.
+  EXPECT_EQ(j["best_epoch"], 1);
+  EXPECT_EQ(j["best_test"], j["test"]);
 
   const json metrics = server_->get(job + "/metrics").parsed();
   ASSERT_EQ(metrics["epochs"].size(), 1u);
   EXPECT_EQ(metrics["test"], j["test"]);
+  EXPECT_EQ(metrics["best_epoch"], 1);
+  EXPECT_EQ(metrics["best_test"], j["test"]);
+  EXPECT_TRUE(metrics["epochs"][0]["val_loss"].is_number());
+  // The table of the best epochs' checkpoints is the last ones' here; anything but last or best
+  // is refused by name.
+  EXPECT_EQ(server_->get(base + "/table?checkpoint=best").body, table.body);
+  EXPECT_EQ(server_->get(base + "/table?checkpoint=last").body, table.body);
+  Reply bad_choice = server_->get(base + "/table?checkpoint=first");
+  EXPECT_EQ(bad_choice.status, 400);
+  EXPECT_EQ(bad_choice.parsed()["error"]["field"], "checkpoint");
+  EXPECT_EQ(server_->get(base + "/table.csv?checkpoint=best").status, 200);
+  EXPECT_EQ(server_->get(base + "/open-loop?checkpoint=best").status, 200);
   EXPECT_TRUE(metrics["epochs"][0]["val"]["action_mse"].is_number());
   Reply metrics_csv = server_->get(job + "/metrics.csv");
   ASSERT_EQ(metrics_csv.status, 200);
-  EXPECT_EQ(metrics_csv.body.rfind("epoch,loss,val_obs_mse,val_action_mse,val_policy_mse,seconds,"
-                                   "val_rollout_obs_mse_k1,val_rollout_obs_mse_k10,"
-                                   "val_rollout_obs_mse_k30,val_dyn_rollout_obs_mse_k1,"
-                                   "val_dyn_rollout_obs_mse_k10,val_dyn_rollout_obs_mse_k30\n1,",
-                                   0),
-            0u)
+  EXPECT_EQ(
+      metrics_csv.body.rfind("epoch,loss,val_obs_mse,val_action_mse,val_policy_mse,seconds,"
+                             "val_rollout_obs_mse_k1,val_rollout_obs_mse_k10,"
+                             "val_rollout_obs_mse_k30,val_dyn_rollout_obs_mse_k1,"
+                             "val_dyn_rollout_obs_mse_k10,val_dyn_rollout_obs_mse_k30,val_loss"
+                             "\n1,",
+                             0),
+      0u)
       << metrics_csv.body;
 
   const json latent = server_->get(job + "/latent").parsed();
@@ -430,6 +447,12 @@ TEST_F(ApiTest, SmokeSweepRunsToTheEndAndItsResultsDownload) {
   ASSERT_TRUE(header.is_object());
   EXPECT_EQ(header["__metadata__"]["format"], "phri-checkpoint/1");
   EXPECT_EQ(server_->get(job + "/checkpoint", {{"If-None-Match", etag}}).status, 304);
+  // The best epoch's checkpoint (here the last epoch's model, so the same tensors; its own name).
+  Reply best = server_->get(job + "/checkpoint?checkpoint=best");
+  ASSERT_EQ(best.status, 200) << best.body;
+  EXPECT_NE(best.header("Content-Disposition").find("-best.safetensors"), std::string::npos);
+  EXPECT_EQ(best.body.size(), ckpt.body.size());
+  EXPECT_EQ(server_->get(job + "/checkpoint?checkpoint=middle").status, 400);
   EXPECT_NE(
       server_
           ->get("/api/v1/jobs/" + std::to_string(sweep["jobs"][0].get<int64_t>()) + "/checkpoint")
@@ -486,12 +509,25 @@ TEST_F(ApiTest, SmokeSweepRunsToTheEndAndItsResultsDownload) {
         std::to_string(sweep["jobs"][3].get<int64_t>());
     EXPECT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
     EXPECT_EQ(sqlite3_changes(db), 1);
+    // And a job recorded before best epochs were kept: no best epoch, left out of the best table.
+    const std::string before =
+        "UPDATE test_results SET best_epoch = NULL, best_obs_mse = NULL, best_action_mse = NULL, "
+        "best_policy_mse = NULL, best_open_loop = NULL WHERE job_id = " +
+        std::to_string(sweep["jobs"][3].get<int64_t>());
+    EXPECT_EQ(sqlite3_exec(db, before.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
+    EXPECT_EQ(sqlite3_changes(db), 1);
     sqlite3_close(db);
   }
   ASSERT_TRUE(server_->start()) << server_->log();
   Reply rescored = server_->get(base + "/separability");
   ASSERT_EQ(rescored.status, 200);
   EXPECT_EQ(rescored.body, sep.body);
+  const json old = server_->get(job).parsed();
+  EXPECT_TRUE(old["best_epoch"].is_null());
+  EXPECT_TRUE(old["best_test"].is_null());
+  EXPECT_EQ(old["test"], j["test"]);
+  EXPECT_EQ(server_->get(base + "/table?checkpoint=best").parsed()["rows"][1]["n"], 1);
+  EXPECT_EQ(server_->get(base + "/table").parsed()["rows"][1]["n"], 2);
 }
 
 TEST_F(ApiTest, IdempotencyKeyReturnsTheSameDataset) {

@@ -153,6 +153,20 @@ TEST(SlurmExecutor, WorkersGiveTheLocalExecutorsNumbers) {
         << id;
     EXPECT_EQ(slurm.server().get(p + "/checkpoint").body, local.get(p + "/checkpoint").body) << id;
     EXPECT_EQ(slurm.server().get(p).parsed()["attempts"], 1);
+    // Each side records what trained the job: the worker reports its own from its machine.
+    const json worker = slurm.server().get(p).parsed()["provenance"];
+    const json server = local.get(p).parsed()["provenance"];
+    ASSERT_TRUE(worker.is_object() && server.is_object()) << worker << " " << server;
+    EXPECT_EQ(worker["executor"], "slurm");
+    EXPECT_EQ(server["executor"], "local");
+    for (const json& prov : {worker, server}) {
+      EXPECT_EQ(prov["commit"], PHRI_COMMIT);
+      EXPECT_EQ(prov["threads"], 1);
+      EXPECT_FALSE(prov["host"].get<std::string>().empty());
+      EXPECT_GT(prov["cpu_seconds"].get<double>(), 0);
+      EXPECT_GT(prov["peak_rss_mb"].get<double>(), 0);
+      EXPECT_GT(prov["train_wall_seconds"].get<double>(), 0);
+    }
   }
   EXPECT_EQ(slurm.server().get("/api/v1/sweeps/1/separability").body,
             local.get("/api/v1/sweeps/1/separability").body);
@@ -340,6 +354,10 @@ TEST(WorkerRoutes, NeedTheLeaseAndTakeRepeatedReportsOnce) {
                       "application/json", lease);
   EXPECT_EQ(p.status, 400);
   EXPECT_EQ(p.parsed()["error"]["field"], "extra");
+  Reply f = s.request("POST", base + "/fail", R"({"error":"x","provenance":[]})",
+                      "application/json", lease);
+  EXPECT_EQ(f.status, 400);
+  EXPECT_EQ(f.parsed()["error"]["field"], "provenance");
   for (const char* what : {"/state", "/checkpoint"}) {
     Reply g =
         s.request("PUT", base + what, "not a safetensors file", "application/octet-stream", lease);
@@ -367,16 +385,20 @@ TEST(WorkerRoutes, NeedTheLeaseAndTakeRepeatedReportsOnce) {
   EXPECT_EQ(early.status, 409);
   EXPECT_EQ(early.parsed()["error"]["field"], "checkpoint");
 
-  // The real worker with that lease trains the job to the end (from epoch 1: no state was sent).
+  // The real worker with that lease trains the job to the end (from epoch 1: no state was sent),
+  // on two threads, and reports its provenance with the result.
   ScratchDir work("slurm-routes-work");
   const std::string command =
       phri_binary() + " worker --server http://127.0.0.1:" + std::to_string(s.port()) + " --job " +
-      std::to_string(job) + " --token " + token + " --work-dir " + (work.path() / "w").string() +
-      " > " + (work.path() / "log").string() + " 2>&1";
+      std::to_string(job) + " --token " + token + " --threads 2 --work-dir " +
+      (work.path() / "w").string() + " > " + (work.path() / "log").string() + " 2>&1";
   ASSERT_EQ(std::system(command.c_str()), 0);
   const json done = s.get(job_path(job)).parsed();
   EXPECT_EQ(done["state"], "succeeded");
   EXPECT_EQ(s.get(job_path(job) + "/metrics").parsed()["epochs"].size(), 2u);
+  EXPECT_EQ(done["provenance"]["executor"], "slurm") << done.dump();
+  EXPECT_EQ(done["provenance"]["threads"], 2);
+  EXPECT_GT(done["provenance"]["cpu_seconds"].get<double>(), 0);
   EXPECT_FALSE(fs::exists(work.path() / "w"));  // the scratch folder is gone
   // A repeated finish answers as the first; a late failure report is refused.
   Reply again = s.request("POST", base + "/finish", "{}", "application/json", lease);

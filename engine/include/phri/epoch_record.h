@@ -2,6 +2,7 @@
 // MSEs, the open-loop curves, the epoch's loss and time, and their JSON shapes. Plain values.
 #pragma once
 
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <utility>
@@ -32,12 +33,19 @@ struct EpochRecord {
   double loss = 0;  // mean training L_t over the epoch's steps
   SplitMetrics val;
   double seconds = 0;  // wall time of the epoch
+  // The validation objective (docs/metrics.md#validation-objective): the training loss on the
+  // validation split with zero noise, per (trajectory, step); NaN when not measured.
+  double val_loss = std::numeric_limits<double>::quiet_NaN();
 };
+
+// The epoch with the lowest finite val_loss (the earliest of equal ones), 1-based; 0 when none
+// has one.
+int best_epoch(const std::vector<EpochRecord>& epochs);
 
 // JSON shapes of the results (metrics.json of phri train, the API's metrics): a SplitMetrics is
 // {"obs_mse", "action_mse", "policy_mse", "rollout_obs_mse": [K], "dyn_rollout_obs_mse": [K]}
 // (NaN, for an empty split, becomes null; the rollout arrays may be absent on input); an epoch
-// {"epoch", "loss", "val": {...}, "seconds"}.
+// {"epoch", "loss", "val_loss", "val": {...}, "seconds"} (val_loss may be absent on input).
 nlohmann::json to_json(const SplitMetrics& metrics);
 nlohmann::json to_json(const EpochRecord& record);
 Result<SplitMetrics> split_metrics_from_json(const nlohmann::json& j);

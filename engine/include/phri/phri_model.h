@@ -110,9 +110,10 @@ class PhriModel {
   // forward_means(obs, ·) with feat_a(Re h^a_{t-1}) [B, history_dim] given instead of
   // computed: an open-loop run from an earlier start computed it at this step already (h^a
   // reads true actions only, so it is the same). Then advance_state() instead of advance(): h^a
-  // stays where the run left it. Evaluation only.
-  void forward_with_action_features(const Matrix<T>& obs,
-                                    const Eigen::Ref<const Matrix<T>>& feat_a);
+  // stays where the run left it. Evaluation only; with priors, also prior_s and prior_a, so
+  // that loss() may follow (backward() may not), as after forward(obs, act, nullptr).
+  void forward_with_action_features(const Matrix<T>& obs, const Eigen::Ref<const Matrix<T>>& feat_a,
+                                    bool priors = false);
   // h^s_t = rc_s(s_t, h^s_{t-1}) alone, with the s_t of the last forward.
   void advance_state();
   // h^s alone, saved and set back: an open-loop run that leaves h^a at its end.

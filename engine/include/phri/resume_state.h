@@ -1,7 +1,8 @@
 // The state a job needs to continue after an interruption (docs/formats.md#resume-state): every
 // trainable tensor, the optimizer state, the RNG streams, the epochs done and their records. Stored
 // as a safetensors file that is never served: tensors "param.<name>", "opt.<name>.m|v|v_max",
-// "opt.<name>.big_w" (F64 [1]), "opt.<name>.k" (I64 [1]); metadata "format"
+// "opt.<name>.big_w" (F64 [1]), "opt.<name>.k" (I64 [1]), and, once an epoch has a validation
+// objective, "best.<name>": the tensors of the best epoch so far (best_epoch()); metadata "format"
 // ("phri-resume/1"), "identity", "epoch", "epochs" and "rng" as JSON strings.
 // Plain values; no shared state.
 #pragma once
@@ -29,6 +30,7 @@ struct ResumeState {
   int epoch = 0;                    // epochs completed
   std::vector<EpochRecord> epochs;  // their records
   std::vector<NamedTensor> parameters;
+  std::vector<NamedTensor> best_parameters;  // of best_epoch(epochs); empty when it is 0
   std::vector<TensorOptimizerState<float>> optimizer;
   Rng::State shuffle_rng{};
   Rng::State noise_rng{};

@@ -32,7 +32,11 @@ struct LatentTrajectory {
 
 struct TrainOutcome {
   std::vector<EpochRecord> epochs;  // all epochs, including those restored on resume
-  SplitMetrics test;
+  SplitMetrics test;                // of the last epoch's model
+  // The epoch with the lowest validation objective (best_epoch(); the last epoch when no
+  // epoch has one) and the test metrics of its model (the same as test when it is the last).
+  int best_epoch = 0;
+  SplitMetrics best_test;
   std::vector<LatentTrajectory> latents;  // every trajectory of the dataset
 };
 
@@ -51,6 +55,9 @@ struct TrainHooks {
   // Where to write the safetensors checkpoint (docs/formats.md#model-checkpoint) after the last
   // epoch; empty: none.
   std::string checkpoint_path;
+  // Where to write the best epoch's checkpoint (TrainOutcome::best_epoch; the same format);
+  // empty: none.
+  std::string best_checkpoint_path;
   // Worker threads this job may use (TBB arena); results do not depend on it.
   int threads = 1;
 };
@@ -68,7 +75,7 @@ Result<TrainOutcome> train(const JobData& data, const TrainConfig& config, const
 Result<TrainOutcome> train(const Dataset& dataset, const TrainConfig& config, const Flags& flags,
                            uint64_t seed, const TrainHooks& hooks);
 
-// {"config": config, "epochs": [...], "test": {...}}.
+// {"config": config, "epochs": [...], "test": {...}, "best_epoch": n, "best_test": {...}}.
 nlohmann::json metrics_json(const nlohmann::json& config, const TrainOutcome& outcome);
 // The CSV of the latent trajectories: header trajectory,split,<label keys…>,step,s0,s1,…
 // (label keys: the union over trajectories, sorted; a missing label is empty).

@@ -223,12 +223,14 @@ void PhriModel<T>::forward_joint_with_state(const Matrix<T>& state) {
 
 template <typename T>
 void PhriModel<T>::forward_with_action_features(const Matrix<T>& obs,
-                                                const Eigen::Ref<const Matrix<T>>& feat_a) {
+                                                const Eigen::Ref<const Matrix<T>>& feat_a,
+                                                bool priors) {
   eigen_assert(obs.rows() == batch_ && feat_a.rows() == batch_ &&
                feat_a.cols() == shape_.history_dim);
   noise_ = nullptr;
-  forward_state_branch(obs, nullptr, false);
+  forward_state_branch(obs, nullptr, priors);
   pol_in_.rightCols(shape_.history_dim) = feat_a;
+  prior_a_out_ = priors ? &prior_a_.forward(pol_in_.rightCols(shape_.history_dim)) : nullptr;
   forward_joint();
 }
 

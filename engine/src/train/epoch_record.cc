@@ -39,8 +39,25 @@ nlohmann::json to_json(const SplitMetrics& m) {
           {"dyn_rollout_obs_mse", curve(m.dyn_rollout_obs_mse)}};
 }
 
+int best_epoch(const std::vector<EpochRecord>& epochs) {
+  int best = 0;
+  double lowest = 0;
+  for (const EpochRecord& r : epochs) {
+    if (!std::isfinite(r.val_loss)) continue;
+    if (best == 0 || r.val_loss < lowest) {
+      best = r.epoch;
+      lowest = r.val_loss;
+    }
+  }
+  return best;
+}
+
 nlohmann::json to_json(const EpochRecord& r) {
-  return {{"epoch", r.epoch}, {"loss", r.loss}, {"val", to_json(r.val)}, {"seconds", r.seconds}};
+  return {{"epoch", r.epoch},
+          {"loss", r.loss},
+          {"val_loss", r.val_loss},
+          {"val", to_json(r.val)},
+          {"seconds", r.seconds}};
 }
 
 Result<SplitMetrics> split_metrics_from_json(const nlohmann::json& j) {
@@ -78,6 +95,7 @@ Result<EpochRecord> epoch_record_from_json(const nlohmann::json& j) {
   EpochRecord r;
   r.epoch = j["epoch"].get<int>();
   r.loss = json_number(j["loss"]);
+  if (j.contains("val_loss")) r.val_loss = json_number(j["val_loss"]);
   r.val = *val;
   r.seconds = json_number(j["seconds"]);
   return r;

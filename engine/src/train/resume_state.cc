@@ -77,6 +77,9 @@ Status write_resume_state(const std::string& path, const ResumeState& state) {
   for (const NamedTensor& p : state.parameters) {
     file.add_f32("param." + p.name, {static_cast<int64_t>(p.values.size())}, p.values.data());
   }
+  for (const NamedTensor& p : state.best_parameters) {
+    file.add_f32("best." + p.name, {static_cast<int64_t>(p.values.size())}, p.values.data());
+  }
   for (const TensorOptimizerState<float>& o : state.optimizer) {
     const std::string prefix = "opt." + o.name;
     file.add_f32(prefix + ".m", {static_cast<int64_t>(o.m.size())}, o.m.data());
@@ -122,13 +125,16 @@ Result<ResumeState> read_resume_state(const std::string& path) {
     return invalid(path, "bad rng states");
   }
 
-  // Tensors come back in file order: parameters first, then per tensor m, v, v_max, big_w, k.
+  // Tensors come back in file order: parameters first, the best epoch's, then per tensor m, v,
+  // v_max, big_w, k.
   for (const SafeTensor& t : file->tensors) {
-    if (t.name.rfind("param.", 0) == 0) {
+    for (const auto& [prefix, out] :
+         {std::pair{"param.", &state.parameters}, std::pair{"best.", &state.best_parameters}}) {
+      if (t.name.rfind(prefix, 0) != 0) continue;
       if (t.dtype != DType::kF32) return invalid(path, t.name + " is not F32");
-      state.parameters.push_back({t.name.substr(6), t.values<float>()});
-      continue;
+      out->push_back({t.name.substr(std::string(prefix).size()), t.values<float>()});
     }
+    if (t.name.rfind("param.", 0) == 0 || t.name.rfind("best.", 0) == 0) continue;
     if (t.name.rfind("opt.", 0) != 0) return invalid(path, "unexpected tensor " + t.name);
     const size_t dot = t.name.rfind('.');
     const std::string tensor = t.name.substr(4, dot - 4), field = t.name.substr(dot + 1);

@@ -130,10 +130,14 @@ class TrainingJob {
   void size_buffers(Index batch);
   void draw_noise();
   // The split's metrics, with the open-loop errors when open_loop is set; latents, when given,
-  // get μ_q along every trajectory.
+  // get μ_q along every trajectory; loss, when given, gets the validation objective (the
+  // training loss with zero noise, per trajectory step).
   Result<SplitMetrics> evaluate(const std::vector<int>& indices,
-                                std::vector<LatentTrajectory>* latents, bool open_loop = true);
-  Status write_checkpoint();
+                                std::vector<LatentTrajectory>* latents, bool open_loop = true,
+                                double* loss = nullptr);
+  Status write_checkpoint(const std::string& path, int epoch);
+  // After the last checkpoint: the best epoch's test metrics and checkpoint.
+  Status finish_best(TrainOutcome& outcome);
 
   const JobData& data_;
   const TrainConfig& config_;
@@ -144,6 +148,7 @@ class TrainingJob {
   PhriModel<float> model_;
   std::vector<TdAmsGrad<float>> optimizers_;
   std::vector<int> train_;
+  std::vector<NamedTensor> best_parameters_;  // of best_epoch(epochs so far)
 
   // Step buffers, sized per batch size.
   Batch batch_;
@@ -206,6 +211,9 @@ Status TrainingJob::resume(TrainOutcome& outcome) {
   shuffle_rng_.restore(state->shuffle_rng);
   noise_rng_.restore(state->noise_rng);
   outcome.epochs = state->epochs;
+  // A state saved before the validation objective existed has no best epoch yet: its epochs
+  // have no val_loss, so the best is chosen among those trained from now on.
+  best_parameters_ = state->best_parameters;
   return Status::Ok();
 }
 
@@ -215,6 +223,7 @@ Status TrainingJob::save_state(const TrainOutcome& outcome, int epoch) {
   state.epoch = epoch;
   state.epochs = outcome.epochs;
   state.parameters = copy_parameters(model_.parameters());
+  state.best_parameters = best_parameters_;
   for (const TdAmsGrad<float>& opt : optimizers_) {
     for (TensorOptimizerState<float>& t : opt.state()) state.optimizer.push_back(std::move(t));
   }
@@ -295,7 +304,8 @@ Status TrainingJob::train_epoch(int epoch, EpochRecord& record) {
   record.epoch = epoch;
   record.loss = step > 0 ? loss_sum / static_cast<double>(step) : kNaN;
   const bool open_loop = epoch % config_.val_open_loop_every == 0 || epoch == config_.epochs;
-  Result<SplitMetrics> val = evaluate(split_indices(data_, "val"), nullptr, open_loop);
+  Result<SplitMetrics> val =
+      evaluate(split_indices(data_, "val"), nullptr, open_loop, &record.val_loss);
   if (!val.ok()) return val.status();
   record.val = *val;
   record.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -305,8 +315,10 @@ Status TrainingJob::train_epoch(int epoch, EpochRecord& record) {
 // Every trajectory walked with the means (no sampling), in batches of config.batch.
 Result<SplitMetrics> TrainingJob::evaluate(const std::vector<int>& indices,
                                            std::vector<LatentTrajectory>* latents,
-                                           bool open_loop_errors) {
+                                           bool open_loop_errors, double* loss) {
   ErrorSums sums;
+  double loss_sum = 0;
+  long loss_rows = 0;
   OpenLoopEvaluator open_loop(data_, OpenLoopOptions{});
   const int s_dim = config_.state_dim;
   for (const auto& [begin, end] : cut_batches(static_cast<int>(indices.size()), config_.batch)) {
@@ -330,11 +342,25 @@ Result<SplitMetrics> TrainingJob::evaluate(const std::vector<int>& indices,
       Status read = batch_.read_step(t, obs_, obs_next_, act_);
       if (!read.ok()) return read;
       // Steps an open-loop run walked already take its feat_a (the same numbers, computed once).
+      // The objective needs the priors too (with no noise the outputs are forward_means').
       const bool reuse = open_loop_errors && open_loop.has_action_features(t);
+      const bool priors = loss != nullptr;
       if (reuse) {
-        model_.forward_with_action_features(obs_, open_loop.action_features(t));
+        model_.forward_with_action_features(obs_, open_loop.action_features(t), priors);
+      } else if (priors) {
+        model_.forward(obs_, act_, nullptr);
       } else {
         model_.forward_means(obs_, act_);
+      }
+      if (priors) {
+        batch_.weights(t, weight_);
+        int active = 0;
+        for (int b = 0; b < batch_.size(); ++b) active += batch_.active(b, t) ? 1 : 0;
+        // L_t weighs each active row 1/B: times B, the sum of the rows' losses.
+        loss_sum +=
+            model_.loss(obs_next_, act_, weight_, config_.beta1, config_.beta2, config_.beta3) *
+            batch_.size();
+        loss_rows += active;
       }
       for (int b = 0; b < batch_.size(); ++b) {
         if (!batch_.active(b, t)) continue;
@@ -355,13 +381,14 @@ Result<SplitMetrics> TrainingJob::evaluate(const std::vector<int>& indices,
       if (!s.ok()) return s;
     }
   }
+  if (loss != nullptr) *loss = loss_rows > 0 ? loss_sum / static_cast<double>(loss_rows) : kNaN;
   SplitMetrics metrics = sums.metrics();
   metrics.rollout_obs_mse = open_loop.memory_mse();
   metrics.dyn_rollout_obs_mse = open_loop.dynamics_mse();
   return metrics;
 }
 
-Status TrainingJob::write_checkpoint() {
+Status TrainingJob::write_checkpoint(const std::string& path, int epoch) {
   nlohmann::json config = to_json(config_);
   config["flags"] = to_string(flags_);
   config["obs_dim"] = data_.obs_dim();
@@ -370,7 +397,26 @@ Status TrainingJob::write_checkpoint() {
   config["seed"] = seed_;
   config["normalization"] = normalization_json(data_.normalization());
   SafetensorsFile file = model_checkpoint(model_, config);
-  return write_safetensors(hooks_.checkpoint_path, file);
+  file.metadata["epoch"] = std::to_string(epoch);
+  return write_safetensors(path, file);
+}
+
+Status TrainingJob::finish_best(TrainOutcome& outcome) {
+  const int last = static_cast<int>(outcome.epochs.size());
+  const int best = best_epoch(outcome.epochs);
+  outcome.best_epoch = best > 0 ? best : last;
+  if (outcome.best_epoch == last) {
+    outcome.best_test = outcome.test;
+  } else {
+    std::vector<ParameterRef<float>> params = model_.parameters();
+    Status s = restore_parameters(best_parameters_, params);
+    if (!s.ok()) return Status::Internal("the best epoch's parameters: " + s.message());
+    Result<SplitMetrics> test = evaluate(split_indices(data_, "test"), nullptr);
+    if (!test.ok()) return test.status();
+    outcome.best_test = *test;
+  }
+  if (hooks_.best_checkpoint_path.empty()) return Status::Ok();
+  return write_checkpoint(hooks_.best_checkpoint_path, outcome.best_epoch);
 }
 
 Result<TrainOutcome> TrainingJob::run() {
@@ -384,6 +430,8 @@ Result<TrainOutcome> TrainingJob::run() {
     Status s = train_epoch(epoch, record);
     if (!s.ok()) return s;
     outcome.epochs.push_back(record);
+    if (best_epoch(outcome.epochs) == epoch)
+      best_parameters_ = copy_parameters(model_.parameters());
     if (!hooks_.state_dir.empty()) {
       s = save_state(outcome, epoch);
       if (!s.ok()) return s;
@@ -411,9 +459,11 @@ Result<TrainOutcome> TrainingJob::run() {
             });
   outcome.latents = std::move(latents);
   if (!hooks_.checkpoint_path.empty()) {
-    Status s = write_checkpoint();
+    Status s = write_checkpoint(hooks_.checkpoint_path, static_cast<int>(outcome.epochs.size()));
     if (!s.ok()) return s;
   }
+  Status s = finish_best(outcome);
+  if (!s.ok()) return s;
   return outcome;
 }
 
@@ -446,7 +496,11 @@ Result<TrainOutcome> train(const Dataset& dataset, const TrainConfig& config, co
 nlohmann::json metrics_json(const nlohmann::json& config, const TrainOutcome& outcome) {
   nlohmann::json epochs = nlohmann::json::array();
   for (const EpochRecord& r : outcome.epochs) epochs.push_back(to_json(r));
-  return {{"config", config}, {"epochs", epochs}, {"test", to_json(outcome.test)}};
+  return {{"config", config},
+          {"epochs", epochs},
+          {"test", to_json(outcome.test)},
+          {"best_epoch", outcome.best_epoch},
+          {"best_test", to_json(outcome.best_test)}};
 }
 
 std::string latent_csv(const TrainOutcome& outcome) {

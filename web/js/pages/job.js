@@ -1,8 +1,9 @@
-// #/jobs/ID: one job — state and progress, config, per-epoch curves, test metrics, the test
-// latents in 3-D, one test trajectory predicted open-loop and the downloads (checkpoint,
-// metrics.csv, latent.tsv); its name, notes and tags are editable.
+// #/jobs/ID: one job — state and progress, config, per-epoch curves, test metrics, its
+// provenance (the binary, host and cost of its training), the test latents in 3-D, one test
+// trajectory predicted open-loop and the downloads (checkpoint, metrics.csv, latent.tsv); its
+// name, notes and tags are editable.
 import * as api from "../api.js";
-import { duration, h, liveFacts, num, progressBar, replace, setProgress, stateBadge, when } from "../dom.js";
+import { duration, facts, h, liveFacts, num, progressBar, replace, setProgress, stateBadge, when } from "../dom.js";
 import { pointLabel } from "../grid.js";
 import { sweepHref } from "../nav.js";
 import { metaPanel } from "../views/meta_form.js";
@@ -19,6 +20,7 @@ export function render(view, [id], _query, scope) {
   const meta = metaPanel(scope, { kind: "job", path: `/jobs/${api.seg(id)}`, onSaved: (job) => showTitle(job) });
   const config = h("div");
   const test = h("div");
+  const provenance = h("div");
   const valPlot = scope.plot(h("div", { class: "plot", id: "job-val", role: "img",
                                         "aria-label": "validation MSEs per epoch" }));
   const lossPlot = scope.plot(h("div", { class: "plot", id: "job-loss", role: "img",
@@ -44,6 +46,8 @@ export function render(view, [id], _query, scope) {
     h("div", { class: "two-col" },
       h("section", { "aria-labelledby": "job-test-title" }, h("h2", { id: "job-test-title" }, "Test metrics"), test),
       h("section", { "aria-labelledby": "job-config-title" }, h("h2", { id: "job-config-title" }, "Config"), config)),
+    h("section", { "aria-labelledby": "job-provenance-title" },
+      h("h2", { id: "job-provenance-title" }, "Provenance"), provenance),
     h("section", { "aria-labelledby": "job-latent-title" },
       h("h2", { id: "job-latent-title" }, "Test latent trajectories"), by, latentPlot, latentNote),
     h("section", { "aria-labelledby": "job-open-loop-title" },
@@ -81,6 +85,7 @@ export function render(view, [id], _query, scope) {
     if (job.state !== lastState) {
       replace(actions, jobActions(job, scope));
       replace(config, configTable(job.config));
+      replace(provenance, provenanceFacts(job));
     }
     if (job.epoch !== lastEpoch || job.state !== lastState) {
       replace(downloads, downloadLinks(job));
@@ -119,6 +124,7 @@ function jobFacts(job, bar) {
     ["State", stateBadge(job.state)],
     ["Progress", bar],
     ["Epoch", job.epochs ? `${job.epoch ?? 0} / ${job.epochs}` : String(job.epoch ?? "—")],
+    ["Best epoch", h("span", { id: "job-best-epoch" }, job.best_epoch ? bestText(job) : "—")],
     ["Sweep", job.sweep_id !== undefined && job.sweep_id !== null
       ? h("a", { href: sweepHref(job.sweep_id) }, `sweep ${job.sweep_id}`) : "—"],
     ["Condition", conditionLabel(job.condition)],
@@ -129,6 +135,35 @@ function jobFacts(job, bar) {
     ["Run time", Number.isFinite(secs) ? duration(secs) : "—"],
     ["Error", job.error ? h("span", { class: "error-text" }, job.error) : "—"],
   ];
+}
+
+// "12 (test obs MSE 0.0213, action MSE 0.301)": the best validation epoch and its model's test.
+function bestText(job) {
+  const t = job.best_test;
+  const num = (x) => (Number.isFinite(x) ? x.toPrecision(3) : "—");
+  return t ? `${job.best_epoch} (test obs MSE ${num(t.obs_mse)}, action MSE ${num(t.action_mse)})`
+           : String(job.best_epoch);
+}
+
+// What trained the job and what its training cost (docs/api.md#job-provenance).
+function provenanceFacts(job) {
+  const p = job.provenance;
+  if (!p) {
+    return h("p", { class: "muted", id: "job-provenance-none" }, DONE.has(job.state)
+      ? "Not recorded: the job ended before phri recorded provenance, or was cancelled."
+      : "Recorded when the job succeeds or fails.");
+  }
+  const dl = facts([
+    ["phri", `${p.version} (${p.commit})`],
+    ["Executor", p.executor],
+    ["Host", p.host],
+    ["Threads", String(p.threads)],
+    ["CPU time", `${num(p.cpu_seconds, 2)} s`],
+    ["Wall time", `${num(p.train_wall_seconds, 2)} s`],
+    ["Peak RSS", `${num(p.peak_rss_mb, 1)} MiB${p.executor === "local" ? " (the server process)" : ""}`],
+  ]);
+  dl.id = "job-provenance";
+  return dl;
 }
 
 function jobActions(job, scope) {
@@ -222,6 +257,8 @@ function downloadLinks(job, checkpointOk = true) {
   return [
     item("Checkpoint (safetensors)", "checkpoint", hasCheckpoint,
          checkpointOk ? "after the first epoch" : "not available"),
+    item("Best validation epoch's checkpoint (safetensors)", "checkpoint?checkpoint=best",
+         hasCheckpoint && ready && Boolean(job.best_epoch), "after the last epoch, for jobs that kept one"),
     item("Metrics per epoch (CSV)", "metrics.csv", true, ""),
     item("Latent states (TensorBoard projector TSV)", "latent.tsv", ready, "after the last epoch"),
     item("Latent labels (projector metadata TSV)", "latent-meta.tsv", ready, "after the last epoch"),

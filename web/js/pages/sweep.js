@@ -33,6 +33,10 @@ export function render(view, [id], query, scope) {
   });
   const grid = h("div", { class: "grid-wrap" });
   const table = h("div", { class: "table-wrap" });
+  // Which checkpoint's test metrics the table, its CSV and the open-loop curves show.
+  const checkpoint = h("select", { id: "sweep-checkpoint", "aria-label": "checkpoint" },
+    h("option", { value: "last" }, "last epoch (the paper's protocol)"),
+    h("option", { value: "best" }, "best validation epoch"));
   const gridPlot = gridPlotPanel(scope, { id: "sweep-grid-plot" });
   const gridSection = h("section", { "aria-labelledby": "grid-plot-title", hidden: true, id: "sweep-grid-section" },
     h("h2", { id: "grid-plot-title" }, "Test metric against a grid key"),
@@ -62,6 +66,8 @@ export function render(view, [id], query, scope) {
         "units; bold is the best per column; p is the two-sided Mann-Whitney U test against ",
         PROPOSED, " (in a grid sweep, at the same grid point). Policy MSE is the mean of π against ",
         "the true action, whatever D is."),
+      h("p", {}, h("label", { for: "sweep-checkpoint" }, "Test metrics of the checkpoint of the "), checkpoint,
+        h("span", { class: "muted" }, " (best: the epoch with the lowest validation objective, per job)")),
       table),
     gridSection,
     h("section", { "aria-labelledby": "curves-title" },
@@ -120,6 +126,16 @@ export function render(view, [id], query, scope) {
 
   let datasetName = null;
   let lastSucceeded = -1;
+  let latestSweep = null;
+  const panels = { table, openLoopTableEl, curves, openLoop, separability, gridPlot };
+  checkpoint.addEventListener("change", () => {
+    const csv = downloads.querySelector('a[data-kind="table.csv"]');
+    const query = checkpoint.value === "best" ? "?checkpoint=best" : "";
+    if (csv) csv.href = api.url(`/sweeps/${api.seg(id)}/table.csv`) + query;
+    if (latestSweep) {
+      refreshResults(id, latestSweep, panels, lastSucceeded > 0, checkpoint.value).catch(scope.onError);
+    }
+  });
   let gridEl = null;
   let finalDone = false;
   scope.every(2000, async () => {
@@ -128,6 +144,7 @@ export function render(view, [id], query, scope) {
       api.getAll("/jobs", { sweep_id: id }),
     ]);
     if (!scope.alive) return false;
+    latestSweep = sweep;
     showName(sweep);
     meta.update(sweep);
     view.dataset.state = sweep.state || "";
@@ -157,8 +174,7 @@ export function render(view, [id], query, scope) {
     if (succeeded !== lastSucceeded || (finished && !finalDone)) {
       lastSucceeded = succeeded;
       finalDone = finished;
-      await refreshResults(id, sweep, { table, openLoopTableEl, curves, openLoop, separability, gridPlot },
-                           succeeded > 0);
+      await refreshResults(id, sweep, panels, succeeded > 0, checkpoint.value);
     } else if (jobs.some((j) => j.state === "running")) {
       curves.update(await api.get(`/sweeps/${api.seg(id)}/curves`));
     }
@@ -170,8 +186,9 @@ export function render(view, [id], query, scope) {
 // Table, curves, open-loop errors and separability load independently: one that fails shows
 // its own message. The dataset's baselines are asked for once.
 async function refreshResults(id, sweep, { table, openLoopTableEl, curves, openLoop, separability, gridPlot },
-                              anySucceeded) {
+                              anySucceeded, checkpoint) {
   const base = `/sweeps/${api.seg(id)}`;
+  const chosen = { checkpoint };
   const unavailable = (el, err) => replace(el, h("p", { class: "muted" }, `Not available (${err.message}).`));
   if (openLoop.baselines === undefined && sweep.dataset_id !== undefined) {
     const k = sweep.config?.state_dim ?? 3;
@@ -179,9 +196,9 @@ async function refreshResults(id, sweep, { table, openLoopTableEl, curves, openL
       .catch(() => null);
   }
   await Promise.all([
-    api.get(`${base}/open-loop`).then((data) => openLoop.update(data, openLoop.baselines),
-                                      (err) => unavailable(openLoop.note, err)),
-    api.get(`${base}/table`).then((rows) => {
+    api.get(`${base}/open-loop`, chosen).then((data) => openLoop.update(data, openLoop.baselines),
+                                              (err) => unavailable(openLoop.note, err)),
+    api.get(`${base}/table`, chosen).then((rows) => {
       replace(table, sweepTable(rows));
       replace(openLoopTableEl, openLoopTable(rows));
       if (Object.keys(sweep.grid || {}).length) gridPlot.update(rows);
