@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Builds phri and starts the experiment server on its defaults: data folder ./data ($PHRI_DATA),
+# Builds phri (the binary alone) and starts the experiment server on its defaults: data folder ./data ($PHRI_DATA),
 # http://127.0.0.1:8080 ($PHRI_HOST, $PHRI_PORT), one job slot per hardware thread. On an empty
 # data folder the server simulates the default dataset (seed 1, 11/3/3 trajectories per
 # condition, 900 steps) and queues the quick sweep (8 conditions × 2 seeds). It stays in the
@@ -8,7 +8,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
-scripts/build.sh release >&2
+# Only the server binary: the test suites are built by scripts/test.sh.
+scripts/build.sh release phri >&2
 data=${PHRI_DATA:-data}
 host=${PHRI_HOST:-127.0.0.1}
 port=${PHRI_PORT:-8080}

@@ -10,7 +10,7 @@ DEBIAN_PACKAGES=(
   build-essential cmake ninja-build ccache pkg-config git clang clang-format libclang-rt-14-dev
   libeigen3-dev libdnnl-dev libtbb-dev libsqlite3-dev sqlite3 libcpp-httplib-dev nlohmann-json3-dev
   libcli11-dev libfftw3-dev libboost-math-dev libarchive-dev libgtest-dev libgmock-dev
-  libbenchmark-dev chromium curl ca-certificates wrk jq python3-torch
+  libbenchmark-dev chromium curl ca-certificates wrk jq python3-torch python3-pandas
 )
 # scripts/test-torch.sh loads checkpoints into Debian's PyTorch; bench.sh's peer runs it on OpenBLAS.
 if [ "${1:-}" = "--bench" ]; then

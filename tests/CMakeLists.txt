@@ -33,6 +33,7 @@ foreach(src ${PHRI_ENGINE_TESTS})
   target_link_libraries(${name} PRIVATE phri_engine GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_options(${name} PRIVATE ${PHRI_EIGEN_KERNEL_WARNINGS})
+  phri_source_dir_if_used(${src})
   phri_test_labels(${src} labels engine)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${labels}")
 endforeach()
@@ -63,6 +64,16 @@ if(PHRI_PYTHON3)
   add_test(NAME doc_links
            COMMAND ${PHRI_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_links.py ${PROJECT_SOURCE_DIR})
   set_tests_properties(doc_links PROPERTIES LABELS server)
+endif()
+
+# The Python client (clients/python) against a real server, with Debian's Python, where
+# scripts/setup.sh installs pandas and PyTorch (docs/python.md; about 20 s).
+find_program(PHRI_DEBIAN_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(PHRI_DEBIAN_PYTHON3)
+  add_test(NAME python_client
+           COMMAND ${PHRI_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/scripts/python_client_test.py
+                   $<TARGET_FILE:phri>)
+  set_tests_properties(python_client PROPERTIES LABELS slow TIMEOUT 300)
 endif()
 
 # scripts/reproduce.sh end to end on the smoke preset (about 35 s on two cores).

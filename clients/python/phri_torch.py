@@ -1,0 +1,1 @@
+../../scripts/torch/phri_torch.py
