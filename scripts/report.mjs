@@ -11,6 +11,12 @@
 //   node scripts/report.mjs --url URL --sweep ID[,ID...] --out DIR [--conditions C,C,...]
 //        [--title TEXT] [--command TEXT] [--started UNIX_SECONDS]
 //        [--trained-by COMMIT | --trained-by ID=COMMIT,ID=COMMIT,...] [--note TEXT]
+//        [--checkpoint last|best]
+//
+// --checkpoint best reports every job's test metrics of its best validation epoch's model
+// (docs/metrics.md#validation-objective) instead of its last epoch's (the default, the paper's
+// protocol): the table, the open-loop curves, the per-seed values and summary.json's
+// `checkpoint`; jobs trained before best epochs were kept are left out then.
 //
 // --trained-by names the commit the server's binary was built from, when it is not the commit
 // of this checkout (a long campaign runs a copy of an older binary); written ID=COMMIT,... it
@@ -43,17 +49,19 @@ import { formatJson, reportSummary } from './report/summary.mjs';
 const RESERVOIR = { seed: 0, sample: 8, maxN: 2000 };
 const LATENT_CONDITIONS = ['+D+A+C', '-D-A-C'];
 
-// One sweep's answers, restricted to the conditions kept (`only`: null for all).
-async function fetchSweep(api, sweepId, only) {
+// One sweep's answers, restricted to the conditions kept (`only`: null for all), with the test
+// metrics of the chosen checkpoint (`checkpoint`: last or best).
+async function fetchSweep(api, sweepId, only, checkpoint = 'last') {
+  const choice = `?checkpoint=${checkpoint}`;
   const sweep = await api.get(`/sweeps/${sweepId}`);
   const stateDim = sweep.config.state_dim ?? 3;
   const [dataset, allJobs, table, curves, separability, openLoop, datasetBaselines] = await Promise.all([
     api.get(`/datasets/${sweep.dataset_id}`),
     api.list(`/jobs?sweep_id=${sweepId}`),
-    api.get(`/sweeps/${sweepId}/table`),
+    api.get(`/sweeps/${sweepId}/table${choice}`),
     api.get(`/sweeps/${sweepId}/curves`),
     api.get(`/sweeps/${sweepId}/separability`),
-    api.get(`/sweeps/${sweepId}/open-loop`),
+    api.get(`/sweeps/${sweepId}/open-loop${choice}`),
     // The table's baseline rows are null too when the server cannot score the dataset.
     api.get(`/datasets/${sweep.dataset_id}/baselines?state_dim=${stateDim}`).catch((err) => {
       if (!(err instanceof ApiError)) throw err;
@@ -64,6 +72,8 @@ async function fetchSweep(api, sweepId, only) {
   const reference = table.reference || REFERENCE;
   const conditions = sweep.conditions.filter((c) => !only || only.includes(c) || c === reference);
   const keep = (x) => conditions.includes(x.condition);
+  // As the server's table does: the best epoch's test metrics in place of the last's.
+  if (checkpoint === 'best') allJobs.forEach((j) => { j.test = j.best_test ?? null; });
   const jobs = allJobs.filter(keep);
   table.rows = table.rows.filter(keep);
   curves.conditions = curves.conditions.filter(keep);
@@ -110,6 +120,9 @@ function overview(data) {
   blocks.push(
     { p: `Sweep ${sweep.id} "${sweep.name}": preset \`${sweep.preset}\`, ${sweep.conditions.length} conditions × ${plural(sweep.seeds.length, 'seed')} (${sweep.seeds.join(', ')}) = ${sweep.jobs.length} jobs, ${plural(c.epochs, 'epoch')} each, state **${sweep.state}** (${sweep.counts.succeeded} succeeded, ${sweep.counts.failed} failed, ${sweep.counts.cancelled} cancelled).` },
   );
+  if (data.checkpoint === 'best') {
+    blocks.push({ p: 'Test metrics of **each job\'s best validation epoch** (the lowest validation objective, docs/metrics.md), not of its last epoch (the paper\'s protocol); jobs without a best epoch recorded are left out.' });
+  }
   if (data.conditions.length < sweep.conditions.length) {
     blocks.push({ p: `This report covers ${data.conditions.length} of the sweep's ${sweep.conditions.length} conditions: ${data.conditions.join(', ')}. Every number shown is the server's for those conditions; p-values and shifts compare each with ${data.table.reference || REFERENCE} alone, so they do not depend on the conditions left out.` });
   }
@@ -311,9 +324,13 @@ async function main() {
     options: {
       url: { type: 'string' }, sweep: { type: 'string' }, out: { type: 'string' }, conditions: { type: 'string' },
       title: { type: 'string' }, command: { type: 'string' }, started: { type: 'string' },
-      'trained-by': { type: 'string' }, note: { type: 'string' },
+      'trained-by': { type: 'string' }, note: { type: 'string' }, checkpoint: { type: 'string' },
     },
   });
+  const checkpoint = o.checkpoint ?? 'last';
+  if (!['last', 'best'].includes(checkpoint)) {
+    throw new ApiError(`report: --checkpoint takes last or best, not '${checkpoint}'`);
+  }
   if (!o.url || !o.sweep || !o.out) throw new ApiError('report: --url, --sweep and --out are required');
   const ids = o.sweep.split(',').map((x) => x.trim());
   if (ids.some((x) => !/^[1-9][0-9]*$/.test(x)) || new Set(ids).size !== ids.length) {
@@ -326,7 +343,7 @@ async function main() {
   const api = apiClient(o.url);
   const health = await api.get('/health');
   const sweeps = [];
-  for (const id of ids) sweeps.push(await fetchSweep(api, id, only));
+  for (const id of ids) sweeps.push(await fetchSweep(api, id, only, checkpoint));
   if (only) {
     const unknown = only.filter((c) => !sweeps.some((s) => s.sweep.conditions.includes(c)));
     if (unknown.length) throw new ApiError(`report: no sweep has the condition(s) ${unknown.join(', ')}`);
@@ -337,6 +354,7 @@ async function main() {
     s.label = multi ? `Sweep ${s.sweep.id} "${s.sweep.name}"` : '';
     s.prefix = multi ? `sweep${s.sweep.id}-` : '';
     s.trainedBy = trainedBy || sweepCommits.get(String(s.sweep.id)) || null;
+    s.checkpoint = checkpoint;
   });
   const reservoirs = await fetchReservoirs(api, sweeps);
   const commit = gitInfo();
@@ -359,7 +377,7 @@ async function main() {
     ? `phri: ${sweeps.map((s) => `${s.sweep.name} (sweep ${s.sweep.id})`).join(' + ')}`
     : `phri ablation: ${one.name} (preset ${one.preset}, ${plural(one.config.epochs, 'epoch')}, ${plural(one.seeds.length, 'seed')})`);
   const reportCommand = ['node', path.relative(REPO_ROOT, fileURLToPath(import.meta.url)), ...process.argv.slice(2)].join(' ');
-  const summary = reportSummary({ sweeps, health, url: o.url, command: o.command, reportCommand, commit, trainedBy, note: o.note, conditionsFilter: only });
+  const summary = reportSummary({ sweeps, health, url: o.url, command: o.command, reportCommand, commit, trainedBy, note: o.note, conditionsFilter: only, checkpoint });
   mkdirSync(o.out, { recursive: true });
   for (const [file, svg] of Object.entries(figures)) writeFileSync(path.join(o.out, file), svg + '\n');
   writeFileSync(path.join(o.out, 'report.md'), renderMarkdown(title, blocks));

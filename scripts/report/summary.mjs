@@ -11,6 +11,8 @@
 //                 for every sweep; --trained-by COMMIT),
 //   "note": what else ran on the machine | null, "server": {url, version, schema_version, executor},
 //   "conditions_filter": null | [conditions asked for],
+//   "checkpoint": "last" | "best" (whose test metrics: each job's last epoch's model or its best
+//                 validation epoch's; absent in summaries written before: last),
 //   "sweeps": [{
 //     id, name, state, preset, overrides, config, epochs, seeds, reference,
 //     trained_by: {sha, subject} | null (the commit of the binary that trained this sweep, when
@@ -105,7 +107,7 @@ export function sweepSummary(s) {
   };
 }
 
-export function reportSummary({ sweeps, health, url, command, reportCommand, commit, trainedBy, note, conditionsFilter }) {
+export function reportSummary({ sweeps, health, url, command, reportCommand, commit, trainedBy, note, conditionsFilter, checkpoint = 'last' }) {
   return {
     format: FORMAT,
     generated_at: new Date().toISOString(),
@@ -116,6 +118,8 @@ export function reportSummary({ sweeps, health, url, command, reportCommand, com
     note: note ?? null,
     server: { url, version: health.version, schema_version: health.schema_version, executor: health.executor ?? null },
     conditions_filter: conditionsFilter,
+    // Whose test metrics: each job's last epoch's model or its best validation epoch's.
+    checkpoint,
     sweeps: sweeps.map(sweepSummary),
   };
 }
