@@ -1,5 +1,6 @@
 # The engine: numerics, model, trainer, simulator, datasets. Knows nothing of HTTP or SQL.
-# src/ holds one folder per part: core, model, reservoir, train, data, sim, analysis.
+# src/ holds one folder per part, each including only the ones before it (scripts/check-layers.py):
+# core, reservoir, model, data, sim, analysis, train.
 file(GLOB_RECURSE PHRI_ENGINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
 add_library(phri_engine STATIC ${PHRI_ENGINE_SOURCES})
 target_include_directories(phri_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -266,7 +266,7 @@ start() {
 post() {  # post URL PATH BODY
   curl -sS -f "${auth[@]}" -H 'Content-Type: application/json' -d "$3" "$1/api/v1$2"
 }
-get() { curl -sS -f "$1/api/v1$2"; }
+get() { curl -sS -f "${auth[@]}" "$1/api/v1$2"; }  # with --token, reads need it too
 
 dataset_body='{"name":"rope","simulator":{"seed":1,"per_condition":[2,1,1],"steps":200}}'
 # submit URL BODY: the dataset (once per server) is dataset 1; prints the new sweep's id.

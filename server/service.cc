@@ -131,18 +131,50 @@ bool is_loopback(const std::string& host) {
 
 namespace {
 
-GuardOptions guard_options(const ServiceOptions& options) {
+GuardOptions guard_options(const ServiceOptions& options, Telemetry& telemetry) {
   GuardOptions guard;
+  guard.on_refusal = [&telemetry](int status, const std::string& code) {
+    telemetry.observe_intake_refusal(status, code);
+  };
   guard.threads = options.http_threads;
   guard.request_timeout_s = options.request_timeout_s;
   guard.read_timeout_s = options.read_timeout_s;
   return guard;
 }
 
+// A read token is a second secret beside the token, never one alone or the same.
+Status check_read_token(const ServiceOptions& options) {
+  if (options.read_token.empty()) return Status::Ok();
+  if (options.token.empty()) {
+    return Status::InvalidArgument("--read-token needs --token (or PHRI_TOKEN) beside it")
+        .with_field("read-token");
+  }
+  if (options.read_token == options.token) {
+    return Status::InvalidArgument("--read-token must differ from the token")
+        .with_field("read-token");
+  }
+  if (options.public_read) {
+    return Status::InvalidArgument("--read-token is pointless with --public-read (reads are open)")
+        .with_field("read-token");
+  }
+  return Status::Ok();
+}
+
+// What the start line says about access: nothing without a token.
+std::string access_summary(const ServiceOptions& options) {
+  if (options.token.empty()) return "";
+  std::string out = options.public_read
+                        ? ", token required for changes, reads open to anyone (--public-read)"
+                        : ", token required for reads and changes";
+  if (!options.read_token.empty()) out += ", read-only token for reads";
+  if (options.metrics_open && !options.public_read) out += ", /metrics open (--metrics-open)";
+  return out;
+}
+
 }  // namespace
 
 Service::Service(const ServiceOptions& options)
-    : options_(options), http_(guard_options(options)) {}
+    : options_(options), http_(guard_options(options, telemetry_)) {}
 
 Service::~Service() {
   if (executor_) executor_->shutdown();
@@ -156,6 +188,7 @@ Result<std::unique_ptr<Service>> Service::open(const ServiceOptions& options) {
                                    "and cancel jobs (give --token or PHRI_TOKEN)")
         .with_field("host");
   }
+  if (Status s = check_read_token(options); !s.ok()) return s;
   if (options.slots < 1) return Status::InvalidArgument("--jobs must be at least 1");
   std::unique_ptr<Service> service(new Service(options));
   for (const char* sub : {"", "datasets", "jobs", "tmp"}) {
@@ -200,6 +233,9 @@ Result<std::unique_ptr<Service>> Service::open(const ServiceOptions& options) {
   service->executor_ = std::move(*executor);
   ApiOptions api;
   api.token = options.token;
+  api.read_token = options.read_token;
+  api.public_read = options.public_read;
+  api.metrics_open = options.metrics_open;
   api.web_dir = options.web_dir;
   api.data_dir = options.data_dir;
   api.max_upload_bytes = options.max_upload_bytes;
@@ -253,8 +289,8 @@ Status Service::run() {
     std::ostringstream line;
     line << "phri: listening on http://" << url_host(options_.host) << ":" << port_ << "/ (data "
          << options_.data_dir << ", " << executor_->kind() << " executor, " << executor_->slots()
-         << " job slot" << (executor_->slots() == 1 ? "" : "s")
-         << (options_.token.empty() ? "" : ", token required for changes") << ")\n";
+         << " job slot" << (executor_->slots() == 1 ? "" : "s") << access_summary(options_)
+         << ")\n";
     std::cerr << line.str() << std::flush;
     http_.serve();
   }

@@ -25,6 +25,9 @@ struct ServiceOptions {
   int port = 8080;  // 0: any free port
   int slots = 1;    // jobs trained at once
   std::string token;
+  std::string read_token;      // with token: GET and HEAD only
+  bool public_read = false;    // with token: reads need none
+  bool metrics_open = false;   // with token: GET /metrics needs none
   std::string web_dir;         // the dashboard's static files
   std::string migrations_dir;  // NNNN_*.sql
   bool demo = false;           // on an empty data folder: the default dataset and the quick sweep
@@ -44,7 +47,8 @@ bool is_loopback(const std::string& host);
 
 class Service {
  public:
-  // Checks the options (InvalidArgument for a non-loopback host without a token), prepares the
+  // Checks the options (InvalidArgument for a non-loopback host without a token, a read token
+  // without a token, equal to it, or with public_read), prepares the
   // data folder and takes its lock (FailedPrecondition while another phri serves it), opens the
   // store (applying migrations) and binds the port (IoError when busy).
   static Result<std::unique_ptr<Service>> open(const ServiceOptions& options);

@@ -1,5 +1,6 @@
 // A small client of the phri REST API (docs/api.md): JSON in and out, the bearer token from
-// $PHRI_TOKEN on mutating requests, and API errors turned into exceptions that say what failed.
+// $PHRI_TOKEN on every request (a server with --token wants it on reads too), and API errors
+// turned into exceptions that say what failed.
 
 export class ApiError extends Error {}
 
@@ -13,7 +14,7 @@ export function apiClient(baseUrl, token = process.env.PHRI_TOKEN || '') {
       init.headers['Content-Type'] = 'application/json';
       init.body = JSON.stringify(body);
     }
-    if (method !== 'GET' && token) init.headers.Authorization = `Bearer ${token}`;
+    if (token) init.headers.Authorization = `Bearer ${token}`;
     let res;
     try {
       res = await fetch(root + path, init);

@@ -7,10 +7,13 @@ checkpoints' metadata is shown where it differs (a later binary may record more 
 Prints one JSON object and exits 0 when all three are identical, 1 when not, 2 on bad input.
 
   python3 scripts/report/same-training.py --url http://127.0.0.1:8090 JOB_ID JOB_ID
+
+With $PHRI_TOKEN set, every request carries it (a server with --token wants it on reads).
 """
 import argparse
 import hashlib
 import json
+import os
 import struct
 import sys
 import urllib.error
@@ -18,8 +21,11 @@ import urllib.request
 
 
 def fetch(url):
+    token = os.environ.get("PHRI_TOKEN", "")
+    headers = {"Authorization": f"Bearer {token}"} if token else {}
+    request = urllib.request.Request(url, headers=headers)
     try:
-        with urllib.request.urlopen(url, timeout=60) as answer:
+        with urllib.request.urlopen(request, timeout=60) as answer:
             return answer.read()
     except urllib.error.HTTPError as e:
         raise ValueError(f"GET {url}: HTTP {e.code}") from e

@@ -1,5 +1,5 @@
 // Analyses on demand: a sweep's table (docs/metrics.md), learning curves and separability, and the
-// reservoir free response (docs/model.md#reservoirs).
+// reservoir free response (docs/model.md#reservoirs) and memory (docs/reservoir-memory.md).
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -17,6 +17,7 @@
 #include "phri/free_response.h"
 #include "phri/open_loop.h"
 #include "phri/phri_model.h"
+#include "phri/reservoir_memory.h"
 #include "phri/reservoir_modes.h"
 #include "phri/rng.h"
 #include "phri/rope_simulator.h"
@@ -324,15 +325,16 @@ void Api::sweep_separability(const httplib::Request& req, httplib::Response& res
 namespace {
 
 // kind, n, inputs, seed and the reservoir knobs (rc_radius, rc_leak, rc_phase, checked as the
-// config keys are) of a reservoir the analysis routes draw.
-Refusal read_reservoir_query(const httplib::Request& req, FreeResponseOptions* o) {
+// config keys are) of a reservoir the analysis routes draw; n at most max_n.
+Refusal read_reservoir_query(const httplib::Request& req, FreeResponseOptions* o,
+                             int64_t max_n = FreeResponse::kMaxNeurons) {
   const std::string kind = req.has_param("kind") ? req.get_param_value("kind") : "crc";
   if (kind != "crc" && kind != "rc") {
     return ApiError::bad_request("invalid_argument", "kind must be crc or rc", "kind");
   }
   o->complex = kind == "crc";
   int64_t n = 0, inputs = 0, seed = 0;
-  if (Refusal r = query_integer(req, "n", 1000, 1, FreeResponse::kMaxNeurons, &n)) return r;
+  if (Refusal r = query_integer(req, "n", std::min<int64_t>(1000, max_n), 1, max_n, &n)) return r;
   if (Refusal r = query_integer(req, "inputs", 3, 1, FreeResponse::kMaxInputs, &inputs)) return r;
   if (Refusal r = query_integer(req, "seed", 0, 0, (int64_t{1} << 53) - 1, &seed)) return r;
   o->n = static_cast<int>(n);
@@ -433,6 +435,44 @@ void Api::free_response(const httplib::Request& req, httplib::Response& res, con
               {"rms_free", fr->rms_free},
               {"ratio", fr->ratio},
               {"dominant_frequencies", fr->dominant_frequencies}});
+}
+
+void Api::reservoir_memory(const httplib::Request& req, httplib::Response& res, const Params&) {
+  if (Refusal r = check_query(req, {"kind", "n", "seed", "rc_radius", "rc_leak", "rc_phase"})) {
+    return write_error(res, *r);
+  }
+  FreeResponseOptions fo;
+  if (Refusal r = read_reservoir_query(req, &fo, MemoryProtocol::kMaxNeurons)) {
+    return write_error(res, *r);
+  }
+  ReservoirMemoryOptions o;
+  o.n = fo.n;
+  o.complex = fo.complex;
+  o.seed = fo.seed;
+  o.knobs = fo.knobs;
+  Result<ReservoirMemory> m = phri::reservoir_memory(o);
+  if (!m.ok()) return write_error(res, ApiError::from(m.status()));
+  using MP = MemoryProtocol;
+  write_json(res, 200,
+             {{"kind", o.complex ? "crc" : "rc"},
+              {"n", o.n},
+              {"seed", o.seed},
+              {"knobs", knobs_json(o.knobs)},
+              {"protocol",
+               {{"input_scale", MP::kInputScale},
+                {"washout", MP::kWashout},
+                {"train_steps", MP::kTrainSteps},
+                {"test_steps", MP::kTestSteps},
+                {"max_delay", MP::kMaxDelay},
+                {"ridge", MP::kRidge},
+                {"echo_steps", MP::kEchoSteps},
+                {"echo_threshold", MP::kEchoThreshold}}},
+              {"memory_capacity", m->memory.capacity},
+              {"r2", m->memory.r2},
+              {"echo",
+               {{"distance", m->echo.distance},
+                {"steps", m->echo.steps ? json(*m->echo.steps) : json(nullptr)}}},
+              {"linear_radius", m->linear_radius}});
 }
 
 // The dominant frequency of the active wrist per trajectory (the peak of its y-z spectrum),

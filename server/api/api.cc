@@ -157,8 +157,9 @@ Api::Api(Store& store, DatasetLibrary& datasets, JobExecutor& executor, Telemetr
 const std::vector<Api::Route>& Api::routes() {
   // Suffixed templates come before the plain ones they would otherwise be taken for.
   static const std::vector<Route> table = {
-      {"GET", "/api/v1/health", &Api::health},
+      {"GET", "/api/v1/health", &Api::health, Access::kOpen},
       {"GET", "/api/v1/openapi.json", &Api::openapi},
+      {"GET", "/api/v1/config/keys", &Api::config_keys},
       {"GET", "/api/v1/datasets", &Api::list_datasets},
       {"POST", "/api/v1/datasets", &Api::create_dataset},
       {"POST", "/api/v1/datasets/import", nullptr, Access::kServerToken, Body::kUpload,
@@ -198,6 +199,7 @@ const std::vector<Api::Route>& Api::routes() {
       {"GET", "/api/v1/jobs/{id}/open-loop", &Api::job_open_loop},
       {"GET", "/api/v1/reservoir/free-response", &Api::free_response},
       {"GET", "/api/v1/reservoir/frequencies", &Api::reservoir_frequencies},
+      {"GET", "/api/v1/reservoir/memory", &Api::reservoir_memory},
       {"POST", "/api/v1/worker/jobs/{id}/start", &Api::worker_start, Access::kLeaseToken},
       {"GET", "/api/v1/worker/jobs/{id}/dataset", &Api::worker_dataset, Access::kLeaseToken},
       {"GET", "/api/v1/worker/jobs/{id}/state", &Api::worker_get_state, Access::kLeaseToken},
@@ -212,7 +214,7 @@ const std::vector<Api::Route>& Api::routes() {
       {"POST", "/api/v1/worker/jobs/{id}/finish", &Api::worker_finish, Access::kLeaseToken,
        Body::kUpload},
       {"POST", "/api/v1/worker/jobs/{id}/fail", &Api::worker_fail, Access::kLeaseToken},
-      {"GET", "/metrics", &Api::prometheus},
+      {"GET", "/metrics", &Api::prometheus, Access::kMetrics},
   };
   return table;
 }
@@ -232,6 +234,39 @@ const Api::Route* Api::match(const std::string& method, const std::string& path,
     }
   }
   return nullptr;
+}
+
+Api::Grant Api::grant(const httplib::Request& req) const {
+  if (options_.token.empty()) return Grant::kFull;
+  const std::string header = req.get_header_value("Authorization");
+  const std::string prefix = "Bearer ";
+  if (header.compare(0, prefix.size(), prefix) != 0) return Grant::kNone;
+  const std::string given = header.substr(prefix.size());
+  if (same_secret(given, options_.token)) return Grant::kFull;
+  if (!options_.read_token.empty() && same_secret(given, options_.read_token)) return Grant::kRead;
+  return Grant::kNone;
+}
+
+Refusal Api::authorize(const httplib::Request& req, const Route* route) const {
+  if (options_.token.empty()) return std::nullopt;
+  const bool mutating = is_mutating(req.method);
+  if (!mutating) {
+    // Static files, unknown paths and OPTIONS (route == nullptr) are open; so is what the
+    // route's access or the options leave open.
+    if (route == nullptr || options_.public_read || route->access == Access::kOpen) {
+      return std::nullopt;
+    }
+    if (route->access == Access::kMetrics && options_.metrics_open) return std::nullopt;
+  }
+  const Grant g = grant(req);
+  if (g == Grant::kFull || (g == Grant::kRead && !mutating)) return std::nullopt;
+  if (g == Grant::kRead) {
+    return ApiError{403, "insufficient_token",
+                    "the read-only token allows GET and HEAD only; " + req.method +
+                        " needs the server's token (--token)",
+                    "Authorization"};
+  }
+  return ApiError::unauthorized();
 }
 
 Refusal Api::admit(const httplib::Request& req, const Route* route, bool before_body) const {
@@ -257,13 +292,8 @@ Refusal Api::admit(const httplib::Request& req, const Route* route, bool before_
     return ApiError{403, "cross_origin", "requests from another site's pages are refused",
                     "Origin"};
   }
-  if (!options_.token.empty() && is_mutating(req.method) && !lease) {
-    const std::string header = req.get_header_value("Authorization");
-    const std::string prefix = "Bearer ";
-    if (header.compare(0, prefix.size(), prefix) != 0 ||
-        !same_secret(header.substr(prefix.size()), options_.token)) {
-      return ApiError::unauthorized();
-    }
+  if (!lease) {
+    if (Refusal refusal = authorize(req, route)) return refusal;
   }
   if (std::max(length, req.body.size()) > limit) return ApiError::payload_too_large(limit);
   return std::nullopt;

@@ -3,12 +3,15 @@
 // the engine's and the SQL the store's. Also GET /metrics and the dashboard's static files.
 //
 // Every answer to a bad request is a 4xx with {"error": {"code", "message", "field"}}. With a
-// token, POST, PUT, PATCH and DELETE need "Authorization: Bearer <token>"; bodies are limited
-// (JSON and uploads separately) before they are read. The worker routes take the job's lease
-// token instead of the server's (api/worker.cc). A mutating request whose Origin is not
-// the server's own is refused (403); no answer allows another origin (no CORS headers), and
-// every answer carries the security headers (CSP, nosniff, no referrer, no framing). Thread-safe:
-// handlers run on the HTTP server's thread pool.
+// token, every route needs "Authorization: Bearer <token>" (401 without it), except the
+// health check (open, answering only its status without a token), /metrics with metrics_open and
+// every read with public_read; the read token admits GET and HEAD only (403 for the rest). The
+// dashboard's static files are open. Bodies are limited (JSON and uploads separately) before they
+// are read. The worker routes take the job's lease token instead of the server's
+// (api/worker.cc). A mutating request whose Origin is not the server's own is refused (403); no
+// answer allows another origin (no CORS headers), and every answer carries the security headers
+// (CSP, nosniff, no referrer, no framing). Thread-safe: handlers run on the HTTP server's thread
+// pool.
 #pragma once
 
 #include <cstddef>
@@ -32,6 +35,9 @@ bool same_secret(const std::string& a, const std::string& b);
 
 struct ApiOptions {
   std::string token;                          // empty: no authentication
+  std::string read_token;                     // with token: GET and HEAD only; empty: none
+  bool public_read = false;                   // with token: reads need none (only changes do)
+  bool metrics_open = false;                  // with token: GET /metrics needs none
   size_t max_json_bytes = size_t{1} << 20;    // JSON request bodies
   size_t max_upload_bytes = size_t{1} << 30;  // POST /datasets/import, workers' PUTs
   std::string web_dir;                        // the dashboard; empty or missing: none
@@ -50,9 +56,13 @@ class Api {
   using StreamHandler = void (Api::*)(const httplib::Request&, httplib::Response&, const Params&,
                                       const httplib::ContentReader&);
 
-  // Who may make a mutating request: whoever holds the server's token (when it has one), or
-  // only the job's worker with its lease token (checked by the handler, api/worker.cc).
-  enum class Access { kServerToken, kLeaseToken };
+  // Who may use a route when the server has a token: whoever holds it (the read token too for
+  // GET; any read with public_read), only the job's worker with its lease token (checked by the
+  // handler, api/worker.cc), anyone (the handler answers less without the token), or as
+  // kServerToken unless metrics_open.
+  enum class Access { kServerToken, kLeaseToken, kOpen, kMetrics };
+  // What a request's "Authorization: Bearer" holds: neither token, the read token, the token.
+  enum class Grant { kNone, kRead, kFull };
   // Which body limit applies: max_json_bytes or max_upload_bytes.
   enum class Body { kJson, kUpload };
 
@@ -96,6 +106,11 @@ class Api {
   // The table's baselines (persistence, linear, rank_k, zero, ones on the test split) at the
   // sweep's state_dim, with a rank_k row per other state_dim of its grid; null when unscored.
   nlohmann::json table_baselines(const SweepRecord& sweep);
+  // What the request's Authorization header grants (kFull when the server has no token).
+  Grant grant(const httplib::Request& req) const;
+  // Whether the request may use the route (nullptr: none matched; a mutating request then still
+  // needs the token): 401 unauthorized, or 403 insufficient_token for a change with the read token.
+  Refusal authorize(const httplib::Request& req, const Route* route) const;
   // Authentication and the body limits of the matched route (nullptr: none matched, the
   // defaults apply). before_body: only what must be refused unread.
   Refusal admit(const httplib::Request& req, const Route* route, bool before_body) const;
@@ -173,10 +188,13 @@ class Api {
   // --- the rest (api/system.cc)
   void health(const httplib::Request&, httplib::Response&, const Params&);
   void openapi(const httplib::Request&, httplib::Response&, const Params&);
+  // GET /api/v1/config/keys (api/config_keys.cc).
+  void config_keys(const httplib::Request&, httplib::Response&, const Params&);
   void prometheus(const httplib::Request&, httplib::Response&, const Params&);
   void dataset_frequencies(const httplib::Request&, httplib::Response&, const Params&);
   void reservoir_frequencies(const httplib::Request&, httplib::Response&, const Params&);
   void free_response(const httplib::Request&, httplib::Response&, const Params&);
+  void reservoir_memory(const httplib::Request&, httplib::Response&, const Params&);
 
   Store& store_;
   DatasetLibrary& datasets_;

@@ -47,6 +47,15 @@ std::map<std::string, Operation> operations() {
                                json_body(ref("Health")), {}};
   ops["GET /api/v1/openapi.json"] = {
       "This document", none, nullptr, 200, "OK", json_body({{"type", "object"}}), {}};
+  ops["GET /api/v1/config/keys"] = {
+      "The config keys (docs/model.md#config-keys-and-presets): meaning, kind, the paper "
+      "preset's default and the allowed range",
+      none,
+      nullptr,
+      200,
+      "OK",
+      json_body(list_of("ConfigKey")),
+      {400}};
   ops["GET /api/v1/datasets"] = {
       "List datasets", paging(), nullptr, 200, "OK", json_body(list_of("Dataset")), {400}};
   ops["POST /api/v1/datasets"] = {
@@ -104,6 +113,8 @@ std::map<std::string, Operation> operations() {
       {{"obs_mse", object({{"persistence", mse}, {"linear", mse}, {"rank_k", mse}})},
        {"action_mse", object({{"zero", mse}, {"ones", mse}, {"linear", mse}})},
        {"open_loop_obs_mse", object({{"persistence", array_of(mse)}, {"linear", array_of(mse)}})}});
+  const json stat_range =
+      object({{"mean", number()}, {"std", number()}, {"min", number()}, {"max", number()}});
   ops["GET /api/v1/datasets/{id}/frequencies"] = {
       "The active wrist's dominant frequency per motion and speed (mean, std, min, max in Hz)",
       json::array({id}),
@@ -115,7 +126,7 @@ std::map<std::string, Operation> operations() {
                         {"groups", array_of(object({{"motion", string()},
                                                     {"speed", string()},
                                                     {"trajectories", integer()},
-                                                    {"frequency_hz", object({})}}))}})),
+                                                    {"frequency_hz", stat_range}}))}})),
       {404, 409}};
   ops["GET /api/v1/datasets/{id}/baselines"] = {
       "What trivial predictors score on the val and test splits, in normalized units (null: "
@@ -365,13 +376,29 @@ std::map<std::string, Operation> operations() {
            query_param("sample",
                        {{"type", "integer"}, {"minimum", 1}, {"maximum", 256}, {"default", 32}},
                        "neurons whose traces are returned (evenly spaced)"),
-           knob("rc_radius", 0.9, "spectral radius of w_rc, in (0, 2)"),
-           knob("rc_leak", 1.0, "largest leak magnitude, in (0, 1]"),
-           knob("rc_phase", 1.0, "fraction of CRC's leak phase bound, in [0, 1]")}),
+           knob("rc_radius", "spectral radius of w_rc"), knob("rc_leak", "largest leak magnitude"),
+           knob("rc_phase", "fraction of CRC's leak phase bound")}),
       nullptr,
       200,
       "OK",
       json_body(ref("FreeResponse")),
+      {400}};
+  ops["GET /api/v1/reservoir/memory"] = {
+      "Memory capacity, echo-state test and linearized radius of a one-input reservoir "
+      "(docs/reservoir-memory.md)",
+      json::array(
+          {query_param("kind", {{"type", "string"}, {"enum", {"crc", "rc"}}, {"default", "crc"}},
+                       "complex or real reservoir"),
+           query_param("n",
+                       {{"type", "integer"}, {"minimum", 1}, {"maximum", 1000}, {"default", 1000}},
+                       "neurons"),
+           query_param("seed", {{"type", "integer"}, {"minimum", 0}, {"default", 0}}, "seed"),
+           knob("rc_radius", "spectral radius of w_rc"), knob("rc_leak", "largest leak magnitude"),
+           knob("rc_phase", "fraction of CRC's leak phase bound")}),
+      nullptr,
+      200,
+      "OK",
+      json_body(ref("ReservoirMemory")),
       {400}};
   json histogram = object({{"edges", array_of(number())}, {"counts", array_of(integer())}});
   ops["GET /api/v1/reservoir/frequencies"] = {
@@ -386,9 +413,8 @@ std::map<std::string, Operation> operations() {
                        {{"type", "integer"}, {"minimum", 1}, {"maximum", 64}, {"default", 3}},
                        "input dimension"),
            query_param("seed", {{"type", "integer"}, {"minimum", 0}, {"default", 0}}, "seed"),
-           knob("rc_radius", 0.9, "spectral radius of w_rc, in (0, 2)"),
-           knob("rc_leak", 1.0, "largest leak magnitude, in (0, 1]"),
-           knob("rc_phase", 1.0, "fraction of CRC's leak phase bound, in [0, 1]"),
+           knob("rc_radius", "spectral radius of w_rc"), knob("rc_leak", "largest leak magnitude"),
+           knob("rc_phase", "fraction of CRC's leak phase bound"),
            query_param("dt", {{"type", "number"}, {"default", 1.0 / 30.0}},
                        "seconds per step, for Hz"),
            query_param("bins",
@@ -534,7 +560,8 @@ json openapi_document(const std::vector<std::pair<std::string, std::string>>& ro
             {"description",
              "Datasets, sweeps and jobs of the ±D ±A ±C ablation. Errors are "
              "{\"error\": {\"code\", \"message\", \"field\"}} with a 4xx status. With a token, "
-             "mutating requests need Authorization: Bearer <token>."}}},
+             "every request but GET /api/v1/health needs Authorization: Bearer <token>, reads "
+             "included (unless --public-read); the read-only token allows GET and HEAD."}}},
           {"paths", paths},
           {"components",
            {{"schemas", schemas()},

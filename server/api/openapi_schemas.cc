@@ -1,5 +1,7 @@
 #include "api/openapi_schemas.h"
 
+#include "phri/train_config.h"
+
 namespace phri::server::openapi {
 
 json ref(const std::string& schema) {
@@ -40,9 +42,34 @@ json query_param(const std::string& name, const json& schema, const std::string&
   return {{"name", name}, {"in", "query"}, {"description", description}, {"schema", schema}};
 }
 
-// A reservoir knob as a query parameter: a number with its default.
-json knob(const std::string& name, double def, const std::string& description) {
-  return query_param(name, {{"type", "number"}, {"default", def}}, description);
+// A reservoir knob as a query parameter: the config key's schema, default and range.
+json knob(const std::string& name, const std::string& description) {
+  for (const ConfigKeyInfo& key : config_keys()) {
+    if (key.name == name) {
+      return query_param(name, config_key_schema(key), description + ", in " + key.range);
+    }
+  }
+  return query_param(name, number(), description);
+}
+
+json config_key_schema(const ConfigKeyInfo& key) {
+  json schema = {{"default", key.default_value}};
+  if (key.kind == "enum") {
+    schema["type"] = "string";
+    schema["enum"] = key.values;
+  } else {
+    schema["type"] = key.kind == "integer" ? "integer" : "number";
+  }
+  if (!key.minimum.is_null()) {
+    schema["minimum"] = key.minimum;
+    if (key.exclusive_minimum) schema["exclusiveMinimum"] = true;
+  }
+  if (!key.maximum.is_null()) {
+    schema["maximum"] = key.maximum;
+    if (key.exclusive_maximum) schema["exclusiveMaximum"] = true;
+  }
+  schema["description"] = key.meaning;
+  return schema;
 }
 
 json idempotency_key(const std::string& description) {
@@ -79,7 +106,8 @@ json nullable(json schema) {
   return schema;
 }
 json object(const json& properties, const json& required) {
-  json o = {{"type", "object"}, {"properties", properties}};
+  // object({}) reaches here as null: an object without named properties.
+  json o = {{"type", "object"}, {"properties", properties.is_null() ? json::object() : properties}};
   if (!required.empty()) o["required"] = required;
   return o;
 }
@@ -127,26 +155,10 @@ json provenance() {
 }  // namespace
 
 json schemas() {
-  json config = object({{"epochs", integer()},
-                        {"batch", integer()},
-                        {"lr", number()},
-                        {"n_rc", integer()},
-                        {"hidden", integer()},
-                        {"history_dim", integer()},
-                        {"state_dim", {{"type", "integer"}, {"minimum", 1}, {"maximum", 32}}},
-                        {"beta1", number()},
-                        {"beta2", number()},
-                        {"beta3", number()},
-                        {"optimizer", {{"type", "string"}, {"enum", {"td-amsgrad", "adam"}}}},
-                        {"opt_beta1", number()},
-                        {"opt_beta2", number()},
-                        {"opt_eps", number()},
-                        {"opt_k_dof", number()},
-                        {"opt_decay", number()},
-                        {"rc_radius", number()},
-                        {"rc_leak", number()},
-                        {"rc_phase", number()},
-                        {"val_open_loop_every", integer()}});
+  json config_properties = json::object();
+  for (const ConfigKeyInfo& key : config_keys())
+    config_properties[key.name] = config_key_schema(key);
+  json config = object(config_properties);
   config["additionalProperties"] = false;
   json condition = {{"type", "string"}, {"pattern", "^[+-]D[+-]A[+-]C$"}, {"example", "+D+A+C"}};
   json metrics =
@@ -157,6 +169,18 @@ json schemas() {
                         {"code", "message", "field"})}},
       {"error"});
   s["Config"] = config;
+  s["ConfigKey"] = object(
+      {{"name", string()},
+       {"meaning", string()},
+       {"kind", {{"type", "string"}, {"enum", {"integer", "real", "enum"}}}},
+       {"default", {{"description", "the paper preset's value (a number, or a string for enum)"}}},
+       {"range", {{"type", "string"}, {"example", "integer 1 … 32"}}},
+       {"minimum", number()},
+       {"maximum", number()},
+       {"exclusive_minimum", {{"type", "boolean"}}},
+       {"exclusive_maximum", {{"type", "boolean"}}},
+       {"values", array_of(string())}},
+      {"name", "meaning", "kind", "default", "range"});
   s["SplitMetrics"] = metrics;
   s["DatasetCreate"] = object(
       {{"name", {{"type", "string"}, {"maxLength", 100}, {"default", "rope"}}},
@@ -404,12 +428,29 @@ json schemas() {
                               {"neurons", array_of(integer())},
                               {"traces", array_of(array_of(number()))},
                               {"frequencies", array_of(number())},
-                              {"spectrum_input", array_of(array_of(number()))},
-                              {"spectrum_free", array_of(array_of(number()))},
+                              {"spectrum_input", array_of(number())},
+                              {"spectrum_free", array_of(number())},
                               {"rms_input", number()},
                               {"rms_free", number()},
                               {"ratio", number()},
                               {"dominant_frequencies", array_of(number())}});
+  s["ReservoirMemory"] = object(
+      {{"kind", string()},
+       {"n", integer()},
+       {"seed", integer()},
+       {"knobs", object({{"rc_radius", number()}, {"rc_leak", number()}, {"rc_phase", number()}})},
+       {"protocol", object({{"input_scale", number()},
+                            {"washout", integer()},
+                            {"train_steps", integer()},
+                            {"test_steps", integer()},
+                            {"max_delay", integer()},
+                            {"ridge", number()},
+                            {"echo_steps", integer()},
+                            {"echo_threshold", number()}})},
+       {"memory_capacity", number()},
+       {"r2", array_of(number())},
+       {"echo", object({{"distance", array_of(number())}, {"steps", nullable(integer())}})},
+       {"linear_radius", number()}});
   s["Health"] = object({{"status", string()}, {"version", string()}});
   return s;
 }

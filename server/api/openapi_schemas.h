@@ -6,6 +6,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "phri/train_config.h"
+
 namespace phri::server::openapi {
 
 using nlohmann::json;
@@ -17,7 +19,10 @@ json answer(const std::string& description, const json& content = nullptr);
 json error_answer(const std::string& description);
 json path_param(const std::string& name, const std::string& description);
 json query_param(const std::string& name, const json& schema, const std::string& description);
-json knob(const std::string& name, double def, const std::string& description);
+// A reservoir knob (a config key) as a query parameter, with the key's default and range.
+json knob(const std::string& name, const std::string& description);
+// The JSON schema of one config key's value: type, default, bounds or enum, meaning.
+json config_key_schema(const phri::ConfigKeyInfo& key);
 json idempotency_key(const std::string& description);
 json paging();
 json state_enum();

@@ -1,4 +1,5 @@
-// GET /api/v1/health, GET /api/v1/openapi.json and GET /metrics.
+// GET /api/v1/health (its status alone without a token, when reads need one), GET
+// /api/v1/openapi.json and GET /metrics.
 #include "api/api.h"
 #include "api/json_shapes.h"
 #include "api/openapi.h"
@@ -14,6 +15,12 @@ void Api::health(const httplib::Request& req, httplib::Response& res, const Para
   if (Refusal r = check_query(req, {})) return write_error(res, *r);
   Result<JobCounts> counts = store_.job_counts();
   Result<std::vector<int>> schema = store_.schema_versions();
+  // Without a token (when reads need one) only whether the server is up.
+  if (!options_.public_read && grant(req) == Grant::kNone) {
+    const bool up = counts.ok() && schema.ok();
+    write_json(res, up ? 200 : 503, {{"status", up ? "ok" : "unavailable"}});
+    return;
+  }
   if (!counts.ok() || !schema.ok()) {
     write_json(res, 503,
                {{"status", "unavailable"},

@@ -92,7 +92,17 @@ void register_serve(CLI::App& app, int* exit_code) {
                   "handed to Slurm at once, default 100)")
       ->check(CLI::Range(1, 1024));
   cmd->add_option("--token", args->token,
-                  "bearer token required by mutating requests (default: $PHRI_TOKEN)");
+                  "bearer token required by every API request, reads included (default: "
+                  "$PHRI_TOKEN); /api/v1/health stays open but says only ok without it, the "
+                  "dashboard's files stay open");
+  cmd->add_option("--read-token", args->options.read_token,
+                  "a second bearer token, for GET and HEAD only (sharing a dashboard); changes "
+                  "with it get 403. Needs --token");
+  cmd->add_flag("--public-read", args->options.public_read,
+                "with --token: reads need no token (only changes do), as before the token "
+                "covered reads");
+  cmd->add_flag("--metrics-open", args->options.metrics_open,
+                "with --token: GET /metrics (Prometheus) needs no token");
   cmd->add_option("--web", args->options.web_dir, "the dashboard's folder")->capture_default_str();
   cmd->add_option("--migrations", args->options.migrations_dir, "schema migrations folder")
       ->capture_default_str();

@@ -375,6 +375,7 @@ void GuardedServer::refuse(std::unique_ptr<Connection> c, int status, const std:
   [[maybe_unused]] ssize_t n = ::send(c->fd, out.data(), out.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
   ::shutdown(c->fd, SHUT_WR);
   ::close(c->fd);
+  if (options_.on_refusal) options_.on_refusal(status, code);
 }
 
 void GuardedServer::dispatch(std::unique_ptr<Connection> c) {

@@ -13,7 +13,8 @@
 // - an idle kept-alive connection is closed after idle_timeout_s; beyond max_connections held
 //   at once, a new connection is answered 503 and closed.
 //
-// Refusals carry the API's error shape and the security headers. Thread-safe like
+// Refusals carry the API's error shape and the security headers, and are reported to
+// on_refusal (the /metrics counters). Thread-safe like
 // httplib::Server: stop() from any thread ends serve().
 #pragma once
 
@@ -23,6 +24,7 @@
 #include <chrono>
 #include <cstddef>
 #include <deque>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -42,6 +44,9 @@ struct GuardOptions {
   size_t max_header_bytes = size_t{64} << 10;
   size_t max_connections = 1024;
   double min_body_bytes_per_s = 64 << 10;
+  // Called on the intake thread for each refusal (status, code) before the connection closes;
+  // empty: none. It must not block.
+  std::function<void(int status, const std::string& code)> on_refusal;
 };
 
 class GuardedServer : public httplib::Server {

@@ -40,6 +40,11 @@ const std::vector<double>& Telemetry::latency_buckets() {
   return buckets;
 }
 
+void Telemetry::observe_intake_refusal(int status, const std::string& code) {
+  std::lock_guard<std::mutex> lock(mu_);
+  ++intake_refusals_[{status, code}];
+}
+
 void Telemetry::observe_request(const std::string& route, const std::string& method, int status,
                                 double seconds) {
   const std::vector<double>& bounds = latency_buckets();
@@ -111,6 +116,13 @@ std::string Telemetry::render(const Gauges& g) const {
     const auto& [route, method, status] = key;
     out << "phri_http_requests_total{route=\"" << label(route) << "\",method=\"" << label(method)
         << "\",status=\"" << status << "\"} " << n << "\n";
+  }
+  out << "# HELP phri_http_intake_refusals_total Connections refused before a request was read "
+         "whole, by status and code.\n"
+      << "# TYPE phri_http_intake_refusals_total counter\n";
+  for (const auto& [key, n] : intake_refusals_) {
+    out << "phri_http_intake_refusals_total{status=\"" << key.first << "\",code=\""
+        << label(key.second) << "\"} " << n << "\n";
   }
   out << "# HELP phri_http_request_duration_seconds Time to answer a request, by route.\n"
       << "# TYPE phri_http_request_duration_seconds histogram\n";

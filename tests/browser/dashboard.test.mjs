@@ -323,12 +323,21 @@ describe("dashboard", { timeout: SWEEP_TIMEOUT_MS + 240000 }, () => {
         assert.ok(s.every((x) => x.n > 1), `${kind} ${panel}: a spectrum`);
       }
     }
+    // The fading memory of both kinds: the r²_k curve over K = 200 delays and the echo-state
+    // distance over its 20000 steps and the start.
+    const memory = await waitTraces("res-memory", 2, 60000);
+    assert.deepEqual(memory.map((t) => t.name.split(" ")[0]), ["RC", "CRC"]);
+    assert.ok(memory.every((t) => t.n === 200), "r²_k for k = 1 … 200");
+    const echo = await waitTraces("res-echo", 2);
+    assert.ok(echo.every((t) => t.n === 20001), "the distance at steps 0 … 20000");
     // The CRC's natural frequencies in Hz, with the chosen dataset's wrist bands over them.
     await page.goto(`${BASE}/#/reservoir?n=200&inputs=3&seed=0&dataset=${encodeURIComponent(state.datasetId)}`);
     const modes = await waitTraces("res-frequencies", 2, 60000);
     assert.equal(modes[0].type, "bar", "a histogram of the neurons' frequencies");
     assert.ok(modes.slice(1).every((t) => / Hz$/.test(t.name)), "the wrist frequencies per motion and speed");
     await waitTraces("res-decays", 1);
+    await waitTraces("res-memory", 2, 60000);
+    await waitTraces("res-echo", 2);
     await shot("reservoir");
   });
 

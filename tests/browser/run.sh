@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Browser tests: starts build/phri serve on a free loopback port with a fresh data folder, runs
-# the dashboard tests in headless Chromium against it, then stops the server and removes the
-# folder, whether the tests pass or not. Builds nothing: scripts/test.sh builds phri first and
-# scripts/setup.sh installs web/node_modules (playwright-core, plotly.js-dist-min).
+# the dashboard tests in headless Chromium against it, then the OpenAPI checks
+# (openapi.test.mjs), then stops the server and removes the folder, whether the tests pass or
+# not. Builds nothing: scripts/test.sh builds phri first and scripts/setup.sh installs
+# web/node_modules (playwright-core, plotly.js-dist-min; @apidevtools/swagger-parser and ajv for
+# openapi.test.mjs).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 
@@ -11,7 +13,8 @@ if [ ! -x "$bin" ]; then
   echo "browser tests: $bin is not built (run scripts/build.sh release)" >&2
   exit 1
 fi
-if [ ! -f web/node_modules/playwright-core/package.json ] || [ ! -f web/vendor/plotly.min.js ]; then
+if [ ! -f web/node_modules/playwright-core/package.json ] || [ ! -f web/vendor/plotly.min.js ] ||
+   [ ! -f web/node_modules/@apidevtools/swagger-parser/package.json ] || [ ! -f web/node_modules/ajv/package.json ]; then
   echo "browser tests: web/node_modules or web/vendor missing (run scripts/setup.sh)" >&2
   exit 1
 fi
@@ -52,6 +55,10 @@ echo "browser tests against $url" >&2
 
 status=0
 PHRI_URL="$url" PHRI_DATA="$tmp/data" node --test --test-reporter=spec tests/browser/dashboard.test.mjs || status=$?
+# The OpenAPI document against a validator and real answers against its schemas (no browser).
+if [ "$status" -eq 0 ]; then
+  PHRI_URL="$url" node --test --test-reporter=spec tests/browser/openapi.test.mjs || status=$?
+fi
 if [ "$status" -ne 0 ]; then
   echo "browser tests failed; server log:" >&2
   tail -n 50 "$tmp/server.log" >&2

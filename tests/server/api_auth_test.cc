@@ -1,5 +1,6 @@
-// Token authentication (--token or PHRI_TOKEN: mutating requests need Authorization: Bearer)
-// and the loopback-only default (no listening beyond loopback without a token).
+// Token authentication (--token or PHRI_TOKEN: every request but the health check needs
+// Authorization: Bearer) and the loopback-only default (no listening beyond loopback without a
+// token). Every route against each token: read_access_test.cc.
 #include <gtest/gtest.h>
 
 #include "server_harness.h"
@@ -8,9 +9,12 @@ namespace phri::testing {
 namespace {
 
 void expect_guarded(const ServerProcess& server, const std::string& token) {
+  const httplib::Headers ok = {{"Authorization", "Bearer " + token}};
   EXPECT_EQ(server.get("/api/v1/health").status, 200);
-  EXPECT_EQ(server.get("/api/v1/datasets").status, 200);  // reads need no token
-  EXPECT_EQ(server.get("/metrics").status, 200);
+  EXPECT_EQ(server.get("/api/v1/datasets").status, 401);  // reads need the token too
+  EXPECT_EQ(server.get("/api/v1/datasets", ok).status, 200);
+  EXPECT_EQ(server.get("/metrics").status, 401);
+  EXPECT_EQ(server.get("/metrics", ok).status, 200);
 
   for (const httplib::Headers& wrong :
        {httplib::Headers{}, httplib::Headers{{"Authorization", "Bearer nope"}},
@@ -33,7 +37,6 @@ void expect_guarded(const ServerProcess& server, const std::string& token) {
   const int huge = server.request("POST", "/api/v1/datasets", std::string(3 << 20, ' ')).status;
   EXPECT_TRUE(huge == 401 || huge == 0) << huge;
 
-  const httplib::Headers ok = {{"Authorization", "Bearer " + token}};
   Reply created = server.post("/api/v1/datasets", tiny_dataset(20), ok);
   ASSERT_EQ(created.status, 201) << created.body;
   Reply sweep = server.post(
@@ -41,7 +44,7 @@ void expect_guarded(const ServerProcess& server, const std::string& token) {
       {{"dataset_id", created.parsed()["id"]}, {"preset", "smoke"}, {"conditions", {"+D+A+C"}}},
       ok);
   EXPECT_EQ(sweep.status, 201) << sweep.body;
-  EXPECT_EQ(server.get("/api/v1/health").parsed()["auth"], true);
+  EXPECT_EQ(server.get("/api/v1/health", ok).parsed()["auth"], true);
 }
 
 TEST(ApiAuth, TokenFromTheCommandLine) {

@@ -10,6 +10,7 @@
 #include <set>
 
 #include "api/api.h"
+#include "phri/train_config.h"
 #include "raw_http.h"
 #include "server_harness.h"
 
@@ -620,6 +621,32 @@ TEST_F(ApiTest, IdempotencyKeyReturnsTheSameSweep) {
   ASSERT_TRUE(server_->wait_for(
       "/api/v1/sweeps?state=succeeded", [](const json& l) { return l["total"] == 3; }, 120));
   EXPECT_EQ(server_->get("/api/v1/sweeps?state=queued").parsed()["total"], 0);
+}
+
+// GET /api/v1/config/keys is the engine's key table; the OpenAPI config object is built from it.
+TEST_F(ApiTest, ConfigKeysAreTheEnginesTable) {
+  Reply r = server_->get("/api/v1/config/keys");
+  ASSERT_EQ(r.status, 200) << r.body;
+  const json body = r.parsed();
+  const std::vector<ConfigKeyInfo> keys = config_keys();
+  ASSERT_EQ(body["total"], keys.size());
+  ASSERT_EQ(body["items"].size(), keys.size());
+  for (size_t i = 0; i < keys.size(); ++i) EXPECT_EQ(body["items"][i], to_json(keys[i]));
+  json radius;
+  for (const json& key : body["items"]) {
+    if (key["name"] == "rc_radius") radius = key;
+  }
+  EXPECT_EQ(radius["default"], 0.9);
+  EXPECT_EQ(radius["range"], "(0, 2)");
+  EXPECT_EQ(radius["exclusive_maximum"], true);
+  EXPECT_EQ(server_->get("/api/v1/config/keys?x=1").status, 400);
+
+  const json doc = server_->get("/api/v1/openapi.json").parsed();
+  const json config = doc["components"]["schemas"]["Config"]["properties"];
+  ASSERT_EQ(config.size(), keys.size());
+  EXPECT_EQ(config["state_dim"]["maximum"], 32);
+  EXPECT_EQ(config["optimizer"]["enum"], json({"td-amsgrad", "adam"}));
+  EXPECT_TRUE(doc["paths"]["/api/v1/config/keys"].contains("get"));
 }
 
 }  // namespace

@@ -96,11 +96,14 @@ TEST_F(ClientCli, RefusalsAndFailuresHaveExitCodesAndMessages) {
   CliRun bad = phri("submit --dataset " + id + " --preset smoke --set lr=-1");
   EXPECT_EQ(bad.code, 2);
   EXPECT_NE(bad.err.find("config.lr"), std::string::npos) << bad.err;
-  // A wrong token: 401, exit 2; reads need no token.
+  // A wrong token: 401, exit 2; reads need the token too, and the client sends it on them.
   CliRun wrong = phri("submit --dataset " + id + " --preset smoke", "not-it");
   EXPECT_EQ(wrong.code, 2);
   EXPECT_NE(wrong.err.find("401"), std::string::npos) << wrong.err;
-  EXPECT_EQ(phri("list datasets", "").code, 0);
+  CliRun unread = phri("list datasets", "");
+  EXPECT_EQ(unread.code, 2);
+  EXPECT_NE(unread.err.find("401"), std::string::npos) << unread.err;
+  EXPECT_EQ(phri("list datasets").code, 0);
   // Unknown ids: 404, exit 2.
   CliRun missing = phri("show sweep 999");
   EXPECT_EQ(missing.code, 2);

@@ -1,12 +1,17 @@
 // The reservoir analysis routes with knobs: natural frequencies and decays against a hand
-// computation from the drawn leaks, refusals naming the knob, and a dataset's wrist frequencies.
+// computation from the drawn leaks, refusals naming the knob, a dataset's wrist frequencies, and
+// the memory measures (route and CLI) against the engine's.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <complex>
+#include <fstream>
+#include <string>
 
 #include "phri/reservoir.h"
+#include "phri/reservoir_memory.h"
 #include "phri/rng.h"
+#include "phri_binary.h"
 #include "server_harness.h"
 
 namespace phri::testing {
@@ -103,6 +108,97 @@ TEST_F(ReservoirApi, DatasetWristFrequenciesPerMotionAndSpeed) {
     EXPECT_LT(hz, 2.0);
   }
   EXPECT_EQ(server_->get("/api/v1/datasets/99/frequencies").status, 404);
+}
+
+TEST_F(ReservoirApi, MemoryIsTheEnginesAtTheKnobs) {
+  for (const char* kind : {"rc", "crc"}) {
+    Reply r = server_->get(std::string("/api/v1/reservoir/memory?kind=") + kind +
+                           "&n=30&seed=4&rc_radius=0.5&rc_leak=0.3&rc_phase=0.25");
+    ASSERT_EQ(r.status, 200) << r.body;
+    const json j = r.parsed();
+    ReservoirMemoryOptions o;
+    o.n = 30;
+    o.complex = std::string(kind) == "crc";
+    o.seed = 4;
+    o.knobs = {0.5, 0.3, 0.25};
+    Result<ReservoirMemory> m = reservoir_memory(o);
+    ASSERT_TRUE(m.ok());
+    EXPECT_EQ(j["kind"], kind);
+    EXPECT_EQ(j["knobs"]["rc_leak"], 0.3);
+    EXPECT_EQ(j["r2"].get<std::vector<double>>(), m->memory.r2);
+    EXPECT_EQ(j["memory_capacity"].get<double>(), m->memory.capacity);
+    EXPECT_EQ(j["echo"]["distance"].size(), size_t(MemoryProtocol::kEchoSteps + 1));
+    if (m->echo.steps) {
+      EXPECT_EQ(j["echo"]["steps"], *m->echo.steps);
+    } else {
+      EXPECT_TRUE(j["echo"]["steps"].is_null());
+    }
+    EXPECT_EQ(j["linear_radius"].get<double>(), m->linear_radius);
+    EXPECT_EQ(j["protocol"]["max_delay"], MemoryProtocol::kMaxDelay);
+  }
+}
+
+TEST_F(ReservoirApi, MemoryRefusesBadParametersByName) {
+  for (const auto& [query, field] :
+       std::vector<std::pair<std::string, std::string>>{{"n=0", "n"},
+                                                        {"n=1001", "n"},
+                                                        {"n=x", "n"},
+                                                        {"seed=-1", "seed"},
+                                                        {"seed=x", "seed"},
+                                                        {"kind=quantum", "kind"},
+                                                        {"rc_radius=2", "rc_radius"},
+                                                        {"rc_leak=0", "rc_leak"},
+                                                        {"rc_phase=1.5", "rc_phase"},
+                                                        {"inputs=3", "inputs"}}) {
+    Reply r = server_->get("/api/v1/reservoir/memory?" + query);
+    EXPECT_EQ(r.status, 400) << query << " " << r.body;
+    EXPECT_EQ(r.parsed()["error"]["field"], field) << query << " " << r.body;
+  }
+}
+
+TEST(ReservoirCli, MemoryAndFreeResponseTakeTheKnobs) {
+  const std::string phri = phri_binary();
+  CommandResult m = run_shell(phri +
+                                  " reservoir --memory --real --n 20 --seed 3 --rc-radius 0.5 "
+                                  "--rc-leak 0.3 --rc-phase 0.25",
+                              "/dev/null");
+  ASSERT_EQ(m.code, 0) << m.out;
+  const json line = json::parse(m.out);
+  ReservoirMemoryOptions o;
+  o.n = 20;
+  o.complex = false;
+  o.seed = 3;
+  o.knobs = {0.5, 0.3, 0.25};
+  Result<ReservoirMemory> engine = reservoir_memory(o);
+  ASSERT_TRUE(engine.ok());
+  EXPECT_DOUBLE_EQ(line["memory_capacity"].get<double>(), engine->memory.capacity);
+  EXPECT_EQ(line["r2"].size(), size_t(MemoryProtocol::kMaxDelay));
+  EXPECT_EQ(line["knobs"]["rc_radius"], 0.5);
+  // --out writes the curves: a row per delay and per step, after the header.
+  ScratchDir dir("reservoir-cli");
+  const std::string out = (dir.path() / "memory").string();
+  CommandResult written =
+      run_shell(phri + " reservoir --memory --complex --n 20 --out " + out, "/dev/null");
+  ASSERT_EQ(written.code, 0) << written.out;
+  const auto rows = [](const std::string& path) {
+    std::ifstream in(path);
+    int count = 0;
+    for (std::string row; std::getline(in, row);) ++count;
+    return count;
+  };
+  EXPECT_EQ(rows(out + "/memory.csv"), MemoryProtocol::kMaxDelay + 1);
+  EXPECT_EQ(rows(out + "/echo.csv"), MemoryProtocol::kEchoSteps + 2);
+  // The free response at the knobs: the line says which.
+  CommandResult fr = run_shell(phri + " reservoir --complex --n 20 --rc-phase 0", "/dev/null");
+  ASSERT_EQ(fr.code, 0) << fr.out;
+  EXPECT_EQ(json::parse(fr.out)["knobs"]["rc_phase"], 0.0);
+  // Bad knobs and --inputs with --memory are refused by the flag's name.
+  CommandResult bad = run_shell(phri + " reservoir --real --rc-leak 2");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.out.find("--rc-leak"), std::string::npos) << bad.out;
+  CommandResult inputs = run_shell(phri + " reservoir --memory --real --n 20 --inputs 3");
+  EXPECT_EQ(inputs.code, 2);
+  EXPECT_NE(inputs.out.find("--inputs"), std::string::npos) << inputs.out;
 }
 
 }  // namespace

@@ -56,6 +56,8 @@ class SecurityTest : public ::testing::Test {
     delete dir_;
   }
   static httplib::Headers auth() { return {{"Authorization", std::string("Bearer ") + kToken}}; }
+  // The same as a raw header line.
+  static std::string auth_line() { return std::string("Authorization: Bearer ") + kToken + "\r\n"; }
 
   static void expect_nothing_leaked(const RawReply& r, const std::string& what) {
     EXPECT_GE(r.status, 400) << what << "\n" << r.head;
@@ -75,7 +77,9 @@ TEST_F(SecurityTest, EveryMutatingRouteNeedsTheToken) {
   int checked = 0;
   for (const auto& route : server::Api::routes()) {
     if (!is_mutating(route.method)) continue;
-    const std::string path = fill(route.path, "1");
+    // An id that does not exist: with the token, DELETE /datasets/1 would remove the dataset the
+    // later tests read.
+    const std::string path = fill(route.path, "987654");
     const std::string body = "{}";
     for (const httplib::Headers& wrong :
          {httplib::Headers{}, httplib::Headers{{"Authorization", "Bearer wrong"}},
@@ -153,7 +157,7 @@ TEST_F(SecurityTest, NoTraversalThroughAnyDownloadRoute) {
         targets.push_back(fill(head, "1") + fill(tmpl.substr(second), v));
       }
       for (const std::string& target : targets) {
-        expect_nothing_leaked(raw_get(server_->port(), target), target);
+        expect_nothing_leaked(raw_get(server_->port(), target, auth_line()), target);
       }
     }
   }
@@ -166,15 +170,16 @@ TEST_F(SecurityTest, NoTraversalThroughAnyDownloadRoute) {
            std::string("/../canary.csv"), std::string("/%2e%2e/%2e%2e/canary.csv"),
            std::string("/../data/phri.db"), std::string("/%2e%2e%2fdata%2fphri.db"),
            std::string("/index.html%00"), std::string("/js/%2e%2e/%2e%2e/README.md")}) {
-    expect_nothing_leaked(raw_get(server_->port(), target), target);
+    expect_nothing_leaked(raw_get(server_->port(), target, auth_line()), target);
   }
   static const char kNulLine[] =
       "GET /api/v1/datasets/1/trajectories/0\0../../canary.csv HTTP/1.1\r\n";
   const std::string nul_line(kNulLine, sizeof kNulLine - 1);
-  RawReply nul = raw_request(server_->port(), nul_line + "Host: x\r\nConnection: close\r\n\r\n");
+  RawReply nul = raw_request(server_->port(),
+                             nul_line + "Host: x\r\n" + auth_line() + "Connection: close\r\n\r\n");
   EXPECT_EQ(nul.body.find(kCanary), std::string::npos);
   // What is there is still served.
-  EXPECT_EQ(server_->get("/api/v1/datasets/1/trajectories/0.csv").status, 200);
+  EXPECT_EQ(server_->get("/api/v1/datasets/1/trajectories/0.csv", auth()).status, 200);
 }
 
 TEST_F(SecurityTest, OversizedBodiesHeadersAndUris) {
@@ -224,10 +229,11 @@ TEST_F(SecurityTest, OversizedBodiesHeadersAndUris) {
   for (int i = 0; i < 5000; ++i) many += "X-H" + std::to_string(i) + ": v\r\n";
   RawReply many_headers = raw_request(port, many + "Connection: close\r\n\r\n");
   EXPECT_TRUE(many_headers.status == 0 || many_headers.status == 431) << many_headers.head;
-  RawReply long_uri = raw_get(port, "/api/v1/datasets?name=" + std::string(20000, 'a'));
+  RawReply long_uri =
+      raw_get(port, "/api/v1/datasets?name=" + std::string(20000, 'a'), auth_line());
   EXPECT_EQ(long_uri.status, 414) << long_uri.head;
   // Nothing of that was stored, and the server answers as before.
-  EXPECT_EQ(server_->get("/api/v1/datasets").parsed()["total"], 1);
+  EXPECT_EQ(server_->get("/api/v1/datasets", auth()).parsed()["total"], 1);
   EXPECT_EQ(server_->get("/api/v1/health").status, 200);
 }
 
@@ -270,7 +276,7 @@ TEST_F(SecurityTest, SlowClientIsCutOffOthersAreServed) {
   }
   for (int i = 0; i < 20; ++i) {
     const auto t = std::chrono::steady_clock::now();
-    EXPECT_EQ(server_->get("/api/v1/datasets").status, 200);
+    EXPECT_EQ(server_->get("/api/v1/datasets", auth()).status, 200);
     EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count(),
               0.5 * slowdown());
     std::this_thread::sleep_for(std::chrono::milliseconds(50));

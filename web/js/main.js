@@ -74,18 +74,41 @@ function healthLine(scope) {
   });
 }
 
+// The token form; it opens by itself when the server refuses a request for the token (a read
+// too: with --token reads need it) and reloads the page once a token is saved.
 function tokenForm() {
   const form = document.getElementById("token-form");
   const input = document.getElementById("token-input");
+  const details = form.closest("details");
   input.value = api.token();
   form.addEventListener("submit", (event) => {
     event.preventDefault();
     api.setToken(input.value.trim());
-    form.closest("details").open = false;
+    details.open = false;
+    delete details.dataset.asked;
+    route();
+  });
+  api.onUnauthorized((err) => {
+    if (details.open) return;
+    details.dataset.asked = err.code;
+    details.open = true;
+    input.focus();
+  });
+}
+
+// Download links of the API carry no token when clicked: with one saved, they are fetched with it.
+function tokenDownloads() {
+  document.addEventListener("click", (event) => {
+    const link = event.target.closest && event.target.closest("a[download]");
+    if (!link || !api.token() || !link.getAttribute("href")?.startsWith("api/v1/")) return;
+    event.preventDefault();
+    api.download(link.getAttribute("href"), link.getAttribute("download"))
+      .catch((err) => { if (current && current.onError) current.onError(err); });
   });
 }
 
 window.addEventListener("hashchange", route);
 tokenForm();
+tokenDownloads();
 healthLine(new PageScope());
 route();

@@ -2,6 +2,7 @@
 // rc_a) hold the histories of the human state s and the robot action a; eight FCNs map them to the
 // state estimate q(s_t | o_t, h^s), its prior, the policy π(a_t | s_t, h^a), its prior, the
 // dynamics s_{t+1} = dyn(s_t, ã_t) and the Student-t decoder of o_{t+1}. Generic in dim o, a, s.
+// Built from its own types (phri/model_options.h: ModelShape, Flags), nothing of training.
 //
 // One step t, for a batch of B trajectories:
 //   forward(o_t, a_t, noise)  the network at the current reservoir states h_{t-1}
@@ -19,26 +20,13 @@
 #include <vector>
 
 #include "phri/fcn.h"
+#include "phri/model_options.h"
 #include "phri/parameter.h"
 #include "phri/reservoir.h"
 #include "phri/rng.h"
 #include "phri/tensor.h"
-#include "phri/train_config.h"
 
 namespace phri {
-
-struct ModelShape {
-  int obs_dim = 60;
-  int act_dim = 3;
-  int state_dim = 3;
-  int n_rc = 1000;
-  int hidden = 100;
-  int history_dim = 16;
-  ReservoirKnobs knobs;  // of both reservoirs
-};
-
-// The shape of a job's model: dimensions from the data, sizes from the config.
-ModelShape model_shape(const TrainConfig& config, int obs_dim, int act_dim);
 
 // The eight trainable modules, in initialization and checkpoint order.
 inline constexpr int kNumModules = 8;

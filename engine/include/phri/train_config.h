@@ -1,11 +1,13 @@
 // Training configuration (docs/model.md#training): presets, overrides from "key=value" strings or
-// JSON, and the ablation flags (docs/model.md#modules) written like "+D+A+C".
+// JSON, the config key table, and the model's shape taken from a config. The ablation flags
+// (Flags, parse_flags) are the model's own (phri/model_options.h).
 #pragma once
 
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
+#include "phri/model_options.h"
 #include "phri/status.h"
 
 namespace phri {
@@ -53,19 +55,33 @@ Status apply_json(TrainConfig& config, const nlohmann::json& overrides);
 Status validate_config(const TrainConfig& config);
 // The config keys' names, comma-separated, in the key table's order (for help texts).
 std::string config_key_names();
+
+// One row of the config key table (docs/model.md#config-keys-and-presets), the one list that
+// apply_override, apply_json and validate_config check against.
+struct ConfigKeyInfo {
+  std::string name;
+  std::string meaning;           // one line
+  std::string kind;              // "integer", "real" or "enum"
+  nlohmann::json default_value;  // the paper preset's
+  std::string range;             // the allowed values as the table writes them: "integer 1 … 32",
+                                 // "finite, > 0", "[0, 1)", "td-amsgrad or adam"
+  // The numeric bounds (integer and real keys; null where there is none) and whether each is
+  // excluded; the values of an enum key.
+  nlohmann::json minimum, maximum;
+  bool exclusive_minimum = false;
+  bool exclusive_maximum = false;
+  std::vector<std::string> values;
+};
+// Every config key, in the key table's order.
+std::vector<ConfigKeyInfo> config_keys();
+// {"name", "meaning", "kind", "default", "range", "minimum"?, "maximum"?,
+// "exclusive_minimum"?, "exclusive_maximum"?, "values"?} (bounds only where there are some).
+nlohmann::json to_json(const ConfigKeyInfo& key);
 // All config keys of docs/model.md#training with their values.
 nlohmann::json to_json(const TrainConfig& config);
 
-struct Flags {
-  bool dynamics = true;    // D: ã_t feeds dyn (else the ones vector)
-  bool auxiliary = true;   // A: the β3 policy likelihood term
-  bool complex_rc = true;  // C: complex reservoirs (else real)
-};
-
-// Parses "+D+A+C", "-D-A-C", ... (exactly the three letters in order D, A, C).
-Result<Flags> parse_flags(const std::string& text);
-std::string to_string(const Flags& flags);
-// The eight conditions in the paper's table order, -D-A-C first, +D+A+C last.
-std::vector<std::string> all_conditions();
+// The shape of a job's model: dimensions from the data, sizes and reservoir knobs from the
+// config.
+ModelShape model_shape(const TrainConfig& config, int obs_dim, int act_dim);
 
 }  // namespace phri

@@ -12,20 +12,6 @@ namespace phri {
 const char* const kModuleNames[kNumModules] = {"feat_s",  "feat_a", "prior_s", "enc_s",
                                                "prior_a", "policy", "dyn",     "dec"};
 
-ModelShape model_shape(const TrainConfig& config, int obs_dim, int act_dim) {
-  ModelShape shape;
-  shape.obs_dim = obs_dim;
-  shape.act_dim = act_dim;
-  shape.state_dim = config.state_dim;
-  shape.n_rc = config.n_rc;
-  shape.hidden = config.hidden;
-  shape.history_dim = config.history_dim;
-  shape.knobs.radius = config.rc_radius;
-  shape.knobs.leak = config.rc_leak;
-  shape.knobs.phase = config.rc_phase;
-  return shape;
-}
-
 namespace {
 
 template <typename F, typename G>

@@ -1,5 +1,6 @@
 #include "phri/train_config.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -8,43 +9,40 @@
 namespace phri {
 namespace {
 
-// One config key: how to check and store a value, and how to read it back.
+enum class Bound { kClosed, kOpen, kNone };
+
+// One config key: its row of the key table, how to check and store a value, and how to read
+// it back.
 struct KeySpec {
   const char* name;
+  const char* meaning;
   bool integer;  // int-valued key (else real, except "optimizer")
-  std::function<Status(TrainConfig&, double)> set_number;
+  Bound lo_kind, hi_kind;
+  double lo, hi;
+  std::function<Status(TrainConfig&, double)> set_number;  // null for "optimizer"
   std::function<nlohmann::json(const TrainConfig&)> get;
 };
+
+const std::vector<std::string>& optimizer_names() {
+  static const std::vector<std::string> names = {"td-amsgrad", "adam"};
+  return names;
+}
 
 Status out_of_range(const char* key, const std::string& rule) {
   return Status::InvalidArgument(std::string(key) + " must be " + rule);
 }
 
-// Bounds keep a request from asking for more memory or time than any sensible job needs.
-std::function<Status(TrainConfig&, double)> int_key(int TrainConfig::*member, const char* key,
-                                                    long lo, long hi) {
-  return [=](TrainConfig& c, double v) {
-    if (v < static_cast<double>(lo) || v > static_cast<double>(hi)) {
-      return out_of_range(key,
-                          "an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
-    }
-    c.*member = static_cast<int>(v);
-    return Status::Ok();
-  };
+std::string number_text(double v) {
+  std::string text = std::to_string(v);
+  text.erase(text.find_last_not_of('0') + 1);
+  if (!text.empty() && text.back() == '.') text.pop_back();
+  return text;
 }
 
-enum class Bound { kClosed, kOpen, kNone };
-
-std::function<Status(TrainConfig&, double)> real_key(double TrainConfig::*member, const char* key,
-                                                     Bound lo_kind, double lo, Bound hi_kind,
-                                                     double hi, const std::string& rule) {
-  return [=](TrainConfig& c, double v) {
-    const bool lo_ok = lo_kind == Bound::kNone || (lo_kind == Bound::kClosed ? v >= lo : v > lo);
-    const bool hi_ok = hi_kind == Bound::kNone || (hi_kind == Bound::kClosed ? v <= hi : v < hi);
-    if (!std::isfinite(v) || !lo_ok || !hi_ok) return out_of_range(key, rule);
-    c.*member = v;
-    return Status::Ok();
-  };
+// "[0, 1)" from the bounds of a real key bounded on both sides.
+std::string interval_text(Bound lo_kind, double lo, Bound hi_kind, double hi) {
+  return std::string(lo_kind == Bound::kClosed ? "[" : "(") + number_text(lo) + ", " +
+         number_text(hi) + (hi_kind == Bound::kClosed ? "]" : ")");
 }
 
 template <typename T>
@@ -52,58 +50,110 @@ std::function<nlohmann::json(const TrainConfig&)> getter(T TrainConfig::*member)
   return [=](const TrainConfig& c) { return nlohmann::json(c.*member); };
 }
 
+// Bounds keep a request from asking for more memory or time than any sensible job needs.
+KeySpec int_key(const char* key, const char* meaning, int TrainConfig::*member, long lo, long hi) {
+  auto set = [=](TrainConfig& c, double v) {
+    if (v < static_cast<double>(lo) || v > static_cast<double>(hi)) {
+      return out_of_range(key,
+                          "an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    }
+    c.*member = static_cast<int>(v);
+    return Status::Ok();
+  };
+  return {key,
+          meaning,
+          true,
+          Bound::kClosed,
+          Bound::kClosed,
+          static_cast<double>(lo),
+          static_cast<double>(hi),
+          set,
+          getter(member)};
+}
+
+// A real key: finite, with a lower bound and either an upper one or none.
+KeySpec real_key(const char* key, const char* meaning, double TrainConfig::*member, Bound lo_kind,
+                 double lo, Bound hi_kind = Bound::kNone, double hi = 0) {
+  const std::string rule = hi_kind == Bound::kNone
+                               ? std::string("a finite number ") +
+                                     (lo_kind == Bound::kClosed ? ">= " : "> ") + number_text(lo)
+                               : "in " + interval_text(lo_kind, lo, hi_kind, hi);
+  auto set = [=](TrainConfig& c, double v) {
+    const bool lo_ok = lo_kind == Bound::kNone || (lo_kind == Bound::kClosed ? v >= lo : v > lo);
+    const bool hi_ok = hi_kind == Bound::kNone || (hi_kind == Bound::kClosed ? v <= hi : v < hi);
+    if (!std::isfinite(v) || !lo_ok || !hi_ok) return out_of_range(key, rule);
+    c.*member = v;
+    return Status::Ok();
+  };
+  return {key, meaning, false, lo_kind, hi_kind, lo, hi, set, getter(member)};
+}
+
 const std::vector<KeySpec>& key_specs() {
   using C = TrainConfig;
+  const Bound open = Bound::kOpen;
+  const Bound closed = Bound::kClosed;
   static const std::vector<KeySpec> specs = {
-      {"epochs", true, int_key(&C::epochs, "epochs", 1, 100000), getter(&C::epochs)},
-      {"batch", true, int_key(&C::batch, "batch", 1, 100000), getter(&C::batch)},
-      {"lr", false, real_key(&C::lr, "lr", Bound::kOpen, 0, Bound::kNone, 0, "a finite number > 0"),
-       getter(&C::lr)},
-      {"n_rc", true, int_key(&C::n_rc, "n_rc", 1, 10000), getter(&C::n_rc)},
-      {"hidden", true, int_key(&C::hidden, "hidden", 1, 4096), getter(&C::hidden)},
-      {"history_dim", true, int_key(&C::history_dim, "history_dim", 1, 4096),
-       getter(&C::history_dim)},
-      {"state_dim", true, int_key(&C::state_dim, "state_dim", 1, 32), getter(&C::state_dim)},
-      {"val_open_loop_every", true,
-       int_key(&C::val_open_loop_every, "val_open_loop_every", 1, 100000),
-       getter(&C::val_open_loop_every)},
-      {"beta1", false,
-       real_key(&C::beta1, "beta1", Bound::kClosed, 0, Bound::kNone, 0, "a finite number >= 0"),
-       getter(&C::beta1)},
-      {"beta2", false,
-       real_key(&C::beta2, "beta2", Bound::kClosed, 0, Bound::kNone, 0, "a finite number >= 0"),
-       getter(&C::beta2)},
-      {"beta3", false,
-       real_key(&C::beta3, "beta3", Bound::kClosed, 0, Bound::kNone, 0, "a finite number >= 0"),
-       getter(&C::beta3)},
-      {"optimizer", false, nullptr, getter(&C::optimizer)},
-      {"opt_beta1", false,
-       real_key(&C::opt_beta1, "opt_beta1", Bound::kClosed, 0, Bound::kOpen, 1, "in [0, 1)"),
-       getter(&C::opt_beta1)},
-      {"opt_beta2", false,
-       real_key(&C::opt_beta2, "opt_beta2", Bound::kClosed, 0, Bound::kOpen, 1, "in [0, 1)"),
-       getter(&C::opt_beta2)},
-      {"opt_eps", false,
-       real_key(&C::opt_eps, "opt_eps", Bound::kOpen, 0, Bound::kNone, 0, "a finite number > 0"),
-       getter(&C::opt_eps)},
-      {"opt_k_dof", false,
-       real_key(&C::opt_k_dof, "opt_k_dof", Bound::kOpen, 0, Bound::kNone, 0,
-                "a finite number > 0"),
-       getter(&C::opt_k_dof)},
-      {"opt_decay", false,
-       real_key(&C::opt_decay, "opt_decay", Bound::kOpen, 0, Bound::kClosed, 1, "in (0, 1]"),
-       getter(&C::opt_decay)},
-      {"rc_radius", false,
-       real_key(&C::rc_radius, "rc_radius", Bound::kOpen, 0, Bound::kOpen, 2, "in (0, 2)"),
-       getter(&C::rc_radius)},
-      {"rc_leak", false,
-       real_key(&C::rc_leak, "rc_leak", Bound::kOpen, 0, Bound::kClosed, 1, "in (0, 1]"),
-       getter(&C::rc_leak)},
-      {"rc_phase", false,
-       real_key(&C::rc_phase, "rc_phase", Bound::kClosed, 0, Bound::kClosed, 1, "in [0, 1]"),
-       getter(&C::rc_phase)},
+      int_key("epochs", "epochs", &C::epochs, 1, 100000),
+      int_key("batch", "trajectories per batch", &C::batch, 1, 100000),
+      real_key("lr", "learning rate α", &C::lr, open, 0),
+      int_key("n_rc", "neurons per reservoir N", &C::n_rc, 1, 10000),
+      int_key("hidden", "FCN width H", &C::hidden, 1, 4096),
+      int_key("history_dim", "width F of feat_s, feat_a", &C::history_dim, 1, 4096),
+      int_key("state_dim", "dimension of s", &C::state_dim, 1, 32),
+      int_key("val_open_loop_every",
+              "the validation's open-loop errors every this many epochs, and at the last",
+              &C::val_open_loop_every, 1, 100000),
+      real_key("beta1", "β1, state KL weight", &C::beta1, closed, 0),
+      real_key("beta2", "β2, policy KL weight", &C::beta2, closed, 0),
+      real_key("beta3", "β3, auxiliary policy likelihood weight", &C::beta3, closed, 0),
+      {"optimizer", "the optimizer (td-AmsGrad or Adam)", false, Bound::kNone, Bound::kNone, 0, 0,
+       nullptr, getter(&C::optimizer)},
+      real_key("opt_beta1", "optimizer β1", &C::opt_beta1, closed, 0, open, 1),
+      real_key("opt_beta2", "optimizer β2", &C::opt_beta2, closed, 0, open, 1),
+      real_key("opt_eps", "optimizer ε", &C::opt_eps, open, 0),
+      real_key("opt_k_dof", "k_dof of ν = k_dof·d", &C::opt_k_dof, open, 0),
+      real_key("opt_decay", "λ of the decaying maximum", &C::opt_decay, open, 0, closed, 1),
+      real_key("rc_radius", "spectral radius of w_rc", &C::rc_radius, open, 0, open, 2),
+      real_key("rc_leak", "largest leak magnitude, |γ| ~ U(0, rc_leak]", &C::rc_leak, open, 0,
+               closed, 1),
+      real_key("rc_phase", "fraction of CRC's phase bound", &C::rc_phase, closed, 0, closed, 1),
   };
   return specs;
+}
+
+// The allowed values as the key table writes them.
+std::string range_text(const KeySpec& spec) {
+  if (spec.set_number == nullptr) return optimizer_names()[0] + " or " + optimizer_names()[1];
+  if (spec.integer) {
+    return "integer " + number_text(spec.lo) + " \u2026 " + number_text(spec.hi);
+  }
+  if (spec.hi_kind == Bound::kNone) {
+    return std::string("finite, ") + (spec.lo_kind == Bound::kClosed ? "\u2265 " : "> ") +
+           number_text(spec.lo);
+  }
+  return interval_text(spec.lo_kind, spec.lo, spec.hi_kind, spec.hi);
+}
+
+ConfigKeyInfo key_info(const KeySpec& spec) {
+  ConfigKeyInfo info;
+  info.name = spec.name;
+  info.meaning = spec.meaning;
+  info.kind = spec.set_number == nullptr ? "enum" : spec.integer ? "integer" : "real";
+  info.default_value = spec.get(TrainConfig{});
+  info.range = range_text(spec);
+  if (spec.set_number == nullptr) {
+    info.values = optimizer_names();
+    return info;
+  }
+  const auto bound = [&](Bound kind, double v) {
+    if (kind == Bound::kNone) return nlohmann::json(nullptr);
+    return spec.integer ? nlohmann::json(static_cast<long>(v)) : nlohmann::json(v);
+  };
+  info.minimum = bound(spec.lo_kind, spec.lo);
+  info.maximum = bound(spec.hi_kind, spec.hi);
+  info.exclusive_minimum = spec.lo_kind == Bound::kOpen;
+  info.exclusive_maximum = spec.hi_kind == Bound::kOpen;
+  return info;
 }
 
 const KeySpec* find_key(const std::string& name) {
@@ -114,7 +164,8 @@ const KeySpec* find_key(const std::string& name) {
 }
 
 Status set_optimizer(TrainConfig& config, const std::string& name) {
-  if (name != "td-amsgrad" && name != "adam") {
+  const std::vector<std::string>& names = optimizer_names();
+  if (std::find(names.begin(), names.end(), name) == names.end()) {
     return Status::InvalidArgument("optimizer must be \"td-amsgrad\" or \"adam\", not \"" + name +
                                    "\"");
   }
@@ -147,6 +198,30 @@ std::string config_key_names() {
     if (!out.empty()) out += ", ";
     out += spec.name;
   }
+  return out;
+}
+
+std::vector<ConfigKeyInfo> config_keys() {
+  std::vector<ConfigKeyInfo> out;
+  for (const KeySpec& spec : key_specs()) out.push_back(key_info(spec));
+  return out;
+}
+
+nlohmann::json to_json(const ConfigKeyInfo& key) {
+  nlohmann::json out = {{"name", key.name},
+                        {"meaning", key.meaning},
+                        {"kind", key.kind},
+                        {"default", key.default_value},
+                        {"range", key.range}};
+  if (!key.minimum.is_null()) {
+    out["minimum"] = key.minimum;
+    out["exclusive_minimum"] = key.exclusive_minimum;
+  }
+  if (!key.maximum.is_null()) {
+    out["maximum"] = key.maximum;
+    out["exclusive_maximum"] = key.exclusive_maximum;
+  }
+  if (!key.values.empty()) out["values"] = key.values;
   return out;
 }
 
@@ -253,56 +328,18 @@ nlohmann::json to_json(const TrainConfig& config) {
   return out;
 }
 
-Result<Flags> parse_flags(const std::string& text) {
-  // Accepts the ASCII '-' and the typographic minus U+2212 the paper prints.
-  std::string ascii;
-  for (size_t i = 0; i < text.size(); ++i) {
-    if (text.compare(i, 3, "\xE2\x88\x92") == 0) {
-      ascii += '-';
-      i += 2;
-    } else {
-      ascii += text[i];
-    }
-  }
-  const char letters[3] = {'D', 'A', 'C'};
-  bool on[3] = {false, false, false};
-  bool valid = ascii.size() == 6;
-  for (int k = 0; valid && k < 3; ++k) {
-    const char sign = ascii[2 * k];
-    valid = (sign == '+' || sign == '-') && ascii[2 * k + 1] == letters[k];
-    on[k] = sign == '+';
-  }
-  if (!valid) {
-    return Status::InvalidArgument("bad flags \"" + text +
-                                   "\": expected a sign (+ or -) before each of D, A, C in "
-                                   "that order, e.g. +D+A+C")
-        .with_field("flags");
-  }
-  Flags flags;
-  flags.dynamics = on[0];
-  flags.auxiliary = on[1];
-  flags.complex_rc = on[2];
-  return flags;
-}
-
-std::string to_string(const Flags& flags) {
-  std::string out;
-  out += flags.dynamics ? "+D" : "-D";
-  out += flags.auxiliary ? "+A" : "-A";
-  out += flags.complex_rc ? "+C" : "-C";
-  return out;
-}
-
-std::vector<std::string> all_conditions() {
-  std::vector<std::string> out;
-  for (int code = 0; code < 8; ++code) {
-    Flags flags;
-    flags.dynamics = (code & 4) != 0;
-    flags.auxiliary = (code & 2) != 0;
-    flags.complex_rc = (code & 1) != 0;
-    out.push_back(to_string(flags));
-  }
-  return out;
+ModelShape model_shape(const TrainConfig& config, int obs_dim, int act_dim) {
+  ModelShape shape;
+  shape.obs_dim = obs_dim;
+  shape.act_dim = act_dim;
+  shape.state_dim = config.state_dim;
+  shape.n_rc = config.n_rc;
+  shape.hidden = config.hidden;
+  shape.history_dim = config.history_dim;
+  shape.knobs.radius = config.rc_radius;
+  shape.knobs.leak = config.rc_leak;
+  shape.knobs.phase = config.rc_phase;
+  return shape;
 }
 
 }  // namespace phri

@@ -238,9 +238,10 @@ function drawCurves(valPlot, lossPlot, metrics) {
 // missing or damaged on disk), or null when it reads back as written.
 async function checkpointProblem(id) {
   const path = api.url(`/jobs/${api.seg(id)}/checkpoint`);
-  const head = await fetch(path, { method: "HEAD" }).catch(() => null);
-  if (!head || head.ok || head.status === 304) return null;
-  const body = await fetch(path).then((r) => r.json()).catch(() => null);
+  const headers = api.authHeaders();
+  const head = await fetch(path, { method: "HEAD", headers }).catch(() => null);
+  if (!head || head.ok || head.status === 304 || head.status === 401) return null;
+  const body = await fetch(path, { headers }).then((r) => r.json()).catch(() => null);
   return body?.error?.message || `the checkpoint cannot be used (HTTP ${head.status})`;
 }
 

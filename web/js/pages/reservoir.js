@@ -2,12 +2,14 @@
 // (docs/model.md#free-response, paper Fig. sim_crc): Re(h) traces under 100 steps of random
 // input and 400 of zero input, and the FFT magnitude spectra of both phases; then the CRC's
 // natural frequencies (Hz) and decays as histograms, with a dataset's active-wrist frequencies
-// per motion and speed drawn over them. ?n=&inputs=&seed=&rc_radius=&rc_leak=&rc_phase=&dataset=
-// keeps the choice.
+// per motion and speed drawn over them; and the fading memory of RC against CRC at the same N,
+// seed and knobs (views/reservoir_memory.js).
+// ?n=&inputs=&seed=&rc_radius=&rc_leak=&rc_phase=&dataset= keeps the choice.
 import * as api from "../api.js";
 import { append, h, num, replace } from "../dom.js";
 import { field, onSubmit, submitRow } from "../forms.js";
 import { baseLayout, draw } from "../plots.js";
+import { memorySection } from "../views/reservoir_memory.js";
 
 const KINDS = [
   { kind: "rc", title: "RC (real)" },
@@ -19,10 +21,11 @@ const PANELS = [
   { key: "free", caption: "(c) FFT of the free response [100, 500)" },
 ];
 
+// Their defaults and ranges come from GET /config/keys (the engine's config key table).
 const KNOBS = [
-  { name: "rc_radius", label: "Spectral radius", value: 0.9, hint: "(0, 2)" },
-  { name: "rc_leak", label: "Leak |γ| ≤", value: 1, hint: "(0, 1]" },
-  { name: "rc_phase", label: "Leak phase", value: 1, hint: "[0, 1] of arccos(|γ|/2)" },
+  { name: "rc_radius", label: "Spectral radius" },
+  { name: "rc_leak", label: "Leak |γ| ≤" },
+  { name: "rc_phase", label: "Leak phase", note: " of arccos(|γ|/2)" },
 ];
 const FIELDS = ["n", "inputs", "seed", ...KNOBS.map((k) => k.name), "dataset"];
 
@@ -36,8 +39,8 @@ export function render(view, _params, query, scope) {
     field({ label: "Neurons N", field: "n", input: input("n", value("n", 1000)) }),
     field({ label: "Inputs", field: "inputs", input: input("inputs", value("inputs", 3)) }),
     field({ label: "Seed", field: "seed", input: input("seed", value("seed", 0)) }),
-    KNOBS.map((k) => field({ label: k.label, field: k.name, hint: k.hint,
-                             input: input(k.name, value(k.name, k.value), { step: "any" }) })),
+    KNOBS.map((k) => field({ label: k.label, field: k.name, hint: "…",
+                             input: input(k.name, value(k.name, ""), { step: "any" }) })),
     field({ label: "Task frequencies of", field: "dataset", input: datasetSelect }),
     submitRow("Draw"));
   const freqPlot = scope.plot(h("div", { class: "plot", id: "res-frequencies", role: "img",
@@ -51,6 +54,11 @@ export function render(view, _params, query, scope) {
       "natural frequency is |arg(1 − γ)| / 2π cycles per step, shown in Hz at the dataset's step (30 Hz without one). ",
       "The shaded bands are the active wrist's dominant frequencies per motion and speed (min to max over trajectories)."),
     freqNote, h("div", { class: "two-col" }, h("figure", {}, freqPlot), h("figure", {}, decayPlot)));
+  api.get("/config/keys").then(({ items }) => KNOBS.forEach((k) => {
+    const key = items.find((i) => i.name === k.name), el = form.elements[k.name];
+    if (!query.has(k.name)) el.value = String(key.default);
+    form.querySelector(`#${el.id}-hint`).textContent = key.range + (k.note ?? "");
+  })).catch(() => {});
   api.getAll("/datasets").then((items) => {
     for (const d of items) {
       datasetSelect.append(h("option", { value: String(d.id) }, `${d.name || "dataset"} (id ${d.id})`));
@@ -66,16 +74,18 @@ export function render(view, _params, query, scope) {
       h("div", { class: "three-col" }, PANELS.map((p, i) => h("figure", {}, h("figcaption", {}, p.caption), plots[i]))));
     return { kind, title, summary, plots, section };
   });
+  const memory = memorySection(scope);
   append(view, [h("h1", {}, "Reservoir free response (Fig. sim_crc)"),
     h("p", { class: "muted" }, "b = 0; inputs U[-1, 1] for 100 steps, then zero input for 400. A real RC decays to ",
       "zero, a complex CRC keeps oscillating at its neurons' natural frequencies with bounded amplitude."),
-    form, rows.map((r) => r.section), modes]);
+    form, rows.map((r) => r.section), memory.section, modes]);
 
   const drawAll = async (params) => {
     const [path] = location.hash.split("?");
     history.replaceState(null, "", `${path}?${new URLSearchParams(params)}`);
     const query = Object.fromEntries(FIELDS.filter((k) => k !== "dataset" && params[k] !== "" && params[k] !== undefined)
       .map((k) => [k, params[k]]));
+    const memoryDrawn = memory.draw(query);
     const results = await Promise.all(rows.map((r) => api.get("/reservoir/free-response", { kind: r.kind, ...query })));
     const read = results.map(readFreeResponse);
     const ranges = sharedRanges(read);
@@ -84,6 +94,7 @@ export function render(view, _params, query, scope) {
     const dt = task?.dt ?? 1 / 30;
     const freqs = await api.get("/reservoir/frequencies", { kind: "crc", ...query, dt, bins: 60 });
     drawModes(freqPlot, decayPlot, freqNote, freqs, task);
+    await memoryDrawn;
   };
   onSubmit(form, async () => {
     const data = new FormData(form);
@@ -91,7 +102,7 @@ export function render(view, _params, query, scope) {
     await drawAll(params);
   });
   drawAll({ n: value("n", 1000), inputs: value("inputs", 3), seed: value("seed", 0),
-            ...Object.fromEntries(KNOBS.map((k) => [k.name, value(k.name, k.value)])), dataset: value("dataset", "") })
+            ...Object.fromEntries(KNOBS.map((k) => [k.name, value(k.name, "")])), dataset: value("dataset", "") })
     .catch((err) => {
       const line = form.querySelector(".form-error");
       line.textContent = err.message;

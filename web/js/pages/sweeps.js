@@ -296,6 +296,16 @@ export function parseGrid(text) {
   return Object.keys(grid).length ? grid : null;
 }
 
+// The config overrides' hint from GET /config/keys: the keys' names, and per key its meaning,
+// default and range as the textarea's tooltip.
+async function configKeysHint(form) {
+  const { items } = await api.get("/config/keys");
+  const textarea = form.elements.config;
+  form.querySelector(`#${textarea.id}-hint`).textContent =
+    `one key=value a line (${items.map((k) => k.name).join(", ")})`;
+  textarea.title = items.map((k) => `${k.name}: ${k.meaning}; default ${k.default}; ${k.range}`).join("\n");
+}
+
 function sweepForm(scope) {
   const datasetSelect = h("select", { name: "dataset_id", required: true });
   const datasetNote = h("p", { class: "muted", hidden: true }, "No dataset yet: ",
@@ -319,14 +329,14 @@ function sweepForm(scope) {
     field({ label: "Number of seeds", field: "num_seeds",
             hint: "used when Seeds is empty; empty = the preset's default (paper 20, quick 2, smoke 1)",
             input: h("input", { name: "num_seeds", type: "number", step: "1" }) }),
-    field({ label: "Config overrides", field: "config",
-            hint: "one key=value a line (epochs, batch, lr, n_rc, hidden, history_dim, state_dim 1–32, beta1..3, optimizer, …)",
+    field({ label: "Config overrides", field: "config", hint: "one key=value a line",
             input: h("textarea", { name: "config", rows: 3, spellcheck: "false", placeholder: "epochs=10" }) }),
     field({ label: "Grid", field: "grid",
             hint: "one config key=v1,v2,… a line; every combination runs for each condition and seed (1,000 jobs at most)",
             input: h("textarea", { name: "grid", rows: 3, spellcheck: "false", placeholder: "lr=1e-4,1e-3\nn_rc=200,1000" }) }),
     submitRow("Submit sweep"),
   );
+  configKeysHint(form).catch(() => {});  // the plain hint stays
   const datasets = new Map();
   const loadDatasets = async () => {
     const items = await api.getAll("/datasets");
