@@ -88,7 +88,8 @@ const std::map<std::string, Want>& expected() {
   return rows;
 }
 
-// A route template with every parameter an id that does not exist (keeping a suffix: ".csv").
+// A route template with every parameter an id that does not exist (keeping a suffix: ".csv"),
+// and a small n for the reservoir routes.
 std::string fake_path(const std::string& tmpl) {
   std::string out;
   for (size_t i = 0; i < tmpl.size(); ++i) {
@@ -99,6 +100,9 @@ std::string fake_path(const std::string& tmpl) {
     out += "987654";
     i = tmpl.find('}', i);
   }
+  // The reservoir routes compute on every request: a small reservoir keeps the walk quick (under
+  // the sanitizers too).
+  if (out.rfind("/api/v1/reservoir/", 0) == 0) out += "?n=8";
   return out;
 }
 
