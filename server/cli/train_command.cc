@@ -118,7 +118,7 @@ int run_train(const TrainArgs& a) {
   hooks.state_dir = a.out;
   hooks.resume = a.resume;
   hooks.checkpoint_path = (fs::path(a.out) / "checkpoint.safetensors").string();
-  hooks.best_checkpoint_path = (fs::path(a.out) / "best.safetensors").string();
+  hooks.best_checkpoint_path = (fs::path(a.out) / "checkpoint-best.safetensors").string();
   hooks.on_progress = [&](int epoch, long step, long per_epoch, double loss) {
     progress.step(epoch, step, per_epoch, loss);
   };
